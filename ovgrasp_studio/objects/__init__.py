@@ -1,0 +1,5 @@
+"""Object library: procedural part-labelled categories, packaged meshes, user imports."""
+
+from ovgrasp_studio.objects.model import ObjectModel
+
+__all__ = ["ObjectModel"]
