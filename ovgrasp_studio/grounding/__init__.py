@@ -1,0 +1,5 @@
+"""Branch B of the paper: instruction → target phrase, views of the cloud, SAM masks, scores, 3D fusion.
+
+Submodules are imported on use (SAM pulls in onnxruntime/torch): ``grounding.instruction``,
+``grounding.views``, ``grounding.sam``.
+"""

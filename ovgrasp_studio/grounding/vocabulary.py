@@ -1,0 +1,114 @@
+"""The words the rule-based instruction parser knows, as data.
+
+Every entry maps the words a user may type to the library's canonical category and part
+names (ovgrasp_studio.objects.library.categories()). Part words are per category because
+the same word means different parts on different objects ("top" is a bottle's cap but a
+mug's rim; "handle" is a scissors' "handles"). Add a category or a synonym here, not in code.
+"""
+
+from __future__ import annotations
+
+# category -> display name (used in prompts), object aliases, and part -> (display, aliases).
+# Aliases are lowercase; hyphens and spaces are interchangeable after normalisation.
+VOCABULARY: dict[str, dict] = {
+    "bottle": {
+        "display": "bottle",
+        "aliases": ["bottle", "water bottle", "wine bottle", "plastic bottle", "flask"],
+        "parts": {
+            "body": ("body", ["body", "belly", "middle", "side", "sides", "base", "bottom"]),
+            "neck": ("neck", ["neck", "throat", "shoulder"]),
+            "cap": ("cap", ["cap", "top", "lid", "cork", "stopper", "screw cap"]),
+        },
+    },
+    "bowl": {
+        "display": "bowl",
+        "aliases": ["bowl", "salad bowl", "soup bowl"],
+        "parts": {
+            "rim": ("rim", ["rim", "edge", "lip", "brim", "top"]),
+            "body": ("body", ["body", "side", "sides", "outside", "base", "bottom"]),
+        },
+    },
+    "box": {
+        "display": "box",
+        "aliases": ["box", "carton", "crate", "package", "cardboard box"],
+        "parts": {
+            "lid": ("lid", ["lid", "top", "cover", "flap"]),
+            "body": ("body", ["body", "side", "sides", "base", "bottom"]),
+        },
+    },
+    "mug": {
+        "display": "mug",
+        "aliases": ["mug", "cup", "coffee mug", "coffee cup", "tea cup", "teacup", "tea mug"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "handgrip", "ear", "loop"]),
+            "body": ("body", ["body", "side", "sides", "outside", "base", "bottom"]),
+            "rim": ("rim", ["rim", "lip", "edge", "brim", "mouth", "top"]),
+        },
+    },
+    "hammer": {
+        "display": "hammer",
+        "aliases": ["hammer", "mallet", "claw hammer"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "shaft", "haft", "helve"]),
+            "head": ("head", ["head", "hammerhead", "face", "claw", "top"]),
+        },
+    },
+    "scissors": {
+        "display": "pair of scissors",
+        "aliases": ["scissors", "pair of scissors", "shears"],
+        "parts": {
+            "handles": ("handles", ["handles", "handle", "grip", "grips", "finger holes", "finger loops",
+                                    "loops", "rings", "bows"]),
+            "blades": ("blades", ["blades", "blade", "tip", "tips", "point", "edge", "edges", "jaws"]),
+        },
+    },
+    "tshape": {
+        "display": "T-shaped part",
+        "aliases": ["t-shaped part", "t-shaped object", "t-shaped piece", "t-shaped block", "t-shape",
+                    "t-piece", "t-block", "tshape", "tee", "t-shaped"],
+        "parts": {
+            "stem": ("stem", ["stem", "leg", "upright", "post", "vertical bar", "long bar", "bottom bar"]),
+            "bar": ("bar", ["bar", "crossbar", "cross-bar", "top bar", "crosspiece", "cross piece",
+                            "horizontal bar", "arms", "arm", "top"]),
+        },
+    },
+    "pan": {
+        "display": "frying pan",
+        "aliases": ["pan", "frying pan", "frypan", "skillet", "saucepan", "wok"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "shaft"]),
+            "pan": ("pan", ["pan", "body", "base", "bottom", "rim", "edge", "side", "bowl", "cooking surface"]),
+        },
+    },
+    "spatula": {
+        "display": "spatula",
+        "aliases": ["spatula", "turner", "flipper", "egg flip"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "shaft"]),
+            "blade": ("blade", ["blade", "head", "paddle", "flat end", "end", "tip"]),
+        },
+    },
+    "knife": {
+        "display": "knife",
+        "aliases": ["knife", "kitchen knife", "chef's knife", "chef knife", "cleaver", "dagger"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "hilt", "haft"]),
+            "blade": ("blade", ["blade", "edge", "cutting edge", "tip", "point"]),
+        },
+    },
+}
+
+# relation -> the words that name it. Resolving a relation (which instance is "left") is the
+# scene's job; the parser only names it.
+RELATIONS: dict[str, list[str]] = {
+    "left": ["left", "leftmost", "left-most", "left-hand", "on the left", "to the left"],
+    "right": ["right", "rightmost", "right-most", "right-hand", "on the right", "to the right"],
+    "front": ["front", "frontmost", "in front", "at the front", "front-most"],
+    "back": ["back", "rear", "rearmost", "at the back", "in the back", "behind", "backmost"],
+    "nearest": ["nearest", "closest", "nearer", "closer", "nearest to me", "closest to me"],
+    "largest": ["largest", "biggest", "large", "big", "larger", "bigger", "huge"],
+}
+
+# Words that introduce the part a hand should hold: "by its handle", "at the neck", "on the lid".
+PART_PREPOSITIONS = ["by", "at", "on", "from", "around", "near"]
+DETERMINERS = ["the", "its", "their", "a", "an", "his", "her", "this", "that"]

@@ -1,0 +1,105 @@
+"""Instruction parser: canonical names from synonyms, relations, and errors that say what was read."""
+
+import pytest
+
+from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.grounding.instruction import (
+    InstructionParser, RuleBasedParser, TargetPhrase, make_parser, parse_instruction, part_prompt, register_parser,
+)
+from ovgrasp_studio.grounding.vocabulary import VOCABULARY
+
+CASES = [
+    ("grasp the mug by its handle", "mug", "handle", None),
+    ("pick up the hammer by the head", "hammer", "head", None),
+    ("hold the bottle by the neck", "bottle", "neck", None),
+    ("grab the left mug's handle", "mug", "handle", "left"),
+    ("take the box", "box", None, None),
+    ("grasp the T-shaped part by the stem", "tshape", "stem", None),
+    ("Grasp the cup by the grip.", "mug", "handle", None),
+    ("grab the top of the bottle", "bottle", "cap", None),
+    ("open the lid of the box", "box", "lid", None),
+    ("hold the knife by the blade", "knife", "blade", None),
+    ("hold the scissors by the handle", "scissors", "handles", None),   # category-specific plural part
+    ("the scissors\u2019 blades", "scissors", "blades", None),
+    ("grasp the pan by the pan", "pan", "pan", None),                   # same word as object and part
+    ("grasp the frying pan by its handle", "pan", "handle", None),
+    ("the tee by its bar", "tshape", "bar", None),
+    ("grasp the t-shape by the crossbar", "tshape", "bar", None),
+    ("the mug handle", "mug", "handle", None),
+    ("pick up the spatula by the head", "spatula", "blade", None),       # a spatula's head is its blade
+    ("grasp the rightmost mug by the rim", "mug", "rim", "right"),
+    ("the mug on the left", "mug", None, "left"),
+    ("grasp the mug in front", "mug", None, "front"),
+    ("the mug at the back by its handle", "mug", "handle", "back"),
+    ("the nearest bottle", "bottle", None, "nearest"),
+    ("the closest cup", "mug", None, "nearest"),
+    ("the biggest box", "box", None, "largest"),
+    ("grasp the knife near the handle", "knife", "handle", None),
+    ("Grasp the chef's knife by the hilt", "knife", "handle", None),
+    ("please carefully pick up one of the mugs by the handle", "mug", "handle", None),
+]
+
+
+@pytest.mark.parametrize("text,obj,part,relation", CASES)
+def test_parses_canonical_names(text, obj, part, relation):
+    t = parse_instruction(text)
+    assert (t.object, t.part, t.relation, t.raw) == (obj, part, relation, text)
+
+
+@pytest.mark.parametrize("text,understood", [
+    ("grasp the mug by its", "found the object 'mug' but no part"),
+    ("grasp the mug by the wing", "found the object 'mug' but no part I know in 'by the wing'"),
+    ("grasp the handle", "found the part 'handle' but no object"),
+    ("grasp the mug by its cap", "'cap' is not a part of a mug; its parts are handle, body, rim"),
+    ("grasp the mug next to the bottle", "several objects"),
+    ("grasp the mug by the handle and the rim", "several parts (handle, rim)"),
+    ("the left nearest mug", "several relations (left, nearest)"),
+    ("hello robot", "found no object I know"),
+    ("   ", "empty"),
+])
+def test_unreadable_instructions_say_what_was_understood(text, understood):
+    with pytest.raises(InvalidInputError) as err:
+        parse_instruction(text)
+    assert understood in err.value.message
+    assert "grasp the mug by its handle" in err.value.hint       # the accepted forms
+
+
+def test_deterministic_and_json_round_trip():
+    a = parse_instruction("grab the left mug's handle")
+    assert a == parse_instruction("grab the left mug's handle")
+    assert TargetPhrase.from_dict(a.to_dict()) == a
+
+
+def test_part_prompt():
+    assert part_prompt(parse_instruction("grasp the mug by its handle")) == "the handle of a mug"
+    assert part_prompt(parse_instruction("take the box")) == "a box"
+    assert part_prompt(parse_instruction("grasp the tee by the stem")) == "the stem of a T-shaped part"
+
+
+def test_every_vocabulary_part_word_resolves_in_its_category():
+    parser = RuleBasedParser()
+    for cat, entry in VOCABULARY.items():
+        for part, (_display, aliases) in entry["parts"].items():
+            for alias in aliases:
+                t = parser.parse(f"grasp the {entry['aliases'][0]} by the {alias}")
+                assert (t.object, t.part) == (cat, part), alias
+
+
+def test_ambiguous_vocabulary_is_rejected():
+    bad = {"mug": {"display": "mug", "aliases": ["mug"],
+                   "parts": {"handle": ("handle", ["grip"]), "body": ("body", ["grip"])}}}
+    with pytest.raises(ValueError, match="names two parts"):
+        RuleBasedParser(vocabulary=bad)
+
+
+def test_factory_and_plugin():
+    assert isinstance(make_parser("rules"), InstructionParser)
+    with pytest.raises(InvalidInputError, match="unknown instruction parser"):
+        make_parser("gpt")
+
+    class Fixed:
+        def parse(self, text):
+            return TargetPhrase("box", None, None, text)
+
+    register_parser("fixed-test", Fixed)
+    assert make_parser("fixed-test").parse("anything").object == "box"
