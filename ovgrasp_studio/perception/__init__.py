@@ -1,0 +1,35 @@
+"""Observations: table-top scenes, MuJoCo RGB-D renders and partial point clouds.
+
+``gl`` is imported first so MUJOCO_GL has a working default before mujoco loads. The
+public names below load on first use, so ``from ovgrasp_studio.perception import
+PointCloud`` does not pull in MuJoCo. Functions named like their module (observe,
+backproject, downsample) are imported from the module: ``from
+ovgrasp_studio.perception.observe import observe``.
+"""
+
+from ovgrasp_studio.perception import gl  # noqa: F401  (must stay first)
+
+_EXPORTS = {
+    "PointCloud": "cloud",
+    "Intrinsics": "camera", "Camera": "camera", "ViewRange": "camera", "default_view": "camera",
+    "random_view": "camera", "random_views": "camera", "view_from_angles": "camera",
+    "TableSpec": "scene", "TableScene": "scene", "build_scene": "scene", "place_on_table": "scene",
+    "TABLE_ID": "scene", "BACKGROUND_ID": "scene", "TABLE_TOP_Z": "scene",
+    "SceneRenderer": "render", "RenderedFrame": "render", "render_views": "render",
+    "depth_to_points": "backproject",
+    "AugmentConfig": "augment", "NO_AUGMENT": "augment", "augment_cloud": "augment",
+    "farthest_point_sample": "downsample", "voxel_downsample": "downsample",
+    "read_cloud": "io", "write_cloud": "io", "read_ply": "io", "write_ply": "io", "read_npz": "io", "write_npz": "io",
+    "Observation": "observe",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'ovgrasp_studio.perception' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"ovgrasp_studio.perception.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value

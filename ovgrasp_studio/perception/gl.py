@@ -1,0 +1,38 @@
+"""Pick MuJoCo's offscreen OpenGL backend before anything imports mujoco.
+
+MuJoCo reads ``MUJOCO_GL`` once, when ``mujoco`` is first imported. Unset, it falls back
+to GLFW, which needs a display and fails on a headless machine; EGL works with the base
+image's Mesa (facts.md), so it is the default. ``osmesa`` (software, needs libosmesa6) is
+the fallback a user can choose by setting the variable themselves.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+DEFAULT_BACKEND = "egl"
+CONTEXT_HINT = (
+    "install the OpenGL libraries with `apt-get install libegl1 libgl1-mesa-dri`, "
+    "or use software rendering: `apt-get install libosmesa6` and set MUJOCO_GL=osmesa"
+)
+
+
+def ensure_backend() -> str:
+    """Default ``MUJOCO_GL`` to egl when unset; return the backend mujoco will use."""
+    if "mujoco" not in sys.modules:
+        os.environ.setdefault("MUJOCO_GL", DEFAULT_BACKEND)
+        return os.environ["MUJOCO_GL"]
+    return active_backend()
+
+
+def active_backend() -> str:
+    """The backend the already-imported mujoco chose ('' means GLFW's default)."""
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # older layouts keep the module at the top level
+        from mujoco import gl_context  # type: ignore[no-redef]
+    return getattr(gl_context, "_MUJOCO_GL", os.environ.get("MUJOCO_GL", ""))
+
+
+ensure_backend()
