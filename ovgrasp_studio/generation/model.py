@@ -1,0 +1,49 @@
+"""The grasp generator: PointNet++ encoder + denoiser + the noise schedule they were trained with."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from torch import nn
+
+from ovgrasp_studio.generation.denoiser import Denoiser, DenoiserConfig, PreparedContext
+from ovgrasp_studio.generation.pointnet2 import EncoderConfig, PointNet2Encoder
+from ovgrasp_studio.generation.schedule import NoiseSchedule, ScheduleConfig
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """Everything needed to rebuild the generator; saved beside its weights."""
+
+    num_points: int = 4096          # the cloud is resampled to this many points (the paper's 4096)
+    scale_m: float = 0.1            # metres per normalised unit (frames.py)
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    denoiser: DenoiserConfig = field(default_factory=DenoiserConfig)
+    schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
+
+
+class GraspDiffusionModel(nn.Module):
+    """eps_theta(G_s, s, c) with c = PointNet++(P): ``encode`` once per cloud, ``denoise`` per step."""
+
+    def __init__(self, config: GeneratorConfig = GeneratorConfig()):
+        super().__init__()
+        self.config = config
+        self.encoder = PointNet2Encoder(config.encoder, config.scale_m)
+        self.denoiser = Denoiser(config.denoiser, config.encoder.context_dim, config.encoder.token_dim)
+        self.schedule = NoiseSchedule(config.schedule)
+
+    def encode(self, cloud_norm: torch.Tensor) -> PreparedContext:
+        """(B, N, 3) clouds in the normalised frame -> per-cloud context for the denoiser."""
+        return self.denoiser.prepare(self.encoder(cloud_norm))
+
+    def denoise(self, poses_norm: torch.Tensor, s: torch.Tensor, ctx: PreparedContext) -> torch.Tensor:
+        """(B, K, 4, 4) noisy normalised TCP poses at times s -> (B, K, 6) = [eps_t, eps_R]."""
+        return self.denoiser(poses_norm, s, ctx)
+
+    def forward(self, cloud_norm: torch.Tensor, poses_norm: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        return self.denoise(poses_norm, s, self.encode(cloud_norm))
+
+
+def parameter_count(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
