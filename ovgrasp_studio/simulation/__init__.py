@@ -1,0 +1,15 @@
+"""MuJoCo grasp trials with a free Panda hand: one trial, batches on all cores, outcome records.
+
+    run_trial(obj, grasp)            -> TrialOutcome
+    run_trials(obj, grasps (K,4,4))  -> list[TrialOutcome]  (multiprocessing, tqdm on stderr)
+
+Protocol and calibration: docs/simulation.md.
+"""
+
+from ovgrasp_studio.simulation.batch import run_trials
+from ovgrasp_studio.simulation.outcome import REASONS, Rollout, TrialOutcome
+from ovgrasp_studio.simulation.params import TrialParams
+from ovgrasp_studio.simulation.scene import TrialScene, build_spec
+from ovgrasp_studio.simulation.trial import run_trial
+
+__all__ = ["REASONS", "Rollout", "TrialOutcome", "TrialParams", "TrialScene", "build_spec", "run_trial", "run_trials"]

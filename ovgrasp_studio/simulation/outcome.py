@@ -1,0 +1,104 @@
+"""What a grasp trial produced: a frozen, JSON-safe record (and an optional rollout)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ovgrasp_studio.errors import InvalidInputError
+
+REASONS = ("success", "collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake")
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """The trial's motion, subsampled (about rollout_hz) for logging to Rerun.
+
+    times (T,) s since the trial started; hand_poses and object_poses (T, 4, 4) world frame
+    (hand frame of ovgrasp_studio.gripper, object frame of ObjectModel); width (T,) m between the pads.
+    """
+
+    times: np.ndarray
+    hand_poses: np.ndarray
+    object_poses: np.ndarray
+    width: np.ndarray
+
+    def __post_init__(self):
+        t = len(self.times)
+        if self.hand_poses.shape != (t, 4, 4) or self.object_poses.shape != (t, 4, 4) or self.width.shape != (t,):
+            raise InvalidInputError(
+                f"rollout arrays disagree: times {self.times.shape}, hand {self.hand_poses.shape}, "
+                f"object {self.object_poses.shape}, width {self.width.shape}"
+            )
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Rollout):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in ("times", "hand_poses", "object_poses", "width"))
+
+    def to_dict(self) -> dict:
+        return {
+            "times": self.times.tolist(),
+            "hand_poses": self.hand_poses.tolist(),
+            "object_poses": self.object_poses.tolist(),
+            "width": self.width.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Rollout":
+        try:
+            return cls(
+                times=np.asarray(data["times"], np.float64),
+                hand_poses=np.asarray(data["hand_poses"], np.float32).reshape(-1, 4, 4),
+                object_poses=np.asarray(data["object_poses"], np.float32).reshape(-1, 4, 4),
+                width=np.asarray(data["width"], np.float32),
+            )
+        except (KeyError, ValueError, TypeError) as err:
+            raise InvalidInputError(f"malformed rollout record: {err}", hint="it must hold times, hand_poses, object_poses, width") from None
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    success: bool
+    reason: str                                  # one of REASONS
+    drift_m: float                               # object CoM motion in the hand frame when judged
+    finger_parts: tuple[str | None, str | None]  # (left, right): part each finger touched after closing
+    detail: str = ""                             # a human sentence: what collided, what slipped
+    seed: int = 0
+    rollout: Rollout | None = None
+
+    def __post_init__(self):
+        if self.reason not in REASONS:
+            raise InvalidInputError(f"unknown trial outcome reason {self.reason!r}", hint=f"one of {', '.join(REASONS)}")
+        if self.success != (self.reason == "success"):
+            raise InvalidInputError(f"success={self.success} contradicts reason {self.reason!r}")
+
+    def to_dict(self) -> dict:
+        return {
+            "success": bool(self.success),
+            "reason": self.reason,
+            "drift_m": float(self.drift_m),
+            "finger_parts": list(self.finger_parts),
+            "detail": self.detail,
+            "seed": int(self.seed),
+            "rollout": None if self.rollout is None else self.rollout.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TrialOutcome":
+        try:
+            parts = data["finger_parts"]
+            if len(parts) != 2:
+                raise ValueError("finger_parts needs two entries (left, right)")
+            return cls(
+                success=bool(data["success"]),
+                reason=str(data["reason"]),
+                drift_m=float(data["drift_m"]),
+                finger_parts=(parts[0], parts[1]),
+                detail=str(data.get("detail", "")),
+                seed=int(data.get("seed", 0)),
+                rollout=None if data.get("rollout") is None else Rollout.from_dict(data["rollout"]),
+            )
+        except (KeyError, ValueError, TypeError) as err:
+            raise InvalidInputError(f"malformed trial outcome record: {err}", hint="write it with TrialOutcome.to_dict()") from None
