@@ -11,7 +11,7 @@ from ovgrasp_studio.perception import gl  # noqa: F401  (must stay first)
 
 _EXPORTS = {
     "PointCloud": "cloud",
-    "Intrinsics": "camera", "Camera": "camera", "ViewRange": "camera", "default_view": "camera",
+    "Intrinsics": "camera", "Camera": "camera", "ViewRange": "camera", "default_view": "camera", "framing_view": "camera",
     "random_view": "camera", "random_views": "camera", "view_from_angles": "camera",
     "TableSpec": "scene", "TableScene": "scene", "build_scene": "scene", "place_on_table": "scene",
     "TABLE_ID": "scene", "BACKGROUND_ID": "scene", "TABLE_TOP_Z": "scene",

@@ -18,6 +18,7 @@ from ovgrasp_studio.errors import InvalidInputError
 
 DEFAULT_SIZE = (640, 480)            # (width, height) pixels
 DEFAULT_FOV_Y = math.radians(45.0)
+MIN_DEFAULT_DISTANCE = 0.3       # metres: about the near range of a wrist or table-top depth camera
 
 # OpenCV camera axes expressed in MuJoCo camera axes (MuJoCo: x right, y up, -z forward):
 # flipping y and z turns one into the other; the matrix is its own inverse.
@@ -194,7 +195,7 @@ def rotation_to_quat(R: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class ViewRange:
     """Where random views come from: a spherical cap above the target (angles in radians)."""
-    distance: tuple[float, float] = (0.45, 0.8)                       # metres from the target
+    distance: tuple[float, float] = (0.35, 0.65)                     # metres from the target
     elevation: tuple[float, float] = (math.radians(25), math.radians(70))  # above the table plane
     azimuth: tuple[float, float] = (0.0, 2 * math.pi)                  # about world +z, from +x
     target_jitter: float = 0.02                                        # metres, per axis
@@ -222,8 +223,31 @@ def default_view(target, *, radius: float = 0.1, intrinsics: Intrinsics | None =
     """The canonical front-above view: 45 deg elevation from the -y side, far enough to frame ``radius``."""
     intrinsics = intrinsics or Intrinsics.from_fov()
     half_fov = 0.5 * min(intrinsics.fov_y, 2 * math.atan(0.5 * intrinsics.width / intrinsics.fx))
-    distance = max(0.5, 1.6 * radius / math.tan(half_fov))
+    distance = max(MIN_DEFAULT_DISTANCE, 1.6 * radius / math.tan(half_fov))
     return view_from_angles(target, distance, math.radians(45), -math.pi / 2, intrinsics)
+
+
+def framing_view(points, *, elevation: float = math.radians(45), azimuth: float = -math.pi / 2,
+                 fill: float = 0.7, intrinsics: Intrinsics | None = None,
+                 min_distance: float = MIN_DEFAULT_DISTANCE) -> Camera:
+    """A camera at the given angles, aimed at the points' bounding-box centre, as close as
+    it can be (but no closer than ``min_distance``) with every point inside the central
+    ``fill`` fraction of the image. Tight framing gives small objects enough pixels."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if not 0 < fill <= 1:
+        raise InvalidInputError(f"fill must lie in (0, 1], got {fill}")
+    intrinsics = intrinsics or Intrinsics.from_fov()
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    target = 0.5 * (lo + hi)
+    axes = view_from_angles(target, 1.0, elevation, azimuth, intrinsics).pose[:3, :3]  # distance-independent
+    rel = (points - target) @ axes            # camera-axis coordinates relative to the target
+    tan_x = fill * 0.5 * intrinsics.width / intrinsics.fx
+    tan_y = fill * 0.5 * intrinsics.height / intrinsics.fy
+    # A point at (x, y, z) relative to the target sits at depth d + z: it is in frame when
+    # |x| <= tan_x (d + z) and |y| <= tan_y (d + z), and in front when d + z > 0.
+    need = np.maximum(np.abs(rel[:, 0]) / tan_x, np.abs(rel[:, 1]) / tan_y) - rel[:, 2]
+    distance = max(min_distance, float(need.max()), float((0.05 - rel[:, 2]).max()))
+    return view_from_angles(target, distance, elevation, azimuth, intrinsics)
 
 
 def random_views(n: int, rng: np.random.Generator, target, *, view_range: ViewRange = ViewRange(),

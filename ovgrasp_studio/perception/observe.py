@@ -19,7 +19,7 @@ from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.perception.augment import AugmentConfig, augment_cloud
 from ovgrasp_studio.perception.backproject import backproject
-from ovgrasp_studio.perception.camera import Camera, Intrinsics, default_view, random_view
+from ovgrasp_studio.perception.camera import Camera, Intrinsics, framing_view, random_view
 from ovgrasp_studio.perception.cloud import PointCloud
 from ovgrasp_studio.perception.downsample import DEFAULT_N_POINTS, farthest_point_sample
 from ovgrasp_studio.perception.render import SceneRenderer
@@ -109,16 +109,14 @@ def _resolve_objects(objects) -> tuple[ObjectModel, ...]:
     return tuple(out)
 
 
-def scene_bounds(objects: Sequence[ObjectModel], poses: np.ndarray) -> tuple[np.ndarray, float]:
-    """Centre of the objects' world bounding box and the radius of its enclosing sphere."""
+def world_corners(objects: Sequence[ObjectModel], poses: np.ndarray) -> np.ndarray:
+    """(8K, 3) corners of every object's bounding box, in the world."""
     corners = []
     for obj, T in zip(objects, poses):
         lo, hi = np.asarray(obj.mesh.bounds, dtype=np.float64)
         box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         corners.append(box @ T[:3, :3].T + T[:3, 3])
-    corners = np.concatenate(corners)
-    lo, hi = corners.min(axis=0), corners.max(axis=0)
-    return 0.5 * (lo + hi), 0.5 * float(np.linalg.norm(hi - lo))
+    return np.concatenate(corners)
 
 
 def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
@@ -127,8 +125,9 @@ def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
             allow_repeats: bool = False) -> Observation:
     """Render ``objects`` on a table and back-project the visible surface.
 
-    ``poses`` default to ``place_on_table`` with this seed; ``camera`` defaults to the
-    front-above ``default_view`` (a random view when ``augment.random_view``). The cloud
+    ``poses`` default to ``place_on_table`` with this seed; ``camera`` defaults to a
+    front-above view framing all objects (``framing_view``; a random view on the cap
+    when ``augment.random_view``). The cloud
     holds object points only (plus the table with ``keep_table``), downsampled by
     farthest-point sampling to ``n_points`` (None keeps all).
     """
@@ -145,12 +144,13 @@ def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
     if camera is None:
         width, height = image_size or (640, 480)
         intrinsics = Intrinsics.from_fov(width=width, height=height)
-        centre, radius = scene_bounds(objects, poses)
+        corners = world_corners(objects, poses)
         if augment is not None and augment.random_view:
+            centre = 0.5 * (corners.min(axis=0) + corners.max(axis=0))
             camera = random_view(np.random.default_rng(view_ss), centre, view_range=augment.view_range,
                                  intrinsics=intrinsics)
         else:
-            camera = default_view(centre, radius=radius, intrinsics=intrinsics)
+            camera = framing_view(corners, intrinsics=intrinsics)
     elif image_size is not None and tuple(image_size) != camera.intrinsics.size:
         raise InvalidInputError(f"image_size {tuple(image_size)} differs from the camera's {camera.intrinsics.size}",
                                 hint="leave image_size out when passing a camera")

@@ -29,8 +29,9 @@ BACKGROUND_ID = -1   # segmentation id of sky, floor and anything that is neithe
 TABLE_ID = -2        # segmentation id of the table
 
 # Distinct, not-too-saturated object colours (RGBA); object k takes entry k mod len.
+# Blue first: it stands out best against the wooden table.
 PALETTE = (
-    (0.85, 0.33, 0.24, 1.0), (0.20, 0.50, 0.80, 1.0), (0.30, 0.65, 0.35, 1.0), (0.93, 0.70, 0.20, 1.0),
+    (0.20, 0.50, 0.80, 1.0), (0.85, 0.33, 0.24, 1.0), (0.30, 0.65, 0.35, 1.0), (0.93, 0.70, 0.20, 1.0),
     (0.55, 0.35, 0.70, 1.0), (0.15, 0.65, 0.65, 1.0), (0.80, 0.45, 0.60, 1.0), (0.50, 0.50, 0.50, 1.0),
 )
 
