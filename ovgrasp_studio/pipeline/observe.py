@@ -1,0 +1,80 @@
+"""The observe stage: a library object on the table → a session holding what the camera saw.
+
+Stored as plain typed files so any tool can read them (``stages/observe/``):
+rgb.png, depth.npy (metres, 0 = no return), segmentation.npy / part_segmentation.npy
+(ground truth), points.npy / colors.npy (the downsampled cloud, world frame), object_id.npy /
+part_id.npy (ground truth per point), observation.json (camera, object names, poses, parts).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ovgrasp_studio.session import Session, SessionStore
+from ovgrasp_studio.session.manifest import input_hash
+
+STAGE = "observe"
+
+
+def save_observation(session: Session, obs, part_names: list[list[str]]) -> None:
+    session.save_png(STAGE, "rgb", obs.rgb)
+    session.save_array(STAGE, "depth", obs.depth.astype(np.float32))
+    session.save_array(STAGE, "segmentation", obs.segmentation)
+    session.save_array(STAGE, "part_segmentation", obs.part_segmentation)
+    cloud = obs.cloud
+    session.save_array(STAGE, "points", cloud.points)
+    session.save_array(STAGE, "colors", cloud.colors)
+    if cloud.object_id is not None:
+        session.save_array(STAGE, "object_id", cloud.object_id)
+    if cloud.part_id is not None:
+        session.save_array(STAGE, "part_id", cloud.part_id)
+    session.save_json(STAGE, "observation", obs.to_record() | {
+        "object_poses": np.asarray(obs.object_poses).tolist(),
+        "cloud_transform": np.asarray(obs.cloud_transform).tolist(),
+        "part_names": part_names,
+    })
+
+
+def load_cloud(session: Session):
+    """The observed cloud (with its ground-truth labels where the session has them)."""
+    from ovgrasp_studio.perception.cloud import PointCloud
+
+    stage_dir = session.stage_dir(STAGE)
+    labels = {name: session.load_array(STAGE, name) for name in ("object_id", "part_id")
+              if (stage_dir / f"{name}.npy").exists()}
+    return PointCloud(points=session.load_array(STAGE, "points"), colors=session.load_array(STAGE, "colors"),
+                      **labels)
+
+
+def observe_into_session(object_name: str, *, seed: int = 0, n_points: int = 4096,
+                         store_root=None) -> dict:
+    """Render ``object_name`` on the table and record the observation in a new session."""
+    from ovgrasp_studio.objects.library import load_object
+    from ovgrasp_studio.perception.observe import observe
+
+    obj = load_object(object_name)  # unknown names fail here, before a session exists
+    store = SessionStore(store_root)
+    inputs = {"object": obj.name, "seed": seed}
+    params = {"n_points": n_points}
+    with store.create("observation", inputs, params, label=obj.name) as session:
+        try:
+            with session.stage(STAGE, input_hash=input_hash(inputs, params, obj.mesh_hash), params=params) as record:
+                obs = observe([obj], seed=seed, n_points=n_points)
+                save_observation(session, obs, [list(obj.part_names)])
+        except BaseException:
+            session.finish("failed")
+            raise
+        session.finish()
+        cloud = obs.cloud
+        return {
+            "session": session.id,
+            "path": str(session.path),
+            "object": obj.name,
+            "category": obj.category,
+            "seed": seed,
+            "points": len(cloud),
+            "parts": {name: int((cloud.part_id == i).sum()) for i, name in enumerate(obj.part_names)},
+            "image_size": list(obs.rgb.shape[1::-1]),
+            "observe_ms": record["duration_ms"],
+            "files": record["outputs"],
+        }

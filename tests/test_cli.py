@@ -1,0 +1,80 @@
+"""The command line as a user types it (subprocess, real stdout/stderr)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+
+def cli(*args, store, check=True):
+    env = os.environ | {"OVGRASP_SESSIONS": str(store), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    proc = subprocess.run([sys.executable, "-m", "ovgrasp_studio.cli", *args], env=env,
+                          capture_output=True, text=True, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    return tmp_path_factory.mktemp("sessions")
+
+
+def test_objects_list_json_has_ten_procedural_categories_and_packaged_meshes(store):
+    objects = json.loads(cli("objects", "list", "--json", store=store).stdout)["objects"]
+    procedural = {o["category"]: set(o["parts"]) for o in objects if o["source"] == "procedural"}
+    assert procedural["mug"] == {"handle", "body", "rim"}
+    assert {"bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife"} <= set(procedural)
+    for category in procedural:
+        names = [o["name"] for o in objects if o["category"] == category and o["source"] == "procedural"]
+        assert len(names) >= 50
+    assert any(o["split"] == "packaged" for o in objects)
+
+
+def test_observe_json_creates_a_complete_session(store):
+    out = json.loads(cli("observe", "--object", "mug/003", "--seed", "0", "--json", store=store).stdout)
+    folder = store / out["session"]
+    assert out["path"] == str(folder)
+    manifest = json.loads((folder / "session.json").read_text())
+    assert manifest["schema_version"] == 1 and manifest["status"] == "complete"
+    assert manifest["stages"]["observe"]["status"] == "complete"
+    stage = folder / "stages" / "observe"
+    rgb = np.asarray(Image.open(stage / "rgb.png"))
+    depth = np.load(stage / "depth.npy", allow_pickle=False)
+    assert rgb.shape == (480, 640, 3) and depth.shape == (480, 640) and rgb.std() > 10
+    points = np.load(stage / "points.npy", allow_pickle=False)
+    part_id = np.load(stage / "part_id.npy", allow_pickle=False)
+    assert points.shape == (4096, 3) and np.isfinite(points).all()
+    assert set(np.unique(part_id)) == {0, 1, 2}  # handle, body and rim all seen
+    assert out["parts"]["handle"] > 50
+    listed = json.loads(cli("sessions", "list", "--json", store=store).stdout)["sessions"]
+    assert out["session"] in {s["id"] for s in listed}
+
+
+def test_same_seed_gives_the_same_cloud(store):
+    a = json.loads(cli("observe", "--object", "box/001", "--seed", "3", "--json", store=store).stdout)
+    b = json.loads(cli("observe", "--object", "box/001", "--seed", "3", "--json", store=store).stdout)
+    pa = np.load(store / a["session"] / "stages/observe/points.npy")
+    pb = np.load(store / b["session"] / "stages/observe/points.npy")
+    np.testing.assert_array_equal(pa, pb)
+
+
+def test_unknown_object_is_a_clear_error_and_creates_no_session(store):
+    before = set(os.listdir(store))
+    proc = cli("observe", "--object", "mug/999", store=store, check=False)
+    assert proc.returncode == 2
+    assert "error: no object named 'mug/999'" in proc.stderr and "hint:" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert set(os.listdir(store)) == before
+
+
+def test_objects_show_writes_a_png(store, tmp_path):
+    out = tmp_path / "mug.png"
+    info = json.loads(cli("objects", "show", "mug/003", "-o", str(out), "--json", store=store).stdout)
+    assert info["parts"] == ["handle", "body", "rim"]
+    image = np.asarray(Image.open(out).convert("RGB"))
+    assert image.shape[0] > 100 and len(np.unique(image.reshape(-1, 3), axis=0)) > 10
