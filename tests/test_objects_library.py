@@ -26,7 +26,7 @@ def test_listing_is_cheap_and_split_is_fixed(monkeypatch):
     monkeypatch.setattr(library, "build_instance", lambda *a: pytest.fail("listing built a mesh"))
     infos = list_objects()
     assert all(isinstance(i, ObjectInfo) for i in infos)
-    mugs = list_objects(category="mug")
+    mugs = [i for i in list_objects(category="mug") if i.source == "procedural"]
     assert [i.name for i in mugs] == [f"mug/{k:03d}" for k in range(60)]
     assert [i.split for i in mugs] == ["train"] * 40 + ["test"] * 20
     assert len(list_objects(split="test")) == 20 * len(CAT10)
@@ -49,13 +49,14 @@ def test_loaded_object_matches_its_listing():
 
 
 def test_determinism_across_processes():
-    code = "from ovgrasp_studio.objects.library import load_object as l; print(l('mug/007').mesh_hash, l('hammer/003').mesh_hash)"
+    names = [f"{c}/007" for c in sorted(CAT10)]
+    code = f"from ovgrasp_studio.objects.library import load_object as l; print(*[l(n).mesh_hash for n in {names!r}])"
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert other == [load_object("mug/007").mesh_hash, load_object("hammer/003").mesh_hash]
+    assert other == [load_object(n).mesh_hash for n in names]
 
 
 def test_instances_are_distinct():
-    for category in ("mug", "box", "hammer"):
+    for category in sorted(CAT10):
         hashes = {load_object(f"{category}/{k:03d}").mesh_hash for k in range(0, 60, 6)}
         assert len(hashes) == 10
 
