@@ -151,6 +151,15 @@ def test_missing_opengl_gives_an_actionable_error():
         pytest.skip("GLFW found a display here")
     assert "OVGRASP_ERROR could not create an OpenGL context" in out, out
     assert "apt-get install libegl1" in out and "MUJOCO_GL=osmesa" in out
+    assert "set MUJOCO_GL=egl" in out     # glfw was chosen: say how to pick EGL instead
+
+
+def test_egl_is_the_default_when_mujoco_is_imported_after_perception():
+    code = ("import os, ovgrasp_studio.perception, mujoco; "
+            "from ovgrasp_studio.perception.gl import active_backend; print(os.environ['MUJOCO_GL'], active_backend())")
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.stdout.split() == ["egl", "egl"], out.stderr
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ovgrasp_studio.objects.library") is None,

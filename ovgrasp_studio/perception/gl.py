@@ -18,6 +18,15 @@ CONTEXT_HINT = (
 )
 
 
+def context_hint() -> str:
+    """What to do when no context could be made, given the backend mujoco picked."""
+    if active_backend() in ("", "glfw", "enable", "enabled", "on", "true", "1"):
+        return ("mujoco was imported with MUJOCO_GL unset or 'glfw', which needs a display: set MUJOCO_GL=egl "
+                "in the environment, or import ovgrasp_studio.perception before anything imports mujoco; "
+                "if EGL itself fails, " + CONTEXT_HINT)
+    return CONTEXT_HINT
+
+
 def ensure_backend() -> str:
     """Default ``MUJOCO_GL`` to egl when unset; return the backend mujoco will use."""
     if "mujoco" not in sys.modules:

@@ -47,9 +47,8 @@ class SceneRenderer:
         except Exception as e:  # EGL/OSMesa failures surface as several exception types
             raise OvgraspError(
                 f"could not create an OpenGL context for MuJoCo (MUJOCO_GL={gl.active_backend() or 'glfw'!r}): {e}",
-                hint=gl.CONTEXT_HINT,
+                hint=gl.context_hint(),
             ) from None
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
 
     def _place_camera(self, camera: Camera) -> None:
@@ -73,10 +72,13 @@ class SceneRenderer:
             raise OvgraspError("this SceneRenderer is closed", hint="make a new one")
         self._place_camera(camera)
         r, cam = self._renderer, self.scene.camera_id
+        flags = r.scene.flags
         r.disable_depth_rendering()
         r.disable_segmentation_rendering()
         r.update_scene(self._data, camera=cam)
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
         rgb = r.render()
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False  # depth and ids do not depend on shadows
         r.enable_depth_rendering()
         r.update_scene(self._data, camera=cam)
         depth = r.render().astype(np.float32)
