@@ -168,7 +168,10 @@ def score(rotvec, sigma, l_max: int = DEFAULT_L_MAX) -> np.ndarray:
     σ = 0.01 as at σ = 3.
     """
     axis, omega = canonical_rotvec(rotvec)
-    return dlog_expansion(omega, sigma, l_max)[..., None] * axis
+    # d log f/dω is odd in ω, so (d log f/dω)/ω is smooth: evaluating it at the floored angle
+    # keeps score ≈ −v/σ² correct for |v| below OMEGA_FLOOR.
+    ratio = dlog_expansion(omega, sigma, l_max) / np.maximum(omega, OMEGA_FLOOR)
+    return ratio[..., None] * (axis * omega[..., None])
 
 
 def log_expansion_grid(omegas, sigmas, l_max: int = DEFAULT_L_MAX):

@@ -63,7 +63,7 @@ def log_expansion_and_dlog(omega: torch.Tensor, sigma: torch.Tensor, l_max: int 
     check_torch_float(omega, "omega")
     l_max = check_l_max(l_max)
     out_dtype = omega.dtype
-    sigma = torch.as_tensor(sigma, device=omega.device).to(torch.float64)
+    sigma = torch.as_tensor(sigma, dtype=torch.float64, device=omega.device)  # a Python float stays exact
     omega = omega.to(torch.float64).clamp(OMEGA_FLOOR, math.pi)
     omega, sigma = torch.broadcast_tensors(omega, sigma)
     small = sigma < SERIES_MIN_SIGMA
@@ -94,4 +94,7 @@ def canonical_rotvec(rotvec: torch.Tensor):
 def score(rotvec: torch.Tensor, sigma, l_max: int = DEFAULT_L_MAX) -> torch.Tensor:
     """Body-frame score d/dω log f(ω) · axis of IGSO(3)(σ) at exp(rotvec); σ broadcasts over rotvec[..., 0]."""
     axis, omega = canonical_rotvec(rotvec)
-    return dlog_expansion(omega, sigma, l_max)[..., None] * axis
+    # d log f/dω is odd in ω, so (d log f/dω)/ω is smooth: evaluating it at the floored angle
+    # keeps score ≈ −v/σ² correct for |v| below OMEGA_FLOOR.
+    ratio = dlog_expansion(omega, sigma, l_max) / omega.clamp_min(OMEGA_FLOOR)
+    return ratio[..., None] * (axis * omega[..., None])
