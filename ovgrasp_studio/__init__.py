@@ -5,4 +5,10 @@ lie ← objects/gripper ← perception/simulation ← generation/grounding ← r
 ← session ← recording/notebook/report/bench ← cli
 """
 
+import os
+
+# MuJoCo picks its GL backend when first imported, from whichever module imports it first;
+# headless machines have no display, so default to EGL (facts: works with Debian's Mesa).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 __version__ = "0.1.0"
