@@ -16,9 +16,13 @@ def as_float_array(x, name: str) -> np.ndarray:
     try:
         arr = np.asarray(x)
     except Exception as exc:  # ragged lists and the like
-        raise InvalidInputError(f"{name} is not an array: {exc}", "pass a numpy array or nested list of numbers") from exc
-    if arr.dtype.kind == "c" or arr.dtype.kind not in "fiub":
-        raise InvalidInputError(f"{name} has dtype {arr.dtype}, expected real numbers", "convert it with np.asarray(x, dtype=float)")
+        raise InvalidInputError(
+            f"{name} is not an array: {exc}", "pass a numpy array or nested list of numbers"
+        ) from exc
+    if arr.dtype.kind not in "fiub":
+        raise InvalidInputError(
+            f"{name} has dtype {arr.dtype}, expected real numbers", "convert it with np.asarray(x, dtype=float)"
+        )
     if arr.dtype not in (np.float32, np.float64):
         arr = arr.astype(np.float64)
     return arr
@@ -40,6 +44,10 @@ def check_torch_float(x, name: str) -> None:
     import torch
 
     if not isinstance(x, torch.Tensor):
-        raise InvalidInputError(f"{name} is a {type(x).__name__}, expected a torch.Tensor", "wrap it with torch.as_tensor(x, dtype=torch.float32)")
+        raise InvalidInputError(
+            f"{name} is a {type(x).__name__}, expected a torch.Tensor", "wrap it with torch.as_tensor(x, dtype=torch.float32)"
+        )
     if not x.is_floating_point():
-        raise InvalidInputError(f"{name} has dtype {x.dtype}, expected a floating dtype", "convert it with x.float() or x.double()")
+        raise InvalidInputError(
+            f"{name} has dtype {x.dtype}, expected a floating dtype", "convert it with x.float() or x.double()"
+        )

@@ -37,6 +37,13 @@ def _is_index(sigma) -> bool:
     return np.asarray(sigma).dtype.kind in "iu"
 
 
+def _ratio_or_zero(num, den):
+    """num/den where den > 0, else 0 (flat CDF pieces, repeated grid rows); numpy or torch."""
+    if isinstance(den, torch.Tensor):
+        return torch.where(den > 0, num / torch.where(den > 0, den, torch.ones_like(den)), torch.zeros_like(den))
+    return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+
+
 def _trapezoid_cdf(pdf: np.ndarray, omegas: np.ndarray) -> np.ndarray:
     steps = 0.5 * (pdf[:, 1:] + pdf[:, :-1]) * np.diff(omegas)
     return np.concatenate([np.zeros((pdf.shape[0], 1)), np.cumsum(steps, axis=1)], axis=1)
@@ -52,11 +59,17 @@ class IGSO3Table:
     def __init__(self, sigmas, num_omega: int = 1000, l_max: int = igso3.DEFAULT_L_MAX):
         sigmas = igso3.check_sigma(sigmas)
         if sigmas.ndim != 1 or sigmas.size == 0:
-            raise InvalidInputError(f"sigmas has shape {sigmas.shape}, expected a non-empty 1-D array", "pass e.g. np.geomspace(0.02, 1.5, 100)")
+            raise InvalidInputError(
+                f"sigmas has shape {sigmas.shape}, expected a non-empty 1-D array", "pass e.g. np.geomspace(0.02, 1.5, 100)"
+            )
         if np.any(np.diff(sigmas) <= 0) or sigmas[0] < MIN_TABLE_SIGMA:
-            raise InvalidInputError("sigmas must be strictly increasing and ≥ 1e-3", "sort them and drop duplicates and tiny values")
+            raise InvalidInputError(
+                "sigmas must be strictly increasing and ≥ 1e-3", "sort them and drop duplicates and tiny values"
+            )
         if int(num_omega) != num_omega or num_omega < 16:
-            raise InvalidInputError(f"num_omega = {num_omega!r} is too small", "use an integer ≥ 16 (1000 is the default)")
+            raise InvalidInputError(
+                f"num_omega = {num_omega!r} is too small", "use an integer ≥ 16 (1000 is the default)"
+            )
         self.l_max = igso3.check_l_max(l_max)
         self.sigmas = sigmas
         self.omegas = np.pi * np.linspace(0.0, 1.0, int(num_omega) + 1) ** 2
@@ -67,6 +80,8 @@ class IGSO3Table:
         self.cdf = cdf / self.pdf_mass[:, None]
         weighted = _trapezoid_cdf(self.radial_score**2 * self.pdf, self.omegas)[:, -1]
         self.score_norms = weighted / self.pdf_mass
+        # All rows in one sorted array (row s shifted by 2s) so one searchsorted serves mixed rows.
+        self._stacked_cdf = (self.cdf + 2.0 * np.arange(sigmas.size)[:, None]).ravel()
         self._torch_cache: dict = {}
 
     # -- σ lookup ---------------------------------------------------------------------------
@@ -75,22 +90,17 @@ class IGSO3Table:
         if _is_index(sigma):
             idx = np.asarray(sigma)
             if np.any(idx < 0) or np.any(idx >= self.sigmas.size):
-                raise InvalidInputError(f"sigma index out of range 0..{self.sigmas.size - 1}", "pass an index into table.sigmas, or a float σ")
+                raise _index_error(self.sigmas.size)
             return self.sigmas[idx], idx, idx, np.zeros(idx.shape)
         s = igso3.check_sigma(sigma)
         lo, hi = self.sigmas[0], self.sigmas[-1]
         tol = _RANGE_TOL * hi
         if np.any(s < lo - tol) or np.any(s > hi + tol):
-            raise InvalidInputError(
-                f"sigma outside the table's range [{lo:g}, {hi:g}]",
-                "build the IGSO3Table with sigmas that cover every σ you sample or score",
-            )
+            raise _range_error(lo, hi)
         s = np.clip(s, lo, hi)
         i1 = np.clip(np.searchsorted(self.sigmas, s, side="left"), 0, self.sigmas.size - 1)
         i0 = np.maximum(i1 - 1, 0)
-        span = self.sigmas[i1] - self.sigmas[i0]
-        lam = np.where(span > 0, (s - self.sigmas[i0]) / np.where(span > 0, span, 1.0), 0.0)
-        return s, i0, i1, lam
+        return s, i0, i1, _ratio_or_zero(s - self.sigmas[i0], self.sigmas[i1] - self.sigmas[i0])
 
     def sigma_index(self, sigma) -> np.ndarray:
         """Index of the grid σ nearest to each ``sigma`` value."""
@@ -105,19 +115,17 @@ class IGSO3Table:
                 raise InvalidInputError("n is required when sigma is a single value", "pass n=number of samples")
             return (np.full(int(n), i0), np.full(int(n), i1), np.full(int(n), lam))
         if np.ndim(i0) != 1 or (n is not None and n != i0.size):
-            raise InvalidInputError(f"sigma has shape {np.shape(i0)} but n = {n}", "pass one σ, or a 1-D array with one σ per sample")
+            raise _count_error(np.shape(i0), n)
         return i0, i1, lam
 
     # -- numpy --------------------------------------------------------------------------------
     def _inverse_cdf(self, u, rows):
         w = self.omegas.size
-        flat = (self.cdf + 2.0 * np.arange(self.sigmas.size)[:, None]).ravel()  # rows stacked, still sorted
-        j = np.searchsorted(flat, u + 2.0 * rows, side="right") - 1
+        j = np.searchsorted(self._stacked_cdf, u + 2.0 * rows, side="right") - 1
         j = np.clip(j - rows * w, 0, w - 2)
         c0, c1 = self.cdf[rows, j], self.cdf[rows, j + 1]
-        gap = c1 - c0
-        t = np.where(gap > 0, (u - c0) / np.where(gap > 0, gap, 1.0), 0.0)
-        return self.omegas[j] + np.clip(t, 0.0, 1.0) * (self.omegas[j + 1] - self.omegas[j])
+        t = np.clip(_ratio_or_zero(u - c0, c1 - c0), 0.0, 1.0)
+        return self.omegas[j] + t * (self.omegas[j + 1] - self.omegas[j])
 
     def sample_angle(self, sigma, n: int | None, generator: np.random.Generator) -> np.ndarray:
         """Rotation angles ``[n]`` of IGSO(3)(σ) by inverse CDF."""
@@ -146,8 +154,7 @@ class IGSO3Table:
         """E‖score‖² under IGSO(3)(σ) (≈ 3/σ² for small σ); divide a score loss by it to weight σ evenly."""
         s, i0, i1, _ = self._locate(sigma)
         ls = np.log(self.sigmas)
-        span = ls[i1] - ls[i0]
-        mu = np.where(span > 0, (np.log(s) - ls[i0]) / np.where(span > 0, span, 1.0), 0.0)
+        mu = _ratio_or_zero(np.log(s) - ls[i0], ls[i1] - ls[i0])
         return np.exp((1 - mu) * np.log(self.score_norms[i0]) + mu * np.log(self.score_norms[i1]))
 
     def score_scaling(self, sigma) -> np.ndarray:
@@ -173,47 +180,44 @@ class IGSO3Table:
                 "sigmas": torch.as_tensor(self.sigmas, **f64),
                 "omegas": torch.as_tensor(self.omegas, **f64),
                 "cdf": torch.as_tensor(self.cdf, **f64),
-                "flat": torch.as_tensor(self.cdf + 2.0 * np.arange(self.sigmas.size)[:, None], **f64).reshape(-1),
+                "stacked_cdf": torch.as_tensor(self._stacked_cdf, **f64),
                 "log_norms": torch.as_tensor(np.log(self.score_norms), **f64),
             }
         return self._torch_cache[key]
 
     def _locate_torch(self, sigma, device):
         t = self._tensors(device)
-        # numpy first so a Python float stays float64 (torch.as_tensor(0.3) would be float32)
-        sig = sigma.to(device) if isinstance(sigma, torch.Tensor) else torch.as_tensor(np.asarray(sigma), device=device)
+        sig = _as_sigma_tensor(sigma, device)
         if _is_index(sig):
             idx = sig.long()
             if bool(((idx < 0) | (idx >= self.sigmas.size)).any()):
-                raise InvalidInputError(f"sigma index out of range 0..{self.sigmas.size - 1}", "pass an index into table.sigmas, or a float σ")
+                raise _index_error(self.sigmas.size)
             return t["sigmas"][idx], idx, idx, torch.zeros(idx.shape, dtype=torch.float64, device=device)
         s = sig.to(torch.float64)
         lo, hi = self.sigmas[0], self.sigmas[-1]
         tol = _RANGE_TOL * hi
         if bool(((s < lo - tol) | (s > hi + tol) | ~torch.isfinite(s)).any()):
-            raise InvalidInputError(f"sigma outside the table's range [{lo:g}, {hi:g}]", "build the IGSO3Table with sigmas that cover every σ you use")
+            raise _range_error(lo, hi)
         s = s.clamp(lo, hi)
-        i1 = torch.searchsorted(t["sigmas"], s, right=False).clamp(0, self.sigmas.size - 1)
+        grid = t["sigmas"]
+        i1 = torch.searchsorted(grid, s, right=False).clamp(0, self.sigmas.size - 1)
         i0 = (i1 - 1).clamp(min=0)
-        span = t["sigmas"][i1] - t["sigmas"][i0]
-        lam = torch.where(span > 0, (s - t["sigmas"][i0]) / torch.where(span > 0, span, torch.ones_like(span)), torch.zeros_like(span))
-        return s, i0, i1, lam
+        return s, i0, i1, _ratio_or_zero(s - grid[i0], grid[i1] - grid[i0])
 
     def _inverse_cdf_torch(self, u, rows, t):
         w = self.omegas.size
-        j = torch.searchsorted(t["flat"], u + 2.0 * rows, right=True) - 1
+        j = torch.searchsorted(t["stacked_cdf"], u + 2.0 * rows, right=True) - 1
         j = (j - rows * w).clamp(0, w - 2)
         c0, c1 = t["cdf"][rows, j], t["cdf"][rows, j + 1]
-        gap = c1 - c0
-        frac = torch.where(gap > 0, (u - c0) / torch.where(gap > 0, gap, torch.ones_like(gap)), torch.zeros_like(gap))
+        frac = _ratio_or_zero(u - c0, c1 - c0).clamp(0, 1)
         om = t["omegas"]
-        return om[j] + frac.clamp(0, 1) * (om[j + 1] - om[j])
+        return om[j] + frac * (om[j + 1] - om[j])
 
     def sample_torch(self, sigma, n: int | None = None, generator: torch.Generator | None = None,
                      dtype: torch.dtype = torch.float32, device=None) -> torch.Tensor:
         """Rotation vectors ``[n, 3]`` as a tensor; ``generator=None`` uses torch's global RNG."""
         if device is None:
-            device = sigma.device if isinstance(sigma, torch.Tensor) else (generator.device if generator is not None else "cpu")
+            device = sigma.device if isinstance(sigma, torch.Tensor) else getattr(generator, "device", "cpu")
         t = self._tensors(device)
         _, i0, i1, lam = self._locate_torch(sigma, device)
         if i0.ndim == 0:
@@ -221,7 +225,7 @@ class IGSO3Table:
                 raise InvalidInputError("n is required when sigma is a single value", "pass n=number of samples")
             i0, i1, lam = i0.expand(int(n)), i1.expand(int(n)), lam.expand(int(n))
         elif i0.ndim != 1 or (n is not None and n != i0.numel()):
-            raise InvalidInputError(f"sigma has shape {tuple(i0.shape)} but n = {n}", "pass one σ, or a 1-D tensor with one σ per sample")
+            raise _count_error(tuple(i0.shape), n)
         u = torch.rand(i0.numel(), generator=generator, dtype=torch.float64, device=device)
         omega = (1 - lam) * self._inverse_cdf_torch(u, i0, t) + lam * self._inverse_cdf_torch(u, i1, t)
         axis = torch.randn(i0.numel(), 3, generator=generator, dtype=torch.float64, device=device)
@@ -239,8 +243,7 @@ class IGSO3Table:
         t = self._tensors(device)
         s, i0, i1, _ = self._locate_torch(sigma, device)
         ls = torch.log(t["sigmas"])
-        span = ls[i1] - ls[i0]
-        mu = torch.where(span > 0, (torch.log(s) - ls[i0]) / torch.where(span > 0, span, torch.ones_like(span)), torch.zeros_like(span))
+        mu = _ratio_or_zero(torch.log(s) - ls[i0], ls[i1] - ls[i0])
         return torch.exp((1 - mu) * t["log_norms"][i0] + mu * t["log_norms"][i1])
 
     def perturb_torch(self, r: torch.Tensor, sigma, generator: torch.Generator | None = None):
@@ -248,7 +251,7 @@ class IGSO3Table:
         check_trailing(tuple(r.shape), (3, 3), "R")
         batch = r.shape[:-2]
         n = int(np.prod(batch, dtype=np.int64))
-        sig = sigma.to(r.device) if isinstance(sigma, torch.Tensor) else torch.as_tensor(np.asarray(sigma), device=r.device)
+        sig = _as_sigma_tensor(sigma, r.device)
         if sig.ndim:
             sig = sig.expand(batch).reshape(n)
         v = self.sample_torch(sig, n, generator, dtype=r.dtype, device=r.device).reshape(*batch, 3)
@@ -261,3 +264,23 @@ def _check_generator(generator) -> None:
             f"generator is a {type(generator).__name__}, expected numpy.random.Generator",
             "pass np.random.default_rng(seed); for torch use the *_torch methods",
         )
+
+
+def _as_sigma_tensor(sigma, device) -> torch.Tensor:
+    # Through numpy so a Python float stays float64 (torch.as_tensor(0.3) would be float32).
+    return sigma.to(device) if isinstance(sigma, torch.Tensor) else torch.as_tensor(np.asarray(sigma), device=device)
+
+
+def _index_error(size: int) -> InvalidInputError:
+    return InvalidInputError(f"sigma index out of range 0..{size - 1}", "pass an index into table.sigmas, or a float σ")
+
+
+def _range_error(lo: float, hi: float) -> InvalidInputError:
+    return InvalidInputError(
+        f"sigma outside the table's range [{lo:g}, {hi:g}]",
+        "build the IGSO3Table with sigmas that cover every σ you sample or score",
+    )
+
+
+def _count_error(shape, n) -> InvalidInputError:
+    return InvalidInputError(f"sigma has shape {shape} but n = {n}", "pass one σ, or a 1-D array with one σ per sample")

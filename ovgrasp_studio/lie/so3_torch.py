@@ -167,7 +167,8 @@ def random_rotations(
     if device is None and generator is not None:
         device = generator.device
     q = torch.randn(int(n), 4, generator=generator, dtype=torch.float64, device=device)
-    q = torch.where(q.norm(dim=-1, keepdim=True) == 0, torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=q.dtype, device=q.device), q)
+    identity = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=q.dtype, device=q.device)
+    q = torch.where(q.norm(dim=-1, keepdim=True) == 0, identity, q)  # measure-zero event, kept well defined
     return quaternion_to_matrix(q).to(dtype)
 
 
