@@ -117,6 +117,15 @@ def test_pads_catching_only_the_edge_of_the_box_end_fail(box):
     assert outcome.reason in FAILURES, outcome.detail
 
 
+def test_the_70_newton_grip_follows_coulomb_friction(box):
+    # 2 pads x 70 N x mu must carry m g: 2 kg needs mu > 0.14
+    grasp = pose_from_tcp([0, 0, box.mesh.bounds[1][2] - 0.015], [0, 0, -1], np.eye(3)[narrow_axis(box)])
+    slippery = run_trial(replace(box, mass=2.0, friction=0.1), grasp)
+    assert slippery.reason == "slipped_during_lift", slippery.detail
+    grippy = run_trial(replace(box, mass=2.0, friction=0.3), grasp)
+    assert grippy.success, grippy.detail
+
+
 @pytest.mark.slow   # the mug's convex decomposition takes ~10 s the first time (then cached)
 def test_grasp_across_the_mug_handle_succeeds_and_touches_the_handle(mug):
     bar = np.array(mug.meta["anchors"]["handle_grip_bar"])
@@ -141,11 +150,13 @@ def test_grasp_around_the_hammer_handle_succeeds(hammer):
 
 def test_hammer_held_at_the_far_end_of_its_handle_turns_out_of_the_hand(hammer):
     # The calibration's point: 19 cm from the centre of mass the shake twists the hammer out
-    # with the default torsional friction (0.01), while an over-sticky 0.03 would hold it.
+    # with the default torsional friction (0.005), whatever the shake's phases, while an
+    # over-sticky 0.03 would hold it.
     lo, _ = hammer.mesh.bounds
     far_end = hammer_handle_grasp(hammer, lo[0] + 0.02)
-    outcome = run_trial(hammer, far_end)
-    assert outcome.reason == "dropped_in_shake", outcome.detail
-    assert outcome.drift_m >= TrialParams().max_drift
+    for seed in range(3):
+        outcome = run_trial(hammer, far_end, seed=seed)
+        assert outcome.reason == "dropped_in_shake", outcome.detail
+        assert outcome.drift_m >= TrialParams().max_drift
     sticky = run_trial(hammer, far_end, params=replace(TrialParams(), torsional_friction=0.03))
     assert sticky.success, sticky.detail

@@ -42,10 +42,7 @@ def _check_grasps(grasps) -> np.ndarray:
     if grasps.ndim != 3 or grasps.shape[1:] != (4, 4):
         raise InvalidInputError(f"grasps must have shape (K, 4, 4), got {grasps.shape}", hint="stack K hand poses (world frame)")
     for i, g in enumerate(grasps):
-        try:
-            check_pose(g, f"grasp {i}")
-        except InvalidInputError as err:
-            raise InvalidInputError(err.message, hint=err.hint) from None
+        check_pose(g, f"grasp {i}")
     return grasps
 
 

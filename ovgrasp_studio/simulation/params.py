@@ -22,7 +22,7 @@ class TrialParams:
     finger_armature: float = 0.1         # kg; 0.01 chatters (facts.md)
     finger_damping: float = 2.0          # N s/m per finger joint
     # contact
-    torsional_friction: float = 0.01     # m: spin resistance per unit normal force (decides handle grasps)
+    torsional_friction: float = 0.005    # m: spin resistance per unit normal force (decides handle grasps)
     rolling_friction: float = 1e-4       # m
     contact_solref: tuple[float, float] = (0.004, 1.0)
     contact_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)

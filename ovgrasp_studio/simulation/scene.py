@@ -102,7 +102,8 @@ def _add_hand(spec: mujoco.MjSpec, params: TrialParams) -> None:
     data = np.zeros(len(weld.data))
     data[: len(WELD_DATA)] = WELD_DATA
     weld.data = data
-    weld.solref = [0.01, 1.0]
+    weld.solref = [0.004, 1.0]   # stiff: the hand lags the target by millimetres, not centimetres
+    weld.solimp = [0.95, 0.99, 0.001, 0.5, 2.0]
 
     couple = spec.add_equality()
     couple.name = "finger_coupling"

@@ -27,6 +27,10 @@ EARLY_EXIT_DRIFT = 3.0       # x max_drift: past this the grasp cannot recover
 
 def scene_for(obj: ObjectModel, params: TrialParams) -> TrialScene:
     """The compiled scene for an object, cached per process (compiling costs far more than a trial)."""
+    if not isinstance(obj, ObjectModel):
+        raise InvalidInputError(f"expected an ObjectModel, got {type(obj).__name__}", hint="load one with objects.library.load_object")
+    if not isinstance(params, TrialParams):
+        raise InvalidInputError(f"params must be TrialParams, got {type(params).__name__}")
     key = (obj.name, obj.mesh_hash, float(obj.mass), float(obj.friction), params)
     scene = _SCENES.get(key)
     if scene is None:
