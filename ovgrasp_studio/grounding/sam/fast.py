@@ -1,0 +1,57 @@
+"""The fast mode: prompts seeded by the cloud's geometry, one encoder pass for all views.
+
+Instead of a 16 × 16 grid per view (256 prompts, one encoder pass each view), every view
+gets one prompt per visible surface patch of the cloud (seeds.py, ~6–12 per view), and the
+views share one encoder pass, tiled on a 1024² canvas (tiling.py). Each prompt's four low-res
+mask tokens are resampled straight into its view's pixels, and the same filters as the
+automatic mode apply. The mask pool then has the masks of the parts the geometry separates,
+at a fraction of the decoder calls.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.grounding.sam.backend import SamBackend, select_tokens
+from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
+from ovgrasp_studio.grounding.sam.seeds import segment_cloud, view_prompts
+from ovgrasp_studio.grounding.sam.tiling import TileLayout
+from ovgrasp_studio.grounding.sam.transforms import sample_logits
+
+
+def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals: np.ndarray | None = None, *,
+                       segments: np.ndarray | None = None, n_segments: int = 12, min_pixels: int = 30,
+                       views_per_image: int | None = None, pred_iou_thresh: float = 0.88,
+                       stability_thresh: float = 0.95, stability_offset: float = 1.0, box_nms_thresh: float = 0.7,
+                       min_on_cloud: float = 0.5, background=(255, 255, 255)) -> list[ViewMasks]:
+    """Masks per view from geometry-seeded prompts. ``points`` is the cloud the views were rendered from;
+    ``segments`` (N,) may give its patch labels (else k-means, seeds.segment_cloud)."""
+    if not views:
+        raise InvalidInputError("no views to segment", hint="render views first (grounding.views.render_views)")
+    labels = segment_cloud(points, normals, n_segments) if segments is None else np.asarray(segments, np.int32)
+    if len(labels) != len(points) or labels.min() < 0:
+        raise InvalidInputError(f"segments must be one non-negative label per point ({len(points)}), got {labels.shape}",
+                                hint="pass None to cut the cloud by k-means")
+    per = len(views) if views_per_image is None else int(views_per_image)
+    results: list[ViewMasks] = []
+    for start in range(0, len(views), per):
+        group = views[start:start + per]
+        layout = TileLayout.grid(len(group), group[0].size)
+        sam.set_image(layout.compose([v.rgb for v in group], background))
+        for k, view in enumerate(group):
+            h, w = view.size
+            xy, seg = view_prompts(view.index, labels, min_pixels)
+            if len(xy) == 0:
+                results.append(ViewMasks.empty(h, w))
+                continue
+            low, iou = select_tokens(*sam.predict_low_res(layout.view_to_canvas(k, xy)[:, None, :],
+                                                          np.ones((len(xy), 1), np.float32)), multimask=True)
+            logits = sample_logits(low, layout.region(k), (h, w))          # (S, 3, h, w)
+            m = logits.shape[1]
+            found = filter_logits(logits.reshape(-1, h, w), iou.reshape(-1), np.repeat(xy, m, axis=0),
+                                  np.repeat(seg, m), pred_iou_thresh=pred_iou_thresh,
+                                  stability_thresh=stability_thresh, stability_offset=stability_offset,
+                                  on_cloud=view.index >= 0, min_on_cloud=min_on_cloud)
+            results.append(nms(found, box_nms_thresh))
+    return results

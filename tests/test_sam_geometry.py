@@ -1,0 +1,128 @@
+"""The SAM plumbing that needs no weights: tiling maps, logit resampling, prompt seeds, filters."""
+
+import numpy as np
+import pytest
+
+from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
+from ovgrasp_studio.grounding.sam.seeds import segment_cloud, view_prompts
+from ovgrasp_studio.grounding.sam.tiling import TileLayout
+from ovgrasp_studio.grounding.sam.transforms import (
+    check_prompts, encoder_input, image_region, sample_logits, scale_points,
+)
+
+
+def test_grid_layout_for_six_views_of_256():
+    layout = TileLayout.grid(6, (256, 256))
+    assert layout.tile_hw == (341, 341)
+    assert layout.origins == ((0, 0), (341, 0), (682, 0), (0, 341), (341, 341), (682, 341))
+    assert TileLayout.grid(4, (256, 256)).tile_hw == (512, 512)
+    assert TileLayout.grid(16, (256, 256)).tile_hw == (256, 256)
+    wide = TileLayout.grid(2, (100, 300))
+    assert wide.tile_hw[1] * 2 <= 1024 and wide.tile_hw[0] <= 1024
+
+
+def test_tiling_maps_coordinates_and_pixels_back():
+    rng = np.random.default_rng(0)
+    layout = TileLayout.grid(6, (256, 256))
+    views, boxes = [], []
+    for k in range(6):
+        img = np.full((256, 256, 3), 255, np.uint8)
+        y0, x0 = rng.integers(20, 150, 2)
+        img[y0:y0 + 60, x0:x0 + 80] = (40 * k, 200, 255 - 40 * k)
+        views.append(img)
+        boxes.append((y0, x0))
+    canvas = layout.compose(views)
+    assert canvas.shape == (1024, 1024, 3)
+    for k, (y0, x0) in enumerate(boxes):
+        centre = np.array([[x0 + 40, y0 + 30]], np.float32)
+        cx, cy = np.rint(layout.view_to_canvas(k, centre)[0]).astype(int)
+        assert tuple(canvas[cy, cx]) == (40 * k, 200, 255 - 40 * k)
+        pts = rng.uniform(0, 255, (20, 2))
+        assert np.allclose(layout.canvas_to_view(k, layout.view_to_canvas(k, pts)), pts, atol=1e-3)
+        # a canvas mask of this view's rectangle, at SAM's low resolution, resamples back onto the view
+        canvas_mask = np.all(canvas == canvas[cy, cx], axis=2)
+        low = np.where(canvas_mask.reshape(256, 4, 256, 4).mean(axis=(1, 3)) > 0.5, 5.0, -5.0)
+        back = sample_logits(low, layout.region(k), (256, 256)) > 0
+        truth = np.all(views[k] == views[k][y0 + 30, x0 + 40], axis=2)
+        assert (back & truth).sum() / (back | truth).sum() > 0.9
+
+
+def test_sample_logits_whole_image_and_shapes():
+    low = np.full((2, 3, 256, 256), -1.0, np.float32)
+    low[..., 64:128, 32:96] = 1.0                        # in the 1024 frame: x 128..384, y 256..512
+    out = sample_logits(low, image_region((512, 1024)), (512, 1024))   # a 512 x 1024 image fills x, half of y
+    assert out.shape == (2, 3, 512, 1024)
+    mask = out[0, 0] > 0
+    ys, xs = np.nonzero(mask)
+    assert abs(xs.min() - 128) <= 2 and abs(xs.max() - 383) <= 2 and abs(ys.min() - 256) <= 2
+
+
+def test_encoder_input_and_point_scaling():
+    img = np.zeros((300, 600, 3), np.uint8)
+    img[:] = (123, 116, 103)
+    x = encoder_input(img)
+    assert x.shape == (1, 3, 1024, 1024)
+    assert abs(x[0, :, :512, :].mean()) < 0.02 and (x[0, :, 512:, :] == 0).all()      # padded bottom
+    assert np.allclose(scale_points([[600, 300]], (300, 600)), [[1024, 512]], atol=1)
+
+
+@pytest.mark.parametrize("points,labels,msg", [
+    (np.zeros((1, 3)), [1], "prompts must be"),
+    ([[5, 500]], [1], "outside"),
+    ([[5, 5]], [2], "labels"),
+    ([[np.nan, 5]], [1], "NaN"),
+])
+def test_bad_prompts(points, labels, msg):
+    with pytest.raises(InvalidInputError, match=msg):
+        check_prompts(points, labels, (100, 100))
+
+
+def test_bad_images():
+    with pytest.raises(InvalidInputError, match="uint8"):
+        encoder_input(np.zeros((10, 10, 3), np.float32))
+    with pytest.raises(InvalidInputError, match="RGB"):
+        encoder_input(np.zeros((10, 10), np.uint8))
+
+
+def test_segment_cloud_separates_a_handle_and_is_deterministic():
+    import trimesh
+    body, _ = trimesh.sample.sample_surface(trimesh.creation.cylinder(radius=0.04, height=0.1), 2000, seed=0)
+    handle, _ = trimesh.sample.sample_surface(trimesh.creation.icosphere(radius=0.01), 500, seed=1)
+    pts = np.vstack([body, handle + [0.09, 0, 0]])
+    labels = segment_cloud(pts, n_segments=8)
+    assert np.array_equal(labels, segment_cloud(pts, n_segments=8))
+    assert labels.shape == (2500,) and labels.max() < 8
+    handle_labels = set(labels[2000:])
+    assert not handle_labels & set(labels[:2000])          # no patch mixes the far handle with the body
+
+
+def test_view_prompts_lie_inside_their_patch():
+    index = np.full((50, 60), -1, np.int32)
+    index[5:25, 5:55] = 0            # patch 0: a bar
+    index[30:45, 10:40] = 1          # patch 1
+    index[47:49, 0:3] = 2            # patch 2: too small
+    labels = np.array([0, 1, 2], np.int32)
+    xy, seg = view_prompts(index, labels, min_pixels=10)
+    assert sorted(seg.tolist()) == [0, 1]
+    for (x, y), s in zip(xy.astype(int), seg):
+        assert index[y, x] == s
+    bar = xy[seg == 0][0]
+    assert 10 <= bar[1] <= 20                               # mid-height of the bar: farthest from its border
+
+
+def test_filters_keep_good_masks_and_nms_removes_duplicates():
+    logits = np.full((4, 40, 40), -10.0, np.float32)
+    logits[0, 5:20, 5:20] = 10        # good
+    logits[1, 5:20, 5:21] = 10        # near duplicate of 0, lower IoU
+    logits[2, 25:35, 25:35] = 0.5     # unstable: logits close to the threshold
+    logits[3, 25:35, 0:4] = 10        # off the cloud
+    iou = np.array([0.95, 0.93, 0.99, 0.99], np.float32)
+    on_cloud = np.zeros((40, 40), bool)
+    on_cloud[:, 5:] = True
+    kept = filter_logits(logits, iou, np.zeros((4, 2)), on_cloud=on_cloud)
+    assert len(kept) == 2 and np.allclose(kept.predicted_iou, [0.95, 0.93])
+    deduped = nms(kept)
+    assert len(deduped) == 1 and deduped.predicted_iou[0] == np.float32(0.95)
+    again = ViewMasks.from_arrays(deduped.to_arrays())
+    assert np.array_equal(again.masks, deduped.masks)
