@@ -8,6 +8,7 @@ dropped_in_shake. The trial is deterministic: the seed only sets the shake's pha
 
 from __future__ import annotations
 
+import logging
 from collections import OrderedDict
 
 import mujoco
@@ -19,6 +20,7 @@ from ovgrasp_studio.simulation.outcome import Rollout, TrialOutcome
 from ovgrasp_studio.simulation.params import TrialParams
 from ovgrasp_studio.simulation.scene import TrialScene
 
+log = logging.getLogger(__name__)
 _SCENES: "OrderedDict[tuple, TrialScene]" = OrderedDict()
 _SCENE_CACHE_SIZE = 4
 EARLY_EXIT_EVERY = 10        # steps between checks for an object that is already gone
@@ -289,6 +291,10 @@ def run_trial(
     object_pose = np.eye(4) if object_pose is None else check_pose(object_pose, "object pose")
     run = _Run(scene_for(obj, params), grasp, object_pose, int(seed), record)
     reason, drift, parts, detail = _simulate(run)
+    if run.d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+        # MuJoCo reset the diverged state mid-trial (never seen in calibration): say so
+        log.warning("trial of %s (seed %d) diverged and was reset by MuJoCo", obj.name, seed)
+        detail += " (the simulation diverged and MuJoCo reset it)"
     return TrialOutcome(
         success=reason == "success",
         reason=reason,
