@@ -86,7 +86,7 @@ class TorchSamBackend(SamBackendBase):
             raise InvalidInputError(
                 f"{checkpoint} does not fit SAM {model_type}: {len(missing)} missing, {len(unexpected)} unexpected, "
                 f"{len(wrong)} mis-shaped tensors (e.g. {example}){looks}",
-                hint=f"pass --sam {guess}" if guess and guess != model_type else CHECKPOINT_HINT)
+                hint=f"load it as {guess}: make_sam('{guess}', checkpoint)" if guess and guess != model_type else CHECKPOINT_HINT)
         model.load_state_dict(state)
         return cls(model, name=model_type, device=device)
 
