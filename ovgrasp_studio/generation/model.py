@@ -47,3 +47,14 @@ class GraspDiffusionModel(nn.Module):
 
 def parameter_count(model: nn.Module) -> int:
     return sum(p.numel() for p in model.parameters())
+
+
+def tiny_generator_config(num_points: int = 256) -> GeneratorConfig:
+    """A ~130k-parameter generator for tests and smoke runs (same code paths, small sizes)."""
+    return GeneratorConfig(
+        num_points=num_points,
+        encoder=EncoderConfig(sa1_centres=64, sa1_radius_m=0.02, sa1_samples=16, sa1_mlp=(16, 16, 32),
+                              sa2_centres=16, sa2_radius_m=0.05, sa2_samples=16, sa2_mlp=(32, 32, 64),
+                              global_mlp=(64, 64)),
+        denoiser=DenoiserConfig(width=64, depth=2, heads=2, mlp_ratio=2),
+    )

@@ -51,9 +51,11 @@ def ball_query(xyz: torch.Tensor, centres: torch.Tensor, radius: float, max_samp
     """(B, S, max_samples) indices of points within ``radius`` of each centre.
 
     Like the reference CUDA kernel: the first ``max_samples`` in-radius points in index
-    order, the empty slots padded with the first one found. Each centre is itself a cloud
-    point (FPS), so at least one neighbour always exists. Index order is kept with a
-    top-k on "index, or N if outside", far cheaper than sorting all N per centre.
+    order, the empty slots padded with the first one found. FPS centres are cloud points, so
+    they always have a neighbour; any other centre with none gets index 0, as the kernel
+    leaves it. Index order is kept with a top-k on "index, or N if outside", far cheaper
+    than sorting all N per centre. (cdist's matmul path errs by ~1e-6 in squared distance,
+    which only matters for points exactly on the sphere.)
     """
     n = xyz.shape[1]
     k = min(max_samples, n)
@@ -63,6 +65,7 @@ def ball_query(xyz: torch.Tensor, centres: torch.Tensor, radius: float, max_samp
     idx = key.topk(k, dim=-1, largest=False, sorted=True).values.long()
     first = idx[..., :1].expand_as(idx)
     idx = torch.where(idx == n, first, idx)
+    idx = torch.where(idx == n, torch.zeros_like(idx), idx)  # no neighbour at all: point 0, as the kernel leaves it
     if k < max_samples:  # fewer points than samples: repeat the first neighbour
         idx = torch.cat([idx, first[..., :1].expand(*idx.shape[:-1], max_samples - k)], -1)
     return idx

@@ -7,7 +7,7 @@ network never has to learn rigid invariance:
   in-radius points are repeated, none at all gives zeros and an occupancy of 0;
 - pose features: gravity in the grasp frame (a grasp from below the table is different
   from one from above), the cloud centroid relative to the TCP (scaled by ``scale_m``),
-  and the in-radius occupancy ``log1p(count) / log1p(N)``.
+  and the in-radius occupancy ``count / N`` (unchanged by uniform subsampling of the cloud).
 A PointNet (shared MLP + max-pool) encodes the points; an MLP maps [point feature, pose
 features] to one logit. ``sigmoid(logit)`` is the score; training uses BCE on logits.
 """
@@ -89,7 +89,7 @@ def qgeo_inputs(poses: torch.Tensor, cloud: torch.Tensor, config: QGeoConfig,
     feats = torch.cat([
         torch.einsum("kji,j->ki", rot, gravity),
         torch.einsum("kji,kj->ki", rot, centroid[None] - tcp) / config.scale_m,
-        (torch.log1p(count.to(poses.dtype)) / np.log1p(cloud.shape[0]))[:, None],
+        (count.to(poses.dtype) / cloud.shape[0])[:, None],
     ], -1)
     return points, feats
 
