@@ -71,11 +71,37 @@ def test_face_label_files(tmp_path, mug_files, mug):
 
 
 def test_open_mesh_is_accepted_with_a_note(tmp_path, mug):
-    open_mesh = mug.mesh.submesh([np.arange(len(mug.mesh.faces) - 30)], append=True)
-    open_mesh.export(tmp_path / "open.ply")
-    obj = import_mesh(tmp_path / "open.ply")
+    # A sheet (open, no volume) cannot be repaired: accepted as is, with a note.
+    sheet = trimesh.Trimesh([[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0.05, 0.05, 0.0]], [[0, 1, 2], [1, 3, 2]])
+    sheet.export(tmp_path / "sheet.ply")
+    obj = import_mesh(tmp_path / "sheet.ply")
     assert not obj.meta["watertight"] and "not watertight" in obj.meta["note"]
-    assert obj.mass == 0.2
+    assert obj.mass == 0.2 and len(obj.mesh.faces) == 2
+    # A mesh with a hole is kept open when repair is off ...
+    holed = mug.mesh.submesh([np.arange(len(mug.mesh.faces) - 1)], append=True)
+    holed.export(tmp_path / "holed.ply")
+    kept = import_mesh(tmp_path / "holed.ply", repair=False)
+    assert not kept.meta["watertight"] and "note" in kept.meta
+
+
+def test_open_pieces_are_repaired_keeping_labels(tmp_path):
+    # A cup-like box and a "handle" bar that is open at the end buried in the box.
+    body = trimesh.creation.box((0.06, 0.06, 0.08))
+    bar = trimesh.creation.box((0.05, 0.01, 0.01))
+    bar.apply_translation([0.045, 0, 0])
+    buried_end = np.flatnonzero(np.isclose(bar.triangles_center[:, 0], 0.02))
+    bar = bar.submesh([np.setdiff1d(np.arange(len(bar.faces)), buried_end)], append=True)
+    assert not bar.is_watertight
+    scene = trimesh.util.concatenate([body, bar])
+    scene.export(tmp_path / "two.obj")
+    labels = ["body"] * len(body.faces) + ["handle"] * len(bar.faces)
+    (tmp_path / "labels.txt").write_text("\n".join(labels))
+    obj = import_mesh(tmp_path / "two.obj", face_labels=tmp_path / "labels.txt")
+    assert obj.meta["watertight"] and "capped 1 holes" in obj.meta["repair"]
+    assert obj.mesh.volume == pytest.approx(0.06 * 0.06 * 0.08 + 0.04 * 0.01 * 0.01, rel=1e-3)
+    handle = obj.mesh.triangles_center[obj.face_part == obj.part_id("handle")]
+    wall_x = obj.mesh.bounds[0, 0] + 0.06                       # the box's +x face, in the object frame
+    assert len(handle) > 0 and handle[:, 0].min() > wall_x - 1e-6
 
 
 def test_missing_file(tmp_path):

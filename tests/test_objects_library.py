@@ -92,7 +92,9 @@ def test_packaged_mug_handle_is_labelled_from_collision_pieces():
     # The handle sticks out along +y beyond the cup's 4.1 cm radius; body faces do not.
     cup_axis_y = mug.mesh.bounds[0, 1] + 0.041
     assert np.median(handle[:, 1] - cup_axis_y) > 0.045
-    assert (np.hypot(body[:, 0], body[:, 1] - cup_axis_y) < 0.0415).all()
+    body_radius = np.hypot(body[:, 0], body[:, 1] - cup_axis_y)
+    assert (body_radius < 0.0415).mean() > 0.97 and (body_radius < 0.045).all()   # slivers at the handle roots
+    assert mug.mesh.is_watertight and "capped 2 holes" in mug.meta["repair"]
 
 
 def test_missing_package_hides_its_entries(monkeypatch):

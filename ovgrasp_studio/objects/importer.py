@@ -18,6 +18,7 @@ from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.objects.labeling import label_faces_by_nearest
 from ovgrasp_studio.objects.mesh_io import read_mesh, to_object_frame, up_rotation
 from ovgrasp_studio.objects.model import ObjectModel
+from ovgrasp_studio.objects.repair import close_and_union
 
 MIN_SIZE, MAX_SIZE = 0.01, 1.0        # m: graspable objects; outside this the scale is wrong
 DEFAULT_DENSITY = 500.0               # kg/m^3 (plastic/wood-like) when no mass is given
@@ -84,11 +85,14 @@ def import_mesh(
     mass: float | None = None,
     friction: float = 0.8,
     max_part_distance: float = 0.002,
+    repair: bool = True,
 ) -> ObjectModel:
     """Load OBJ/STL/GLB/GLTF/PLY/OFF ``path`` as an object (see the module docstring).
 
     ``parts`` maps part names to part mesh files; ``face_labels`` is a .npy or .txt file of
     one int id or part name per triangle (``part_names`` names int ids). Not both.
+    With ``repair``, an open mesh made of pieces is capped and unioned into a watertight one
+    where that works (labels carried over); otherwise it is kept as is, with a note in meta.
     """
     path = Path(path)
     if parts and face_labels is not None:
@@ -127,11 +131,18 @@ def import_mesh(
     else:
         face_part, names = np.zeros(len(mesh.faces), dtype=np.int32), ("body",)
 
+    meta = {"display_name": category, "file": str(path.resolve()), "scale": float(scale), "up": up_axis}
+    if repair and not mesh.is_watertight:
+        repaired = close_and_union(mesh, face_part)
+        if repaired is not None:
+            mesh, face_part = repaired.mesh, repaired.face_part
+            to_object_frame(mesh)                        # unchanged unless a dropped sheet was lowest
+            meta["repair"] = (f"capped {repaired.capped_holes} holes, dropped {repaired.dropped_sheets} flat sheets, "
+                              f"unioned into {repaired.pieces} solid(s)")
     watertight = bool(mesh.is_watertight)
+    meta["watertight"] = watertight
     if mass is None:
         mass = float(mesh.volume * DEFAULT_DENSITY) if watertight and mesh.volume > 0 else DEFAULT_MASS
-    meta = {"display_name": category, "file": str(path.resolve()), "scale": float(scale), "up": up_axis,
-            "watertight": watertight}
     if not watertight:
         meta["note"] = ("mesh is not watertight: volume, mass and inside tests are approximate; "
                         "collision uses its convex decomposition")

@@ -19,6 +19,7 @@ from ovgrasp_studio.errors import NotFoundError
 from ovgrasp_studio.objects.labeling import label_faces_by_nearest, points_in_hulls
 from ovgrasp_studio.objects.mesh_io import read_mesh, to_object_frame, up_rotation
 from ovgrasp_studio.objects.model import ObjectModel
+from ovgrasp_studio.objects.repair import close_and_union
 
 # A labeller gets the package root, the source->object-frame 4x4 transform and the mesh in
 # the object frame; it returns one part index per face.
@@ -147,15 +148,25 @@ def load_packaged(name: str) -> ObjectModel:
     mesh.apply_transform(transform)
     offset = to_object_frame(mesh)
     transform[:3, 3] += offset
+    meta = {"display_name": spec.category, "license": spec.license, "scale": spec.scale, "up": spec.up,
+            "file": str(path)}
+    if not mesh.is_watertight:
+        # Repair before labelling, so the labeller sees the final faces (the union splits some).
+        repaired = close_and_union(mesh, np.zeros(len(mesh.faces), dtype=np.int32))
+        if repaired is not None:
+            mesh = repaired.mesh
+            transform[:3, 3] += to_object_frame(mesh)   # unchanged unless a dropped sheet was lowest
+            meta["repair"] = (f"capped {repaired.capped_holes} holes, dropped {repaired.dropped_sheets} flat sheets, "
+                              f"unioned into {repaired.pieces} solid(s)")
     if spec.labeller is not None:
         face_part = spec.labeller(package_root(spec.package), transform, mesh)
     else:
         face_part = np.zeros(len(mesh.faces), dtype=np.int32)
     watertight = bool(mesh.is_watertight)
+    meta["watertight"] = watertight
     mass = float(mesh.volume * spec.density) if watertight and mesh.volume > 0 else spec.mass
     return ObjectModel(
         name=name, category=spec.category, mesh=mesh, face_part=face_part, part_names=spec.parts,
         mass=mass, friction=spec.friction, split="packaged", source=f"{spec.package}:{spec.relpath}",
-        meta={"display_name": spec.category, "license": spec.license, "watertight": watertight,
-              "scale": spec.scale, "up": spec.up, "file": str(path)},
+        meta=meta,
     )
