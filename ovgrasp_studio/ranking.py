@@ -1,0 +1,193 @@
+"""Geometry–semantics joint ranking, the paper's Eq. (5)–(9), re-rankable in milliseconds.
+
+    C(g)        = {p ∈ P : min_{q ∈ F(g)} ‖p − q‖ < r_grip}                       (5)
+    Score_sem   = |{p ∈ C(g) : min_{p_t ∈ P_target} ‖p − p_t‖ < δ}| / |C(g)|        (6)
+    Score_geo   = Q_geo(g, P)                                                       (7)
+    Score_final = w_sem · Score_sem + (1 − w_sem) · Score_geo                       (8)
+    g*          = argmax over {g : Score_sem(g) > 0} of Score_final                 (9)
+
+Everything that does not depend on (tau_s, delta, r_grip, w_sem) is computed once into a
+RankingCache: the distance from every cloud point to each candidate's finger surface, and
+the distance from every cloud point to P_target for each distinct P_target. P_target =
+{p : S(p) > tau_s} and S(p) takes at most one value per view (Eq. 4 takes a max of the
+per-view best scores), so there are at most V + 1 distinct target sets: one nearest-
+neighbour query per level, then any tau_s is a lookup. A parameter change is then two
+comparisons and one matrix-vector product over K × N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ovgrasp_studio import gripper
+from ovgrasp_studio.errors import InvalidInputError
+
+R_GRIP_MAX = 0.10   # m; the largest r_grip the studio's sliders offer
+
+
+@dataclass(frozen=True)
+class RankingParams:
+    """The four inference-time knobs; w_geo is derived, so w_sem + w_geo = 1 always holds."""
+
+    tau_s: float = 0.5      # threshold on S(p), Eq. (4); the scale is the scorer's (see grounding.fusion)
+    delta: float = 0.02     # m, Eq. (6)
+    r_grip: float = 0.05    # m, Eq. (5)
+    w_sem: float = 0.5      # Eq. (8); the paper leaves it to the user
+
+    def __post_init__(self):
+        for name, lo, hi in (("delta", 0.0, 0.5), ("r_grip", 0.0, R_GRIP_MAX), ("w_sem", 0.0, 1.0)):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and lo <= value <= hi) or (name != "w_sem" and value == 0):
+                raise InvalidInputError(f"ranking parameter {name}={value} is outside ({lo}, {hi}]",
+                                        hint=f"choose {name} in ({lo}, {hi}]")
+        if not np.isfinite(self.tau_s):
+            raise InvalidInputError(f"tau_s must be a finite number, got {self.tau_s}")
+
+    @property
+    def w_geo(self) -> float:
+        return 1.0 - self.w_sem
+
+    def to_dict(self) -> dict:
+        return {"tau_s": self.tau_s, "delta": self.delta, "r_grip": self.r_grip, "w_sem": self.w_sem}
+
+
+@dataclass(frozen=True, eq=False)
+class RankingCache:
+    contact_dist: np.ndarray        # (K, N) float32: point → nearest finger surface point of candidate k
+    levels: np.ndarray              # (L,) sorted distinct finite values of S(p)
+    target_dist: np.ndarray         # (L, N) float32: point → nearest point with S ≥ levels[i]
+
+    @property
+    def num_candidates(self) -> int:
+        return self.contact_dist.shape[0]
+
+    def target_distance(self, tau_s: float) -> np.ndarray | None:
+        """Distance of every point to P_target = {S > tau_s}, or None when P_target is empty."""
+        level = int(np.searchsorted(self.levels, tau_s, side="right"))
+        return None if level >= len(self.levels) else self.target_dist[level]
+
+    def target_size(self, tau_s: float, point_scores: np.ndarray) -> int:
+        return int(np.count_nonzero(point_scores > tau_s))
+
+
+def _check(points, poses, point_scores) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    points = np.asarray(points, dtype=np.float32)
+    poses = np.asarray(poses, dtype=np.float32)
+    scores = np.asarray(point_scores, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0 or not np.isfinite(points).all():
+        raise InvalidInputError(f"ranking needs a finite (N, 3) cloud, got shape {points.shape}")
+    if poses.ndim != 3 or poses.shape[1:] != (4, 4) or not np.isfinite(poses).all():
+        raise InvalidInputError(f"ranking needs finite (K, 4, 4) grasp poses, got shape {poses.shape}")
+    if scores.shape != (len(points),):
+        raise InvalidInputError(f"S(p) has shape {scores.shape}, expected ({len(points)},): one score per point")
+    return points, poses, scores
+
+
+def build_cache(points, poses, point_scores, *, finger_points=None) -> RankingCache:
+    """Precompute what re-ranking needs. S(p) is −inf (or NaN) for points in no view's mask."""
+    points, poses, scores = _check(points, poses, point_scores)
+    fingers = gripper.finger_surface_points(poses) if finger_points is None else np.asarray(finger_points, np.float32)
+    contact = _contact_distances(points, fingers)
+
+    finite = np.isfinite(scores)
+    levels = np.unique(scores[finite])
+    target = np.empty((len(levels), len(points)), dtype=np.float32)
+    for i, level in enumerate(levels):
+        members = points[finite & (scores >= level)]
+        target[i] = cKDTree(members).query(points, k=1)[0]
+    return RankingCache(contact_dist=contact, levels=levels, target_dist=target)
+
+
+def _contact_distances(points: np.ndarray, fingers: np.ndarray, chunk: int = 16) -> np.ndarray:
+    """(K, N): distance from every point to the nearest of each candidate's finger points."""
+    out = np.empty((len(fingers), len(points)), dtype=np.float32)
+    p2 = np.einsum("ni,ni->n", points, points)
+    for start in range(0, len(fingers), chunk):
+        f = fingers[start:start + chunk]                                   # (c, M, 3)
+        d2 = p2[None, :, None] - 2 * np.einsum("ni,cmi->cnm", points, f) + np.einsum("cmi,cmi->cm", f, f)[:, None, :]
+        out[start:start + chunk] = np.sqrt(np.maximum(d2.min(axis=2), 0))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Ranking:
+    params: RankingParams
+    score_sem: np.ndarray      # (K,)
+    score_geo: np.ndarray      # (K,)
+    score_final: np.ndarray    # (K,)
+    contact_count: np.ndarray  # (K,) |C(g)|
+    order: np.ndarray          # candidates with Score_sem > 0, best first (Eq. 9's feasible set)
+    target_size: int           # |P_target|
+    failure: str | None = field(default=None)  # why there is no g*, when there is none
+
+    @property
+    def best(self) -> int | None:
+        return int(self.order[0]) if len(self.order) else None
+
+    def table(self) -> list[dict]:
+        """One row per candidate, ranked ones first in rank order, discarded ones after."""
+        rank_of = {int(c): r for r, c in enumerate(self.order)}
+        rows = [{"idx": i, "rank": rank_of.get(i), "score_final": float(self.score_final[i]),
+                 "score_sem": float(self.score_sem[i]), "score_geo": float(self.score_geo[i]),
+                 "contacts": int(self.contact_count[i])} for i in range(len(self.score_sem))]
+        return sorted(rows, key=lambda r: (r["rank"] is None, r["rank"] if r["rank"] is not None else -r["score_geo"]))
+
+
+def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=None) -> Ranking:
+    """Eq. (5)–(9) from the cache: no nearest-neighbour search, no re-sampling, no simulation."""
+    geo = np.asarray(score_geo, dtype=np.float64)
+    if geo.shape != (cache.num_candidates,):
+        raise InvalidInputError(f"Score_geo has shape {geo.shape}, expected ({cache.num_candidates},)")
+    contact = cache.contact_dist < params.r_grip                      # (K, N), Eq. (5)
+    count = np.count_nonzero(contact, axis=1)
+    target_dist = cache.target_distance(params.tau_s)
+    if target_dist is None:
+        sem = np.zeros(cache.num_candidates)
+        target_size = 0
+    else:
+        near = (target_dist < params.delta).astype(np.float32)       # (N,)
+        hits = contact.astype(np.float32) @ near                      # Eq. (6) numerator
+        sem = np.divide(hits, count, out=np.zeros(cache.num_candidates), where=count > 0)
+        target_size = int(np.count_nonzero(point_scores > params.tau_s)) if point_scores is not None else -1
+    final = params.w_sem * sem + params.w_geo * geo                  # Eq. (8)
+    feasible = np.flatnonzero(sem > 0)
+    order = feasible[np.argsort(-final[feasible], kind="stable")]    # Eq. (9)
+    failure = None
+    if target_dist is None:
+        failure = (f"grounding failure: P_target is empty at tau_s={params.tau_s:g} "
+                   "(no point's fused score S(p) exceeds it); lower tau_s or correct a view's mask")
+    elif not len(order):
+        failure = (f"grounding failure: no candidate has Score_sem > 0 (no contact point within "
+                   f"delta={params.delta:g} m of the {target_size if target_size >= 0 else ''} target points); "
+                   "Eq. (9) has no argmax — raise delta or r_grip, lower tau_s, or sample more candidates")
+    return Ranking(params=params, score_sem=sem, score_geo=geo, score_final=final, contact_count=count,
+                   order=order, target_size=target_size, failure=failure)
+
+
+def rank_naive(points, poses, point_scores, score_geo, params: RankingParams) -> Ranking:
+    """Eq. (5)–(9) straight from the definitions, one candidate at a time, no caches.
+
+    The baseline the benchmark compares against, and the oracle the tests check rank() with.
+    """
+    points, poses, scores = _check(points, poses, point_scores)
+    target = points[np.isfinite(scores) & (scores > params.tau_s)]
+    target_tree = cKDTree(target) if len(target) else None
+    k = len(poses)
+    sem, count = np.zeros(k), np.zeros(k, dtype=np.int64)
+    for i in range(k):
+        fingers = gripper.finger_surface_points(poses[i:i + 1])[0]
+        d_finger = np.linalg.norm(points[:, None, :] - fingers[None, :, :], axis=2).min(axis=1)
+        members = points[d_finger < params.r_grip]
+        count[i] = len(members)
+        if len(members) and target_tree is not None:
+            sem[i] = np.mean(target_tree.query(members, k=1)[0] < params.delta)
+    geo = np.asarray(score_geo, dtype=np.float64)
+    final = params.w_sem * sem + params.w_geo * geo
+    feasible = np.flatnonzero(sem > 0)
+    order = feasible[np.argsort(-final[feasible], kind="stable")]
+    failure = None if len(order) else "grounding failure: no candidate has Score_sem > 0"
+    return Ranking(params=params, score_sem=sem, score_geo=geo, score_final=final, contact_count=count,
+                   order=order, target_size=len(target), failure=failure)
