@@ -1,0 +1,79 @@
+"""Training loops: seeded, cosine-scheduled AdamW, clear errors for unusable datasets."""
+
+import numpy as np
+import pytest
+import torch
+
+from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.generation.dataset import GraspSample, InMemoryGraspDataset
+from ovgrasp_studio.generation.model import tiny_generator_config
+from ovgrasp_studio.generation.train import TrainConfig, _yaw, generator_batch, train_generator
+from ovgrasp_studio.gripper import TCP_Z, pose_from_tcp
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(old)
+
+
+def samples(n=6, label=1.0, points=200):
+    rng = np.random.default_rng(0)
+    out = []
+    for i in range(n):
+        cloud = (rng.normal(size=(points + i, 3)) * 0.03 + [0.4, 0.1 * i, 0.05]).astype(np.float32)
+        grasp = pose_from_tcp(cloud.mean(0) + [0, 0, 0.03], np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]))
+        out.append(GraspSample(cloud, grasp, label))
+    return out
+
+
+def test_training_is_seeded_and_follows_a_cosine_schedule():
+    data = InMemoryGraspDataset(samples())
+    cfg = TrainConfig(batch_size=2, noise_draws=2)
+    a = train_generator(data, tiny_generator_config(), cfg, steps=6, progress=False)
+    b = train_generator(data, tiny_generator_config(), cfg, steps=6, progress=False)
+    assert np.array_equal(a.history["loss"], b.history["loss"])
+    assert set(a.history) == {"loss", "loss_t", "loss_r", "lr"} and a.history["loss"].shape == (6,)
+    lr = a.history["lr"]
+    assert lr[0] == pytest.approx(1e-4) and np.all(np.diff(lr) < 0) and lr[-1] < 0.1e-4
+    c = train_generator(data, tiny_generator_config(), TrainConfig(batch_size=2, noise_draws=2, seed=1), steps=6,
+                        progress=False)
+    assert not np.array_equal(a.history["loss"], c.history["loss"])
+
+
+def test_epochs_count_positive_samples_only():
+    data = InMemoryGraspDataset(samples(4) + samples(4, label=0.0))
+    result = train_generator(data, tiny_generator_config(), TrainConfig(batch_size=2), epochs=1.5, progress=False)
+    assert result.steps == 3     # 1.5 epochs x 4 positives / batch 2
+
+
+def test_unusable_requests_are_refused():
+    data = InMemoryGraspDataset(samples(2, label=0.0))
+    with pytest.raises(InvalidInputError, match="no positive"):
+        train_generator(data, tiny_generator_config(), steps=1, progress=False)
+    good = InMemoryGraspDataset(samples(2))
+    with pytest.raises(InvalidInputError, match="exactly one"):
+        train_generator(good, tiny_generator_config(), steps=1, epochs=1, progress=False)
+    bad = InMemoryGraspDataset([GraspSample(np.zeros((5, 2), np.float32), np.eye(4, dtype=np.float32))])
+    with pytest.raises(InvalidInputError, match="sample 0"):
+        train_generator(bad, tiny_generator_config(), steps=1, progress=False)
+
+
+def test_batches_put_cloud_and_grasp_in_the_same_frame():
+    s = samples(1)[0]
+    cfg = tiny_generator_config()
+    clouds, poses = generator_batch([s], cfg, np.random.default_rng(0), augment_yaw=False)
+    assert clouds.shape == (1, cfg.num_points, 3) and poses.shape == (1, 1, 4, 4)
+    centre = s.cloud.mean(0)
+    tcp = s.grasp[:3, 3] + TCP_Z * s.grasp[:3, 2]
+    assert np.allclose(poses[0, 0, :3, 3].numpy(), (tcp - centre) / cfg.scale_m, atol=1e-5)
+    assert np.allclose(poses[0, 0, :3, :3].numpy(), s.grasp[:3, :3])
+    # Yaw augmentation turns cloud and grasp together about the vertical through the centroid.
+    cloud, grasp = _yaw(s, np.pi / 2)
+    assert np.allclose(cloud.mean(0), centre, atol=1e-6)
+    rel_before = np.linalg.inv(s.grasp) @ np.c_[s.cloud, np.ones(len(s.cloud))].T
+    rel_after = np.linalg.inv(grasp) @ np.c_[cloud, np.ones(len(cloud))].T
+    assert np.allclose(rel_before, rel_after, atol=1e-5)
+    assert np.allclose(grasp[:3, 2], s.grasp[:3, 2], atol=1e-6)   # a top-down approach stays top-down
