@@ -112,3 +112,21 @@ def test_union_rejects_disconnected_parts():
         union_with_labels([("a", a), ("b", b)], ("a", "b"))
     with pytest.raises(InvalidInputError, match="not one of"):
         union_with_labels([("c", a)], ("a", "b"))
+
+
+def signed_distance(mesh, points):
+    import open3d as o3d
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)), o3d.core.Tensor(mesh.faces.astype(np.uint32)))
+    return scene.compute_signed_distance(o3d.core.Tensor(np.asarray(points, dtype=np.float32))).numpy()
+
+
+@pytest.mark.parametrize("index", [0, 13, 27, 39, 40, 52, 59])
+def test_mug_hole_clears_a_2cm_finger(index):
+    mug = build_instance("mug", index)
+    cx, _, cz = mug.meta["anchors"]["handle_hole_center"]
+    s = np.linspace(-0.01, 0.01, 11)
+    finger = np.stack(np.meshgrid(s, np.linspace(-0.03, 0.03, 25), s, indexing="ij"), -1).reshape(-1, 3) + [cx, 0, cz]
+    assert signed_distance(mug.mesh, finger).min() > 0.001      # outside the mesh by > 1 mm everywhere
+    # ... and the finger really is in the hole: the grip bar is beyond it, the wall before it.
+    assert mug.meta["anchors"]["handle_grip_bar"][0] > cx + 0.01
