@@ -38,3 +38,11 @@ def test_ragged_hole_is_left_alone():
     cut = np.flatnonzero((np.abs(c[:, 1]) < 0.008) & (c[:, 0] > 0))
     holed = sphere.submesh([np.setdiff1d(np.arange(len(sphere.faces)), cut)], append=True)
     assert close_and_union(holed, np.zeros(len(holed.faces), np.int32)) is None
+
+
+def test_nearest_face_labels_points_like_the_surface():
+    from ovgrasp_studio.objects.labeling import nearest_face
+    from ovgrasp_studio.objects.library import load_object
+    mug = load_object("mug/004")
+    points, _, parts = mug.sample_surface(300, seed=3)
+    assert (mug.face_part[nearest_face(mug.mesh, points)] == parts).mean() > 0.98

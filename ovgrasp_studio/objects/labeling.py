@@ -43,3 +43,15 @@ def points_in_hulls(hulls: list[trimesh.Trimesh], points: np.ndarray, margin: fl
         offsets = np.einsum("ij,ij->i", normals, hull.triangles[:, 0])
         inside |= (points @ normals.T - offsets < -margin).all(axis=1)
     return inside
+
+
+def nearest_face(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """(N,) index of the mesh face nearest each point (what trimesh's closest_point gives,
+    without needing the rtree package): ``obj.face_part[nearest_face(obj.mesh, p)]`` labels points."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
+                        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
+    result = scene.compute_closest_points(o3d.core.Tensor(np.asarray(points, dtype=np.float32).reshape(-1, 3)))
+    return result["primitive_ids"].numpy().astype(np.int64)

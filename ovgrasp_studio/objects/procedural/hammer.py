@@ -23,15 +23,18 @@ def build(rng: np.random.Generator) -> Built:
         solids.rounded_rect(width, thick, 0.45 * min(width, thick)),
         (0.0, 0.0, zc), (length, 0.0, zc), up=(0, 0, 1), scale_end=taper,
     )
-    x_head = length - head_x / 2 + 0.004           # the handle ends inside the head
     if round_head:
-        r = min(head_x, head_z) / 2
+        # Radius >= half the handle's thickness + 1 mm, centre 0.6 r short of the handle's end:
+        # the tapered end then lies inside the cylinder, not poking through its side.
+        r = max(head_x, head_z) / 2
+        x_head = length - 0.6 * r
         head = solids.cylinder_between((x_head, -head_len / 2, zc), (x_head, head_len / 2, zc), r, segments=24)
     else:
+        x_head = length - head_x / 2 + 0.004        # the handle ends 4 mm inside the head
         head = solids.box((head_x, head_len, head_z), (x_head, 0.0, zc))
     return Built(
         parts=[("handle", handle), ("head", head)],
-        dims={"length": length + 0.004, "handle_width": width, "handle_thickness": thick,
+        dims={"length": length + 0.004 if not round_head else x_head + r, "handle_width": width, "handle_thickness": thick,
               "head_length": head_len, "head_width": head_x, "head_height": head_z},
     )
 
