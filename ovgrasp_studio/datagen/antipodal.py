@@ -1,0 +1,173 @@
+"""Antipodal grasp candidates from a mesh: contact pairs inside a friction cone, hand poses around them.
+
+Recipe (all vectorised):
+  1. area-uniform surface points p1 with outward normals n1;
+  2. a grasp axis drawn uniformly inside the friction cone about the inward normal -n1
+     (half-angle atan(mu)), a ray cast along it through the mesh: its first hit is the
+     opposite surface point p2 (the mesh is watertight, so the ray exits there);
+  3. keep the pair if the exit normal n2 also lies inside the cone about the axis and the
+     width |p2 - p1| leaves room in the open hand;
+  4. per pair, approach directions z uniform on the circle perpendicular to the finger axis
+     y = (p2 - p1)/|p2 - p1|, and a depth offset d: the TCP sits at the contact midpoint
+     moved d along z (d > 0 reaches in, d < 0 pulls back; |d| stays within the pad);
+  5. if the open hand dips below the table plane, retract it along z just far enough to
+     clear it when the contact stays on the pad, else drop the pose; drop poses whose hand
+     overlaps the mesh.
+
+mu defaults to 0.5 (cone half-angle 26.6 deg), more conservative than the simulated
+friction of the objects (0.8-0.9): pairs near the edge of the real cone slip under the shake.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ovgrasp_studio import gripper
+from ovgrasp_studio.datagen import feasibility
+from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.objects.model import ObjectModel
+
+PAD_HALF_LENGTH = 0.5 * (gripper.PAD_Z_MAX - gripper.PAD_Z_MIN)   # 8.8 mm along the approach
+RAY_START_OFFSET = 1e-4   # start rays just inside the surface so they do not hit their own face
+
+
+@dataclass(frozen=True)
+class AntipodalConfig:
+    mu: float = 0.5                          # friction coefficient of the cone test
+    width_margin: float = 0.008              # contact widths up to MAX_WIDTH - margin (7.2 cm)
+    min_width: float = 0.001                 # m: shorter rays are numerical noise
+    approaches_per_pair: int = 4             # hand orientations drawn around each finger axis
+    depth_range: tuple[float, float] = (-0.006, 0.008)   # m, TCP offset along the approach
+    max_retract: float = 0.008               # m: deepest pull-back allowed to clear the table (< pad half-length)
+    table_clearance: float = 0.001           # m above z = 0 for the lowest point of the open hand
+    collision_samples: int = 8192            # dense surface samples for the hand/mesh overlap test
+    collision_margin: float = 0.0            # m added to the hand boxes in that test
+
+    def __post_init__(self):
+        if not (0 < self.mu < 10):
+            raise InvalidInputError(f"friction coefficient mu must be in (0, 10), got {self.mu}")
+        if not (0 <= self.width_margin < gripper.MAX_WIDTH and 0 < self.min_width < gripper.MAX_WIDTH - self.width_margin):
+            raise InvalidInputError("width_margin/min_width leave no admissible grasp width",
+                                    hint=f"keep min_width < {gripper.MAX_WIDTH} - width_margin")
+        lo, hi = self.depth_range
+        if not (lo <= hi and max(abs(lo), abs(hi)) < PAD_HALF_LENGTH and 0 <= self.max_retract < PAD_HALF_LENGTH):
+            raise InvalidInputError(f"depth offsets must stay within the pad (|d| < {PAD_HALF_LENGTH:.4f} m)",
+                                    hint="so the contact still lies on the fingertip pad")
+        if self.approaches_per_pair < 1 or self.collision_samples < 100:
+            raise InvalidInputError("approaches_per_pair must be >= 1 and collision_samples >= 100")
+
+    @property
+    def cone_half_angle(self) -> float:
+        return math.atan(self.mu)
+
+    @property
+    def max_contact_width(self) -> float:
+        return gripper.MAX_WIDTH - self.width_margin
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True, eq=False)
+class AntipodalCandidates:
+    """Feasible candidates in the object frame, plus how many survived each stage."""
+
+    poses: np.ndarray      # (K, 4, 4) float32 hand poses
+    contacts: np.ndarray   # (K, 2, 3) float32 p1, p2 (p2 - p1 along the hand's +y)
+    stats: dict            # counts: contacts, pairs, poses, below_table, collisions, feasible
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+
+def sample_in_cone(axes: np.ndarray, half_angle: float, rng: np.random.Generator) -> np.ndarray:
+    """(N, 3) unit vectors uniform over the solid angle of the cone of ``half_angle`` about each axis."""
+    axes = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+    n = len(axes)
+    cos_t = rng.uniform(math.cos(half_angle), 1.0, n)
+    sin_t = np.sqrt(np.clip(1.0 - cos_t**2, 0.0, None))
+    phi = rng.uniform(0.0, 2 * math.pi, n)
+    u, v = perpendicular_basis(axes)
+    return cos_t[:, None] * axes + sin_t[:, None] * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v)
+
+
+def perpendicular_basis(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (N, 3) each, orthogonal to each axis and to each other (u x v = axis)."""
+    helper = np.eye(3)[np.argmin(np.abs(axes), axis=1)]   # the coordinate axis least aligned
+    u = np.cross(axes, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(axes, u)
+    return u, v
+
+
+def contact_pairs(obj: ObjectModel, n: int, rng: np.random.Generator, config: AntipodalConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Antipodal pairs from ``n`` sampled contacts: (p1 (P, 3), p2 (P, 3)) in the object frame."""
+    points, normals, _ = obj.sample_surface(int(n), seed=int(rng.integers(2**31)))
+    points, normals = points.astype(np.float64), normals.astype(np.float64)
+    axis = sample_in_cone(-normals, config.cone_half_angle, rng)
+    locations, ray_idx, tri_idx = obj.mesh.ray.intersects_location(
+        points + RAY_START_OFFSET * axis, axis, multiple_hits=False)
+    if len(ray_idx) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    p1, p2, axis = points[ray_idx], np.asarray(locations, np.float64), axis[ray_idx]
+    n2 = obj.mesh.face_normals[tri_idx]
+    width = np.linalg.norm(p2 - p1, axis=1)
+    ok = ((n2 * axis).sum(1) >= math.cos(config.cone_half_angle)) \
+        & (width > config.min_width) & (width < config.max_contact_width)
+    return p1[ok], p2[ok]
+
+
+def poses_around_pairs(p1: np.ndarray, p2: np.ndarray, rng: np.random.Generator, config: AntipodalConfig):
+    """Hand poses (P*A, 4, 4) float64 for each pair and A approaches; contacts repeated alongside."""
+    a = config.approaches_per_pair
+    p1, p2 = np.repeat(p1, a, axis=0), np.repeat(p2, a, axis=0)
+    y = (p2 - p1) / np.linalg.norm(p2 - p1, axis=1, keepdims=True)
+    u, v = perpendicular_basis(y)
+    theta = rng.uniform(0.0, 2 * math.pi, len(y))
+    z = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * v
+    x = np.cross(y, z)
+    depth = rng.uniform(*config.depth_range, len(y))
+    tcp = 0.5 * (p1 + p2) + depth[:, None] * z
+    poses = np.tile(np.eye(4), (len(y), 1, 1))
+    poses[:, :3, 0], poses[:, :3, 1], poses[:, :3, 2] = x, y, z
+    poses[:, :3, 3] = tcp - gripper.TCP_Z * z
+    return poses, np.stack([p1, p2], axis=1), depth
+
+
+def retract_to_clear_table(poses: np.ndarray, depth: np.ndarray, config: AntipodalConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Pull each hand back along its approach until it clears the table, if that keeps the contact on
+    the pad; returns the moved poses and a (K,) bool of the poses that now clear the table."""
+    poses = poses.copy()
+    lowest = feasibility.lowest_hand_z(poses)
+    approach_z = poses[:, 2, 2]
+    short = config.table_clearance - lowest                      # > 0: how far the hand must rise
+    need = short > 0
+    # moving the hand by s along its approach raises its lowest point by -s * approach_z
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(need & (approach_z < -1e-6), short / approach_z, 0.0)   # negative: a pull-back
+    new_depth = depth + shift
+    fixable = need & (approach_z < -1e-6) & (new_depth >= -config.max_retract)
+    poses[fixable, :3, 3] += shift[fixable, None] * poses[fixable, :3, 2]
+    return poses, (~need) | fixable
+
+
+def sample_antipodal(obj: ObjectModel, n_contacts: int, rng: np.random.Generator,
+                     config: AntipodalConfig = AntipodalConfig(), surface_points: np.ndarray | None = None) -> AntipodalCandidates:
+    """Feasible antipodal candidates (object frame) from ``n_contacts`` sampled surface points."""
+    if not isinstance(obj, ObjectModel):
+        raise InvalidInputError(f"expected an ObjectModel, got {type(obj).__name__}", hint="load one with objects.library.load_object")
+    if int(n_contacts) < 1:
+        raise InvalidInputError(f"n_contacts must be positive, got {n_contacts}")
+    if surface_points is None:
+        surface_points, _, _ = obj.sample_surface(config.collision_samples, seed=int(rng.integers(2**31)))
+    p1, p2 = contact_pairs(obj, n_contacts, rng, config)
+    poses, contacts, depth = poses_around_pairs(p1, p2, rng, config)
+    poses, above = retract_to_clear_table(poses, depth, config)
+    free = np.zeros(len(poses), bool)
+    free[above] = feasibility.collision_free(poses[above], surface_points, config.collision_margin)
+    stats = {"contacts": int(n_contacts), "pairs": int(len(p1)), "poses": int(len(poses)),
+             "below_table": int((~above).sum()), "collisions": int((above & ~free).sum()), "feasible": int(free.sum())}
+    return AntipodalCandidates(poses=poses[free].astype(np.float32), contacts=contacts[free].astype(np.float32), stats=stats)

@@ -1,0 +1,76 @@
+"""Geometric checks a grasp must pass before it is worth simulating (object frame, resting pose).
+
+The object stands on a table (top plane z = 0) in every observation, but the MuJoCo trial has
+no table, so a pose whose hand dips below z = 0 would pass the trial and still be
+unexecutable: it is rejected here. Hand/mesh overlap is checked against dense surface samples
+with the hand fully open (the trial starts open, and closing only moves the pads inwards).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ovgrasp_studio import gripper
+
+OPEN_WIDTH = gripper.MAX_WIDTH   # the trial's start opening (TrialParams.open_width)
+
+
+def _box_corners(width: float) -> np.ndarray:
+    """(8 * n_boxes, 3) corners of every hand box at ``width``, hand frame."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], np.float64)
+    return np.concatenate([b.center + signs * b.half_extents for b in gripper.hand_boxes(width)])
+
+
+_CORNERS_OPEN = _box_corners(OPEN_WIDTH)
+
+
+def lowest_hand_z(poses: np.ndarray) -> np.ndarray:
+    """(K,) lowest world z of any hand-box corner with the hand open (boxes are convex, so a corner is lowest)."""
+    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+    z = np.einsum("kj,cj->kc", poses[:, 2, :3], _CORNERS_OPEN) + poses[:, 2, 3][:, None]
+    return z.min(axis=1)
+
+
+def clears_table(poses: np.ndarray, clearance: float = 0.0) -> np.ndarray:
+    """(K,) bool: the open hand stays at least ``clearance`` above the table plane z = 0."""
+    return lowest_hand_z(poses) >= clearance
+
+
+def _hand_frame_coords(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N, K, 3) float32 coordinates of every point in every hand frame, via one matrix product."""
+    rot = poses[:, :3, :3].astype(np.float32)                       # (K, 3, 3), columns = hand axes
+    rcat = rot.transpose(1, 0, 2).reshape(3, -1)                    # (3, 3K): [R_0 | R_1 | ...]
+    local = (points @ rcat).reshape(len(points), len(poses), 3)     # p @ R_k = R_k^T p
+    offset = np.einsum("ki,kij->kj", poses[:, :3, 3].astype(np.float32), rot)   # R_k^T t_k
+    return local - offset[None]
+
+
+def count_points_in_open_hand(poses: np.ndarray, points: np.ndarray, margin: float = 0.0, chunk: int = 256) -> np.ndarray:
+    """(K,) points inside the open hand's boxes: gripper.points_in_hand at OPEN_WIDTH, computed with
+    one BLAS product per chunk of poses instead of a per-pose einsum (about 10x faster here)."""
+    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+    points = np.asarray(points, np.float32).reshape(-1, 3)
+    boxes = [(b.center.astype(np.float32), (b.half_extents + margin).astype(np.float32))
+             for b in gripper.hand_boxes(OPEN_WIDTH)]
+    counts = np.zeros(len(poses), np.int64)
+    for start in range(0, len(poses), chunk):
+        local = _hand_frame_coords(poses[start:start + chunk], points)
+        inside = np.zeros(local.shape[:2], bool)
+        for center, half in boxes:
+            inside |= (np.abs(local - center) <= half).all(-1)
+        counts[start:start + chunk] = inside.sum(0)
+    return counts
+
+
+def collision_free(poses: np.ndarray, surface_points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """(K,) bool: no dense surface sample lies inside the open hand's boxes (grown by ``margin``)."""
+    if len(poses) == 0:
+        return np.zeros(0, bool)
+    return count_points_in_open_hand(poses, surface_points, margin) == 0
+
+
+def closes_on_object(poses: np.ndarray, surface_points: np.ndarray) -> np.ndarray:
+    """(K,) bool: some surface sample lies between the open pads (the fingers will close on something)."""
+    if len(poses) == 0:
+        return np.zeros(0, bool)
+    return np.asarray(gripper.closing_region_points(np.asarray(poses, np.float32), surface_points, width=OPEN_WIDTH)) > 0

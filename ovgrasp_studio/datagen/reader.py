@@ -1,0 +1,124 @@
+"""The training-side view of the dataset: (partial cloud, grasp, label) samples of one split.
+
+``GraspViewDataset`` is a ``generation.dataset.GraspDataset``: sample ``i`` is one grasp of one
+instance seen in one of ``views_per_instance`` rendered views (instance-major, then view,
+then grasp). Clouds come from the ViewCache (rendered on first use); each sample then gets
+its own online augmentation from perception.augment (yaw + small tilt, dropout, a planar
+crop, noise), seeded by (seed, index, epoch), and the grasp is moved by the same rigid
+transform. Clouds are resampled back to ``n_points`` so every sample has the same shape.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+import numpy as np
+
+from ovgrasp_studio.datagen.dataset import InstanceGrasps, check_split, read_instance, read_manifest
+from ovgrasp_studio.datagen.views import N_POINTS, GraspView, ViewCache, view_seed
+from ovgrasp_studio.errors import InvalidInputError, NotFoundError
+from ovgrasp_studio.generation.dataset import GraspSample
+from ovgrasp_studio.perception.augment import AugmentConfig, augment_cloud
+from ovgrasp_studio.perception.cloud import PointCloud
+
+# The paper's online augmentations minus the random camera, which is chosen at render time.
+ONLINE_AUGMENT = AugmentConfig(random_view=False, rotate_z=True, max_tilt=math.radians(5), dropout=0.1,
+                               crop_probability=0.3, max_crop_fraction=0.25, noise_std=0.002)
+
+
+def resample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Exactly n points: a random subset when there are more, all plus random repeats when fewer."""
+    m = len(points)
+    if m == n:
+        return points
+    if m > n:
+        return points[np.sort(rng.choice(m, n, replace=False))]
+    return np.concatenate([points, points[rng.integers(0, m, n - m)]])
+
+
+class GraspViewDataset:
+    """Samples of one split of the dataset at ``root`` (see the module docstring)."""
+
+    def __init__(self, root, split: str = "train", *, views_per_instance: int = 4, positives_only: bool = False,
+                 augment: AugmentConfig | None = ONLINE_AUGMENT, categories=None, seed: int = 0,
+                 n_points: int = N_POINTS, cache: ViewCache | None = None, memory_views: int = 4096):
+        check_split(split)
+        if views_per_instance < 1 or n_points < 1:
+            raise InvalidInputError("views_per_instance and n_points must be positive")
+        if augment is not None and augment.random_view:
+            raise InvalidInputError("the reader's augment must not ask for random views (they are chosen at render time)",
+                                    hint="use datagen.reader.ONLINE_AUGMENT or AugmentConfig(random_view=False, ...)")
+        manifest = read_manifest(root)
+        names = [e["name"] for e in manifest["instances"] if e["split"] == split
+                 and (categories is None or e["name"].split("/")[0] in categories)]
+        if not names:
+            raise NotFoundError(f"the dataset at {root} has no {split} instances"
+                                + (f" of {', '.join(categories)}" if categories else ""),
+                                hint="run `ovgrasp-studio datagen` for these categories first")
+        self.root, self.split, self.seed, self.epoch = root, split, int(seed), 0
+        self.views_per_instance, self.n_points, self.augment = int(views_per_instance), int(n_points), augment
+        self.cache = cache or ViewCache()
+        self.instances: list[InstanceGrasps] = [read_instance(root, split, n) for n in names]
+        self._rows = [np.flatnonzero(g.label == 1) if positives_only else np.arange(len(g)) for g in self.instances]
+        per_instance = np.array([len(r) * self.views_per_instance for r in self._rows])
+        self._offsets = np.concatenate([[0], np.cumsum(per_instance)])
+        self.labels = np.concatenate([np.tile(g.label[r], self.views_per_instance).astype(np.float32)
+                                      for g, r in zip(self.instances, self._rows)])
+        self._views: OrderedDict = OrderedDict()
+        self._memory_views = int(memory_views)
+
+    def __len__(self) -> int:
+        return int(self._offsets[-1])
+
+    def set_epoch(self, epoch: int) -> None:
+        """Change the augmentation draw of every sample (the same epoch gives the same samples)."""
+        self.epoch = int(epoch)
+
+    def locate(self, index: int) -> tuple[int, int, int]:
+        """(instance number, view number, row in the instance file) of sample ``index``."""
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"sample {index} is out of range for {len(self)} samples")
+        index = int(index) % len(self)
+        inst = int(np.searchsorted(self._offsets, index, side="right") - 1)
+        local = index - int(self._offsets[inst])
+        rows = self._rows[inst]
+        return inst, local // len(rows), int(rows[local % len(rows)])
+
+    def view(self, inst: int, view: int) -> GraspView:
+        key = (inst, view)
+        cached = self._views.get(key)
+        if cached is None:
+            grasps = self.instances[inst]
+            cached = self.cache.view(grasps, view_seed(grasps.name, view, self.seed))
+            self._views[key] = cached
+            while len(self._views) > self._memory_views:
+                self._views.popitem(last=False)
+        else:
+            self._views.move_to_end(key)
+        return cached
+
+    def __getitem__(self, index: int) -> GraspSample:
+        inst, v, row = self.locate(index)
+        view = self.view(inst, v)
+        cloud, grasp = view.cloud, view.grasps[row].astype(np.float64)
+        rng = np.random.default_rng([self.seed, int(index) % len(self), self.epoch])
+        if self.augment is not None:
+            moved, T = augment_cloud(PointCloud(points=cloud), self.augment, rng)
+            cloud, grasp = moved.points, T @ grasp
+        cloud = resample_points(np.asarray(cloud, np.float32), self.n_points, rng)
+        return GraspSample(cloud=cloud, grasp=grasp.astype(np.float32), label=float(view.labels[row]))
+
+    def prerender(self, progress: bool = True) -> int:
+        """Render every view of this split into the cache now (one process); returns how many."""
+        from tqdm import tqdm
+
+        keys = [(i, v) for i in range(len(self.instances)) for v in range(self.views_per_instance)]
+        for i, v in tqdm(keys, desc=f"rendering {self.split} views", unit="view", disable=not progress):
+            self.view(i, v)
+        return len(keys)
+
+
+def load_split(root, split: str = "train", **kwargs) -> GraspViewDataset:
+    """The samples of ``split`` ("train" or "test"); keyword arguments go to GraspViewDataset."""
+    return GraspViewDataset(root, split, **kwargs)
