@@ -76,6 +76,91 @@ def cmd_demo(args) -> None:
     _emit(args, result, result.pop("_text", ""))
 
 
+# --- run / rerank ------------------------------------------------------------------------
+def _params(args):
+    from ovgrasp_studio.pipeline.params import PipelineParams
+
+    base = PipelineParams()
+    given = {
+        "seed": args.seed, "candidates": args.candidates, "steps": args.steps, "sampler": args.sampler,
+        "tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem,
+        "sam_mode": args.sam_mode, "scorer": args.scorer, "n_views": args.views,
+    }
+    return PipelineParams.from_dict(base.to_dict() | {k: v for k, v in given.items() if v is not None})
+
+
+def _parts(specs: list[str]) -> dict[str, str]:
+    parts = {}
+    for spec in specs or []:
+        name, sep, path = spec.partition("=")
+        if not sep or not name or not path:
+            raise OvgraspError(f"--part {spec!r} is not NAME=FILE", hint="e.g. --part handle=handle.stl")
+        parts[name] = path
+    return parts
+
+
+def format_result(result: dict) -> str:
+    lines = [f"instruction  {result['instruction']!r} -> {result['target']['prompt']!r}"]
+    best = result["best"]
+    if best is None:
+        lines.append(f"no grasp     {result['failure']}")
+    else:
+        lines.append(f"best grasp   #{best['index']} of {result['candidates']}: Score_final {best['score_final']:.3f} "
+                     f"(Score_sem {best['score_sem']:.3f}, Score_geo {best['score_geo']:.3f})")
+        outcome = best["outcome"]
+        if outcome is None:
+            lines.append("outcome      not simulated (sensor cloud: no mesh, no ground truth)")
+        else:
+            held = "held" if outcome["success"] else f"failed: {outcome['reason']}"
+            parts = " / ".join(p or "-" for p in outcome["finger_parts"])
+            lines.append(f"MuJoCo       {held}; fingers on {parts}; {result['failure_type']}")
+    if result.get("grounding"):
+        g = result["grounding"]
+        lines.append(f"grounding    |P_target| {g.get('target_points', 0)}, on the part: precision {g['precision']:.2f}, "
+                     f"IoU {g['iou']:.2f}")
+    t = result["timings_ms"]
+    shown = [f"{k} {v:.0f}" for k, v in t.items() if v is not None and k != "total"]
+    lines.append("timings ms   " + ", ".join(shown) + (f"; total {t['total']:.0f}" if t.get("total") else ""))
+    lines.append(f"session      {result['path']}")
+    lines.append(f"recording    {result['recording'] or 'not written (ovgrasp-studio record SESSION)'}")
+    return "\n".join(lines)
+
+
+def cmd_run(args) -> None:
+    from ovgrasp_studio.pipeline.run import resume, run_pipeline
+    from ovgrasp_studio.pipeline.source import Source
+
+    if args.resume:
+        result = resume(args.resume, store_root=args.store, progress=not args.json)
+    else:
+        chosen = [x for x in (args.object, args.mesh, args.points) if x]
+        if len(chosen) != 1:
+            raise OvgraspError("give exactly one of --object, --mesh or --points",
+                               hint="e.g. ovgrasp-studio run --object mug/003 --instruction 'grasp the mug by its handle'")
+        if not args.instruction:
+            raise OvgraspError("--instruction is required", hint="e.g. --instruction 'grasp the mug by its handle'")
+        if args.object:
+            source = Source.library(args.object)
+        elif args.mesh:
+            source = Source.mesh(args.mesh, _parts(args.part), scale=args.scale)
+        else:
+            source = Source.points(args.points)
+        result = run_pipeline(source, args.instruction, _params(args), store_root=args.store, progress=not args.json)
+    _emit(args, result, format_result(result))
+
+
+def cmd_rerank(args) -> None:
+    from ovgrasp_studio.pipeline.run import rerank
+
+    result = rerank(args.session, variant=args.name, store_root=args.store, tau_s=args.tau_s, delta=args.delta,
+                    r_grip=args.r_grip, w_sem=args.w_sem)
+    rows = ["rank  idx  Score_final  Score_sem  Score_geo"] + [
+        f"{r['rank']:>4} {r['idx']:>4}  {r['score_final']:>11.3f}  {r['score_sem']:>9.3f}  {r['score_geo']:>9.3f}"
+        for r in result["ranking"] if r["rank"] is not None]
+    text = format_result(result) + f"\nvariant      {result['variant']} (re-ranked in {result['timings_ms']['rank']:.1f} ms)\n"
+    _emit(args, result, text + "\n".join(rows))
+
+
 # --- parser -----------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ovgrasp-studio", description=__doc__.splitlines()[0])
@@ -106,6 +191,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--store")
 
     p = command("demo", cmd_demo, "run the default object and instruction end to end")
+    p.add_argument("--store")
+
+    p = command("run", cmd_run, "run the pipeline on an object, a mesh or a sensor cloud into a new session")
+    src = p.add_argument_group("source (exactly one)")
+    src.add_argument("--object", help="library object, e.g. mug/003")
+    src.add_argument("--mesh", help="your mesh (OBJ/STL/GLB/PLY), simulated in MuJoCo")
+    src.add_argument("--part", action="append", metavar="NAME=FILE", help="a part mesh of --mesh (repeatable)")
+    src.add_argument("--scale", type=float, default=1.0, help="scale of --mesh to metres (e.g. 0.001 for mm)")
+    src.add_argument("--points", help="a sensor point cloud (PLY/NPZ): no simulation, no ground truth")
+    p.add_argument("--instruction", help='e.g. "grasp the mug by its handle"')
+    p.add_argument("--resume", metavar="SESSION", help="continue an interrupted session from its last finished stage")
+    p.add_argument("--candidates", type=int, help="K grasp candidates (default 100)")
+    p.add_argument("--steps", type=int, help="T denoising steps (default 25)")
+    p.add_argument("--sampler", choices=["ddpm", "ddim"])
+    p.add_argument("--seed", type=int)
+    p.add_argument("--views", type=int, help="virtual views of the cloud for grounding (default 6)")
+    p.add_argument("--sam-mode", choices=["fast", "everything"])
+    p.add_argument("--scorer", choices=["offline", "clip"])
+    for flag in ("--tau-s", "--delta", "--r-grip", "--w-sem"):
+        p.add_argument(flag, type=float)
+    p.add_argument("--store")
+
+    p = command("rerank", cmd_rerank, "re-rank a session for new ranking parameters (no re-sampling, no re-simulation)")
+    p.add_argument("session")
+    for flag in ("--tau-s", "--delta", "--r-grip", "--w-sem"):
+        p.add_argument(flag, type=float)
+    p.add_argument("--name", help="variant name (default from the parameters)")
     p.add_argument("--store")
     return parser
 

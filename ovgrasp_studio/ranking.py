@@ -86,11 +86,15 @@ def _check(points, poses, point_scores) -> tuple[np.ndarray, np.ndarray, np.ndar
     return points, poses, scores
 
 
-def build_cache(points, poses, point_scores, *, finger_points=None) -> RankingCache:
-    """Precompute what re-ranking needs. S(p) is −inf (or NaN) for points in no view's mask."""
+def build_cache(points, poses, point_scores, *, contact_dist: np.ndarray | None = None) -> RankingCache:
+    """Precompute what re-ranking needs. S(p) is −inf (or NaN) for points in no view's mask.
+
+    ``contact_dist`` may come from the session (it depends on the grasps, not on S(p)).
+    """
     points, poses, scores = _check(points, poses, point_scores)
-    fingers = gripper.finger_surface_points(poses) if finger_points is None else np.asarray(finger_points, np.float32)
-    contact = _contact_distances(points, fingers)
+    contact = contact_distances(points, poses) if contact_dist is None else np.asarray(contact_dist, np.float32)
+    if contact.shape != (len(poses), len(points)):
+        raise InvalidInputError(f"contact distances have shape {contact.shape}, expected {(len(poses), len(points))}")
 
     finite = np.isfinite(scores)
     levels = np.unique(scores[finite])
@@ -101,8 +105,10 @@ def build_cache(points, poses, point_scores, *, finger_points=None) -> RankingCa
     return RankingCache(contact_dist=contact, levels=levels, target_dist=target)
 
 
-def _contact_distances(points: np.ndarray, fingers: np.ndarray, chunk: int = 16) -> np.ndarray:
-    """(K, N): distance from every point to the nearest of each candidate's finger points."""
+def contact_distances(points, poses, chunk: int = 16) -> np.ndarray:
+    """(K, N): distance from every point to the nearest finger surface point F(g) of each grasp."""
+    points = np.asarray(points, dtype=np.float32)
+    fingers = gripper.finger_surface_points(np.asarray(poses, dtype=np.float32)).astype(np.float32)
     out = np.empty((len(fingers), len(points)), dtype=np.float32)
     p2 = np.einsum("ni,ni->n", points, points)
     for start in range(0, len(fingers), chunk):
@@ -136,8 +142,12 @@ class Ranking:
         return sorted(rows, key=lambda r: (r["rank"] is None, r["rank"] if r["rank"] is not None else -r["score_geo"]))
 
 
-def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=None) -> Ranking:
-    """Eq. (5)–(9) from the cache: no nearest-neighbour search, no re-sampling, no simulation."""
+def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=None, eligible=None) -> Ranking:
+    """Eq. (5)–(9) from the cache: no nearest-neighbour search, no re-sampling, no simulation.
+
+    ``eligible`` (K,) bool excludes candidates from selection (e.g. those the collision
+    filter dropped); their scores are still reported.
+    """
     geo = np.asarray(score_geo, dtype=np.float64)
     if geo.shape != (cache.num_candidates,):
         raise InvalidInputError(f"Score_geo has shape {geo.shape}, expected ({cache.num_candidates},)")
@@ -153,7 +163,8 @@ def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=Non
         sem = np.divide(hits, count, out=np.zeros(cache.num_candidates), where=count > 0)
         target_size = int(np.count_nonzero(point_scores > params.tau_s)) if point_scores is not None else -1
     final = params.w_sem * sem + params.w_geo * geo                  # Eq. (8)
-    feasible = np.flatnonzero(sem > 0)
+    allowed = sem > 0 if eligible is None else (sem > 0) & np.asarray(eligible, dtype=bool)
+    feasible = np.flatnonzero(allowed)
     order = feasible[np.argsort(-final[feasible], kind="stable")]    # Eq. (9)
     failure = None
     if target_dist is None:

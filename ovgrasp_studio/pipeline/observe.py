@@ -35,6 +35,37 @@ def save_observation(session: Session, obs, part_names: list[list[str]]) -> None
     })
 
 
+def run_observe(ctx) -> dict:
+    """The graph's first stage: render a simulated object, or read a sensor cloud."""
+    if ctx.source.kind == "points":
+        return observe_sensor_cloud(ctx)
+    from ovgrasp_studio.perception.observe import observe
+
+    obj = ctx.remember("object_model", ctx.source.object_model)
+    obs = observe([obj], seed=ctx.params.seed, n_points=ctx.params.n_points)
+    save_observation(ctx.session, obs, [list(obj.part_names)])
+    ctx.memo["cloud"] = obs.cloud
+    return {"points": len(obs.cloud), "object": obj.name}
+
+
+def observe_sensor_cloud(ctx) -> dict:
+    """A real sensor's cloud: downsampled as a render would be; no images, no ground truth."""
+    from ovgrasp_studio.perception.cloud import PointCloud
+    from ovgrasp_studio.perception.downsample import farthest_point_sample
+    from ovgrasp_studio.perception.io import read_cloud
+
+    raw = read_cloud(ctx.session.path / ctx.inputs["points_copy"])
+    raw = PointCloud(points=raw.points, colors=raw.colors)          # labels from a file are not ground truth
+    n = min(ctx.params.n_points, len(raw))
+    cloud = farthest_point_sample(raw, n, rng=np.random.default_rng(ctx.params.seed))
+    ctx.session.save_array(STAGE, "points", cloud.points)
+    ctx.session.save_array(STAGE, "colors", cloud.colors)
+    ctx.session.save_json(STAGE, "observation", {"sensor": True, "raw_points": len(raw), "n_points": n,
+                                                 "object_names": [], "part_names": []})
+    ctx.memo["cloud"] = cloud
+    return {"points": n, "raw_points": len(raw), "sensor": True}
+
+
 def load_cloud(session: Session):
     """The observed cloud (with its ground-truth labels where the session has them)."""
     from ovgrasp_studio.perception.cloud import PointCloud

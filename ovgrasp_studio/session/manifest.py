@@ -5,8 +5,9 @@ Schema (version 1)::
     {"schema_version": 1, "id": ..., "kind": "observation" | "pipeline" | ...,
      "created": iso8601, "updated": iso8601, "status": "running" | "complete" | "failed",
      "inputs": {...}, "params": {...}, "software": {...}, "models": {...},
-     "stages": {name: {"status": "running" | "complete" | "failed", "started", "finished",
+     "stages": {name: {"status": "running" | "complete" | "failed" | "skipped", "started", "finished",
                        "duration_ms", "input_hash", "params", "outputs": [relative paths],
+                       "summary": {...} small per-stage results shown by the CLI,
                        "error": str | None}},
      "variants": {name: {...}}}
 
@@ -25,7 +26,7 @@ from importlib import metadata
 from ovgrasp_studio.errors import InvalidInputError
 
 SCHEMA_VERSION = 1
-STAGE_STATUSES = ("running", "complete", "failed")
+STAGE_STATUSES = ("running", "complete", "failed", "skipped")
 
 
 def now_iso() -> str:

@@ -20,6 +20,7 @@ import json
 import os
 import shutil
 import time
+import zipfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,7 @@ from ovgrasp_studio.session.index import SessionIndex
 from ovgrasp_studio.session.manifest import check_manifest, new_manifest, now_iso
 
 MANIFEST = "session.json"
-_NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+_NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.@")
 
 
 class SessionBusyError(OvgraspError):
@@ -167,6 +168,22 @@ class Session:
             return np.load(path, allow_pickle=False)
         except (ValueError, OSError, EOFError) as exc:
             raise _corrupt(path, exc) from None
+
+    def save_npz(self, stage: str, name: str, **arrays: np.ndarray) -> Path:
+        self._writing()
+        path = self.file(stage, f"{name}.npz")
+        atomic.save_npz(path, **arrays)
+        return path
+
+    def load_npz(self, stage: str, name: str) -> dict[str, np.ndarray]:
+        path = self._existing(stage, f"{name}.npz")
+        try:
+            return atomic.load_npz(path)
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            raise _corrupt(path, exc) from None
+
+    def has(self, stage: str, name: str) -> bool:
+        return self.file(stage, name).exists()
 
     def save_json(self, stage: str, name: str, obj) -> Path:
         self._writing()

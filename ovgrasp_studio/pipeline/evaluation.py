@@ -1,0 +1,207 @@
+"""Evaluation as stages: simulate every candidate once, then judge the ranking against it.
+
+Files (``stages/<stage>/``):
+  simulate  outcomes.json          one TrialOutcome per candidate (never per parameter set)
+  rank      ranking.parquet        idx, rank (−1 = discarded), score_final/sem/geo, contacts
+            best.json              g*, its scores, |P_target|, or the grounding failure
+  judge     candidates.parquet     per candidate: success, reason, semantic_ok, failure_type
+            verdict.json           g*'s outcome, failure type, and the grounding check
+  rollouts  rollout_<k>.npz        MuJoCo rollouts of the current top-N (cached per candidate)
+
+Failure taxonomy (per candidate, and for g*):
+  grounding_miss  P_target empty, or mostly off the ground-truth part (its points' GT part)
+  semantic_miss   held, but by another part than the one asked for
+  geometric_miss  collision_at_start, no_contact, slipped_during_lift, dropped_in_shake
+  success         held by the asked-for part (or anywhere, when the instruction names no part)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ovgrasp_studio.pipeline.geometric import load_contacts, load_kept, load_poses, load_q_geo
+from ovgrasp_studio.pipeline.graph import RunContext
+from ovgrasp_studio.pipeline.semantic import cloud, load_target
+
+GEOMETRIC_REASONS = ("collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake")
+GROUNDING_MIN_PRECISION = 0.5    # P_target counts as "on the part" when ≥ half its points are
+
+
+def _object(ctx: RunContext):
+    return ctx.remember("object_model", ctx.source.object_model)
+
+
+def _object_pose(ctx: RunContext) -> np.ndarray:
+    record = ctx.remember("observation", lambda: ctx.session.load_json("observe", "observation"))
+    return np.asarray(record["object_poses"][0], dtype=np.float64)
+
+
+def run_simulate(ctx: RunContext) -> dict:
+    from ovgrasp_studio.simulation import TrialOutcome, run_trials
+    from ovgrasp_studio.simulation.table import depth_below_table
+
+    poses = load_poses(ctx)
+    below = depth_below_table(poses) > 0.0
+    outcomes: list[dict | None] = [None] * len(poses)
+    for i in np.flatnonzero(below):
+        outcomes[i] = TrialOutcome(success=False, reason="collision_at_start", drift_m=0.0,
+                                   finger_parts=(None, None), detail="the hand reaches below the table top",
+                                   seed=ctx.params.seed).to_dict()
+    todo = np.flatnonzero(~below)
+    if len(todo):
+        results = run_trials(_object(ctx), poses[todo], object_pose=_object_pose(ctx),
+                             seeds=[ctx.params.seed] * len(todo), progress=ctx.progress)
+        for i, outcome in zip(todo, results):
+            outcomes[i] = outcome.to_dict()
+    ctx.session.save_json("simulate", "outcomes", outcomes)
+    ctx.memo["outcomes"] = outcomes
+    return {"trials": len(todo), "below_table": int(below.sum()),
+            "successes": int(sum(o["success"] for o in outcomes))}
+
+
+def load_outcomes(ctx: RunContext) -> list[dict] | None:
+    if not ctx.source.has_ground_truth:
+        return None
+    return ctx.remember("outcomes", lambda: ctx.session.load_json("simulate", "outcomes"))
+
+
+def ranking_inputs(ctx: RunContext):
+    """(cache, Score_geo, S(p)) for ranking; the collision filter's drops get Score_geo = −inf."""
+    from ovgrasp_studio.ranking import build_cache
+
+    def build():
+        scores = ctx.session.load_array("fuse", "point_scores").astype(np.float64)
+        cache = build_cache(cloud(ctx).points, load_poses(ctx), scores, contact_dist=load_contacts(ctx))
+        return cache, scores
+
+    cache, scores = ctx.remember("ranking_cache", build)
+    return cache, load_q_geo(ctx), scores
+
+
+def rank_now(ctx: RunContext, params=None):
+    from ovgrasp_studio.ranking import rank
+
+    cache, geo, scores = ranking_inputs(ctx)
+    ranking = rank(cache, geo, (params or ctx.params).ranking, scores, eligible=load_kept(ctx))
+    return ranking
+
+
+def save_ranking(session, stage: str, ranking) -> dict:
+    rows = ranking.table()
+    session.save_table(stage, "ranking", {
+        "idx": np.array([r["idx"] for r in rows]), "rank": np.array([-1 if r["rank"] is None else r["rank"] for r in rows]),
+        "score_final": np.array([r["score_final"] for r in rows]), "score_sem": np.array([r["score_sem"] for r in rows]),
+        "score_geo": np.array([r["score_geo"] for r in rows]), "contacts": np.array([r["contacts"] for r in rows]),
+    })
+    best = ranking.best
+    record = {"best": best, "failure": ranking.failure, "target_size": ranking.target_size,
+              "ranked": int(len(ranking.order)), "params": ranking.params.to_dict()}
+    if best is not None:
+        record |= {"score_final": float(ranking.score_final[best]), "score_sem": float(ranking.score_sem[best]),
+                   "score_geo": float(ranking.score_geo[best])}
+    session.save_json(stage, "best", record)
+    return record
+
+
+def run_rank(ctx: RunContext) -> dict:
+    ranking = rank_now(ctx)
+    ctx.memo["ranking"] = ranking
+    return save_ranking(ctx.session, "rank", ranking)
+
+
+# --- judging --------------------------------------------------------------------------
+def semantic_ok(outcome: dict, target_part: str | None) -> bool:
+    """Both touching fingers on the asked-for part (any part when none was asked for)."""
+    touched = [p for p in outcome["finger_parts"] if p is not None]
+    return bool(touched) and (target_part is None or all(p == target_part for p in touched))
+
+
+def failure_type(outcome: dict | None, target_part: str | None, grounding_ok: bool) -> str:
+    if outcome is None:
+        return "unjudged"
+    if outcome["success"]:
+        return "success" if semantic_ok(outcome, target_part) else "semantic_miss"
+    return "grounding_miss" if not grounding_ok else "geometric_miss"
+
+
+def grounding_check(ctx: RunContext, tau_s: float) -> dict:
+    """Is P_target on the ground-truth part? (evaluation only: reads the GT labels)."""
+    pc = cloud(ctx)
+    target = load_target(ctx)
+    scores = ctx.session.load_array("fuse", "point_scores")
+    in_target = scores > tau_s
+    if not in_target.any():
+        return {"ok": False, "reason": "P_target is empty", "precision": 0.0, "recall": 0.0, "iou": 0.0}
+    names = ctx.remember("observation", lambda: ctx.session.load_json("observe", "observation"))["part_names"][0]
+    if target["part"] is None or pc.part_id is None or target["part"] not in names:
+        on_part = pc.object_id == 0 if pc.object_id is not None else np.ones(len(in_target), bool)
+    else:
+        on_part = pc.part_id == names.index(target["part"])
+    inter = float(np.count_nonzero(in_target & on_part))
+    precision = inter / np.count_nonzero(in_target)
+    recall = inter / max(np.count_nonzero(on_part), 1)
+    iou = inter / max(np.count_nonzero(in_target | on_part), 1)
+    ok = precision >= GROUNDING_MIN_PRECISION
+    return {"ok": ok, "reason": None if ok else f"only {precision:.0%} of P_target lies on the {target['part']}",
+            "precision": precision, "recall": recall, "iou": iou, "target_points": int(in_target.sum())}
+
+
+def judge(ctx: RunContext, ranking) -> tuple[dict[str, np.ndarray], dict]:
+    outcomes = load_outcomes(ctx)
+    part = load_target(ctx)["part"]
+    grounding = grounding_check(ctx, ranking.params.tau_s)
+    k = len(ranking.score_sem)
+    types = [failure_type(outcomes[i] if outcomes else None, part, grounding["ok"]) for i in range(k)]
+    columns = {
+        "idx": np.arange(k),
+        "success": np.array([bool(outcomes[i]["success"]) if outcomes else False for i in range(k)]),
+        "reason": [outcomes[i]["reason"] if outcomes else "not simulated" for i in range(k)],
+        "semantic_ok": np.array([semantic_ok(outcomes[i], part) if outcomes else False for i in range(k)]),
+        "failure_type": types,
+    }
+    best = ranking.best
+    if best is None:
+        verdict = {"best": None, "failure_type": "grounding_miss", "reason": ranking.failure}
+    else:
+        outcome = outcomes[best] if outcomes else None
+        verdict = {"best": best, "failure_type": types[best],
+                   "success": None if outcome is None else bool(outcome["success"]),
+                   "semantic_ok": None if outcome is None else semantic_ok(outcome, part),
+                   "reason": None if outcome is None else outcome["reason"],
+                   "detail": None if outcome is None else outcome.get("detail")}
+    verdict["grounding"] = grounding
+    verdict["simulated"] = outcomes is not None
+    return columns, verdict
+
+
+def index_rows(columns: dict, ranking) -> list[dict]:
+    return [{"idx": int(i), "score_final": float(ranking.score_final[i]), "score_sem": float(ranking.score_sem[i]),
+             "score_geo": float(ranking.score_geo[i]), "success": int(columns["success"][i]),
+             "reason": columns["reason"][i], "failure_type": columns["failure_type"][i]}
+            for i in range(len(columns["idx"]))]
+
+
+def run_judge(ctx: RunContext) -> dict:
+    ranking = ctx.memo.get("ranking") or rank_now(ctx)
+    columns, verdict = judge(ctx, ranking)
+    ctx.session.save_table("judge", "candidates", columns)
+    ctx.session.save_json("judge", "verdict", verdict)
+    ctx.memo["index_rows"] = index_rows(columns, ranking)
+    return {"failure_type": verdict["failure_type"], "success": verdict.get("success")}
+
+
+def run_rollouts(ctx: RunContext) -> dict:
+    """Rollouts of the current top-N, re-simulated with recording on (deterministic per seed)."""
+    from ovgrasp_studio.simulation import run_trial
+
+    ranking = ctx.memo.get("ranking") or rank_now(ctx)
+    top = [int(i) for i in ranking.order[:ctx.params.record_rollouts]]
+    poses, outcomes = load_poses(ctx), load_outcomes(ctx)
+    for k in top:
+        if ctx.session.has("rollouts", f"rollout_{k}.npz") or outcomes[k]["reason"] == "collision_at_start":
+            continue
+        outcome = run_trial(_object(ctx), poses[k], object_pose=_object_pose(ctx), seed=ctx.params.seed, record=True)
+        r = outcome.rollout
+        ctx.session.save_npz("rollouts", f"rollout_{k}", times=r.times, hand_poses=r.hand_poses,
+                             object_poses=r.object_poses, width=r.width)
+    return {"candidates": top}

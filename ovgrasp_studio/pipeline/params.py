@@ -1,0 +1,76 @@
+"""Every knob of a pipeline run, with the paper's defaults, in one frozen record.
+
+The stage graph hashes only the fields each stage declares, so changing w_sem invalidates
+rank and judge but never generation or simulation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+
+from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.ranking import RankingParams
+
+SAMPLERS = ("ddpm", "ddim")
+SAM_MODES = ("fast", "everything")
+
+
+@dataclass(frozen=True)
+class PipelineParams:
+    seed: int = 0
+    n_points: int = 4096            # Sec. III-D: P downsampled to 4096
+    # Branch B
+    n_views: int = 6
+    view_size: int = 256
+    sam_model: str = "minisam"
+    sam_checkpoint: str | None = None
+    sam_mode: str = "fast"
+    scorer: str = "offline"
+    scorer_checkpoint: str | None = None
+    # Branch A
+    candidates: int = 100           # K (Sec. IV-G)
+    steps: int = 25                 # T
+    sampler: str = "ddpm"
+    collision_filter: bool = True   # Sec. III-A: "lightweight collision-aware filtering"
+    # ranking (post-hoc, Eq. 4-9)
+    tau_s: float = RankingParams.tau_s
+    delta: float = RankingParams.delta
+    r_grip: float = RankingParams.r_grip
+    w_sem: float = RankingParams.w_sem
+    # evaluation
+    simulate: bool = True
+    record_rollouts: int = 5        # top-N grasps whose MuJoCo rollouts are kept for the recording
+
+    def __post_init__(self):
+        if self.sampler not in SAMPLERS:
+            raise InvalidInputError(f"unknown sampler {self.sampler!r}", hint=f"choose one of {', '.join(SAMPLERS)}")
+        if self.sam_mode not in SAM_MODES:
+            raise InvalidInputError(f"unknown SAM mode {self.sam_mode!r}", hint=f"choose one of {', '.join(SAM_MODES)}")
+        for name, lo, hi in (("candidates", 1, 10_000), ("steps", 1, 1000), ("n_views", 1, 24),
+                             ("n_points", 128, 100_000), ("view_size", 64, 1024), ("record_rollouts", 0, 100)):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
+                raise InvalidInputError(f"{name}={value!r} must be an integer in {lo}..{hi}")
+        self.ranking  # validates tau_s, delta, r_grip, w_sem
+
+    @property
+    def ranking(self) -> RankingParams:
+        return RankingParams(tau_s=self.tau_s, delta=self.delta, r_grip=self.r_grip, w_sem=self.w_sem)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "PipelineParams":
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise InvalidInputError(f"unknown pipeline parameters {sorted(unknown)}")
+        return cls(**data)
+
+    def with_ranking(self, **changes) -> "PipelineParams":
+        allowed = {"tau_s", "delta", "r_grip", "w_sem"}
+        bad = set(changes) - allowed
+        if bad:
+            raise InvalidInputError(f"only {sorted(allowed)} change without re-running the pipeline; got {sorted(bad)}")
+        return replace(self, **{k: v for k, v in changes.items() if v is not None})

@@ -1,0 +1,170 @@
+"""Run the stage graph into a session, resume it, or re-rank it as a named variant."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.pipeline import evaluation
+from ovgrasp_studio.pipeline.graph import RunContext, run_stages
+from ovgrasp_studio.pipeline.models import default_models
+from ovgrasp_studio.pipeline.params import PipelineParams
+from ovgrasp_studio.pipeline.source import Source
+from ovgrasp_studio.pipeline.stages import STAGES, TIMING_KEYS, TIMING_STAGE
+from ovgrasp_studio.session import Session, SessionStore
+
+
+def _say(progress: bool, text: str) -> None:
+    if progress:
+        print(text, file=sys.stderr, flush=True)
+
+
+def _context(session: Session, params: PipelineParams, source: Source, progress: bool, models=None) -> RunContext:
+    return RunContext(session=session, params=params, inputs=session.manifest["inputs"],
+                      models=models or default_models(), source=source, progress=progress)
+
+
+def run_pipeline(source: Source, instruction: str, params: PipelineParams = PipelineParams(), *,
+                 store_root=None, progress: bool = True, models=None) -> dict:
+    """A new session from ``source`` and ``instruction``, every stage run and stored."""
+    models = models or default_models()
+    models.parser().parse(instruction)          # an unreadable instruction fails before a session exists
+    store = SessionStore(store_root)
+    inputs = source.inputs | {"instruction": instruction, "seed": params.seed}
+    if source.kind == "object":
+        inputs["category"] = inputs["object"].split("/")[0]
+    session = store.create("pipeline", inputs, params.to_dict(), label=source.label)
+    try:
+        source.copy_into(session)
+        session.save_manifest()
+        return _execute(session, params, source, progress, models)
+    finally:
+        session.close()
+
+
+def resume(session_id: str, *, store_root=None, progress: bool = True, models=None) -> dict:
+    """Continue an interrupted (or re-run a changed) session from its last current stage."""
+    session = SessionStore(store_root).open(session_id, write=True)
+    try:
+        params = PipelineParams.from_dict(session.manifest["params"])
+        return _execute(session, params, Source.from_inputs(session.manifest["inputs"]), progress, models)
+    finally:
+        session.close()
+
+
+def _execute(session: Session, params: PipelineParams, source: Source, progress: bool, models) -> dict:
+    ctx = _context(session, params, source, progress, models)
+    session.manifest["status"] = "running"
+    session.save_manifest()
+    started = time.perf_counter()
+    try:
+        ran = run_stages(ctx, STAGES, has_ground_truth=source.has_ground_truth,
+                         progress=(lambda name: _say(progress, f"[{session.id}] {name} ...")) if progress else None)
+    except BaseException:
+        session.finish("failed")
+        raise
+    ctx.timings_ms["total"] = round((time.perf_counter() - started) * 1e3, 3)
+    session.manifest["index_candidates"] = "stages/judge/index_rows.json" if source.has_ground_truth else None
+    if "index_rows" in ctx.memo:
+        session.save_json("judge", "index_rows", ctx.memo["index_rows"])
+    session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms,
+                                    "load_ms": dict(ctx.models.load_ms)}
+    session.finish("complete", candidates=ctx.memo.get("index_rows"))
+    return result_record(session, ctx)
+
+
+def _timings(session: Session, ctx: RunContext | None) -> dict:
+    stages = session.manifest["stages"]
+    out = {}
+    for key in TIMING_KEYS:
+        if ctx is not None and key in ctx.timings_ms:
+            out[key] = ctx.timings_ms[key]
+        else:
+            record = stages.get(TIMING_STAGE.get(key, key)) or {}
+            out[key] = record.get("duration_ms") if record.get("status") == "complete" else None
+    if ctx is not None:
+        out["total"] = ctx.timings_ms.get("total")
+    return out
+
+
+def result_record(session: Session, ctx: RunContext | None = None, stage: str = "rank",
+                  judge_stage: str = "judge") -> dict:
+    """The --json document of demo / run / rerank."""
+    target = session.load_json("parse", "target")
+    best = session.load_json(stage, "best")
+    poses = session.load_array("generate", "poses")
+    simulated = session.manifest["stages"].get("simulate", {}).get("status") == "complete"
+    verdict = session.load_json(judge_stage, "verdict") if session.has(judge_stage, "verdict.json") else None
+    record_best = None
+    if best["best"] is not None:
+        k = best["best"]
+        outcome = None
+        if simulated:
+            o = session.load_json("simulate", "outcomes")[k]
+            outcome = {"success": o["success"], "reason": o["reason"], "detail": o.get("detail"),
+                       "finger_parts": o["finger_parts"], "semantic_ok": verdict and verdict.get("semantic_ok")}
+        record_best = {"index": k, "pose": np.asarray(poses[k]).round(6).tolist(),
+                       "score_final": best["score_final"], "score_sem": best["score_sem"],
+                       "score_geo": best["score_geo"], "outcome": outcome}
+    rrd = session.path / "recording.rrd"
+    return {
+        "session": session.id,
+        "path": str(session.path),
+        "recording": str(rrd) if rrd.exists() else None,
+        "instruction": session.manifest["inputs"]["instruction"],
+        "target": {"object": target["object"], "part": target["part"], "relation": target.get("relation"),
+                   "prompt": target["prompt"]},
+        "params": best["params"],
+        "best": record_best,
+        "failure": best["failure"],
+        "failure_type": verdict["failure_type"] if verdict else None,
+        "grounding": verdict["grounding"] if verdict else None,
+        "candidates": int(len(poses)),
+        "ranked": best["ranked"],
+        "simulated": simulated,
+        "ground_truth": session.manifest["inputs"].get("source") != "points",
+        "timings_ms": _timings(session, ctx),
+    }
+
+
+def rerank(session_id: str, *, variant: str | None = None, store_root=None, **changes) -> dict:
+    """Re-rank a finished session for new (tau_s, delta, r_grip, w_sem) from its caches.
+
+    Stored as a variant (``stages/rank@<variant>``, ``stages/judge@<variant>``); the original
+    ranking is never touched. Nothing is re-sampled or re-simulated.
+    """
+    store = SessionStore(store_root)
+    session = store.open(session_id, write=True)
+    try:
+        if session.status != "complete":
+            raise OvgraspError(f"session {session_id} is {session.status}, not complete",
+                               hint=f"finish it first: ovgrasp-studio run --resume {session_id}")
+        base = PipelineParams.from_dict(session.manifest["params"])
+        params = base.with_ranking(**changes)
+        name = variant or "-".join(f"{k}{getattr(params, k):g}" for k in ("tau_s", "delta", "r_grip", "w_sem"))
+        rank_stage, judge_stage = f"rank@{name}", f"judge@{name}"
+        source = Source.from_inputs(session.manifest["inputs"])
+        ctx = _context(session, params, source, progress=False)
+        started = time.perf_counter()
+        ranking = evaluation.rank_now(ctx)
+        ctx.timings_ms["rank"] = round((time.perf_counter() - started) * 1e3, 3)
+        with session.stage(rank_stage, params=params.ranking.to_dict()):
+            evaluation.save_ranking(session, rank_stage, ranking)
+        if source.has_ground_truth:
+            with session.stage(judge_stage, params=params.ranking.to_dict()):
+                columns, verdict = evaluation.judge(ctx, ranking)
+                session.save_table(judge_stage, "candidates", columns)
+                session.save_json(judge_stage, "verdict", verdict)
+        session.manifest["variants"][name] = {"params": params.ranking.to_dict(), "rank_stage": rank_stage,
+                                              "judge_stage": judge_stage if source.has_ground_truth else None}
+        session.save_manifest()
+        record = result_record(session, None, stage=rank_stage, judge_stage=judge_stage)
+        record["variant"] = name
+        record["timings_ms"] = {"rank": ctx.timings_ms["rank"]}
+        record["ranking"] = ranking.table()[:10]
+        return record
+    finally:
+        session.close()

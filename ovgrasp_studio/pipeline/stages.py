@@ -1,0 +1,46 @@
+"""The stage graph of one run, in execution order (each stage's deps come before it).
+
+    observe ─┬─ parse ─────────────┐
+             ├─ views ─ segment ─ score ─ fuse ─┐
+             └─ generate ─┬─ assess ────────────┼─ rank ─ judge ─ rollouts
+                          ├─ contacts ──────────┤
+                          └─ simulate ──────────┘
+
+tau_s, delta, r_grip and w_sem enter at rank: changing them re-runs rank, judge and
+rollouts (which reuses every rollout it already has), nothing upstream.
+"""
+
+from __future__ import annotations
+
+from ovgrasp_studio.pipeline import evaluation, geometric, semantic
+from ovgrasp_studio.pipeline.graph import Stage
+from ovgrasp_studio.pipeline.observe import run_observe
+
+RANKING = ("tau_s", "delta", "r_grip", "w_sem")
+
+
+def _mask_corrections(ctx):
+    return [note["file"] for note in ctx.session.annotations("mask_correction")]
+
+
+STAGES: list[Stage] = [
+    Stage("observe", run_observe, params=("seed", "n_points")),
+    Stage("parse", semantic.run_parse),
+    Stage("views", semantic.run_views, deps=("observe",), params=("n_views", "view_size")),
+    Stage("segment", semantic.run_segment, deps=("views",), params=("sam_model", "sam_checkpoint", "sam_mode")),
+    Stage("score", semantic.run_score, deps=("segment", "parse"), params=("scorer", "scorer_checkpoint")),
+    Stage("fuse", semantic.run_fuse, deps=("score",), extra_inputs=_mask_corrections),
+    Stage("generate", geometric.run_generate, deps=("observe",),
+          params=("candidates", "steps", "sampler", "seed", "collision_filter")),
+    Stage("assess", geometric.run_assess, deps=("generate",)),
+    Stage("contacts", geometric.run_contacts, deps=("generate",)),
+    Stage("simulate", evaluation.run_simulate, deps=("generate",), needs_ground_truth=True),
+    Stage("rank", evaluation.run_rank, deps=("fuse", "assess", "contacts"), params=RANKING),
+    Stage("judge", evaluation.run_judge, deps=("rank", "simulate"), needs_ground_truth=True),
+    Stage("rollouts", evaluation.run_rollouts, deps=("rank", "simulate"), params=("record_rollouts",),
+          needs_ground_truth=True),
+]
+
+# The --json timings keys, in the paper's Sec. IV-G order, and the stage each comes from.
+TIMING_KEYS = ("parse", "render", "segment", "score", "fuse", "encode", "generate", "assess", "rank", "simulate")
+TIMING_STAGE = {"render": "views"}
