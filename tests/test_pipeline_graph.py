@@ -1,0 +1,102 @@
+"""The stage graph's bookkeeping: what re-runs after a parameter change or a crash."""
+
+from dataclasses import replace
+
+import pytest
+
+from ovgrasp_studio.pipeline.graph import RunContext, Stage, run_stages
+from ovgrasp_studio.pipeline.params import PipelineParams
+from ovgrasp_studio.pipeline.stages import STAGES
+from ovgrasp_studio.session import SessionStore
+
+
+def counting_stages(calls, crash_at=None):
+    def make(name):
+        def run(ctx):
+            if name == crash_at:
+                raise RuntimeError(f"crash in {name}")
+            calls.append(name)
+            ctx.session.save_json(name, "out", {"seed": ctx.params.seed, "w": ctx.params.w_sem})
+            return {"ok": True}
+        return run
+    return [Stage("observe", make("observe"), params=("seed",)),
+            Stage("generate", make("generate"), deps=("observe",), params=("candidates",)),
+            Stage("simulate", make("simulate"), deps=("generate",), needs_ground_truth=True),
+            Stage("rank", make("rank"), deps=("generate",), params=("w_sem", "tau_s")),
+            Stage("judge", make("judge"), deps=("rank", "simulate"), needs_ground_truth=True)]
+
+
+@pytest.fixture
+def session(tmp_path):
+    s = SessionStore(tmp_path).create("pipeline", {"object": "box/000"}, {})
+    yield s
+    s.close()
+
+
+def ctx_for(session, params):
+    return RunContext(session=session, params=params, inputs=session.manifest["inputs"], models=None, source=None)
+
+
+def test_only_downstream_stages_rerun_after_a_ranking_change(session):
+    calls = []
+    stages = counting_stages(calls)
+    first = run_stages(ctx_for(session, PipelineParams()), stages, has_ground_truth=True)
+    assert set(first.values()) == {"ran"} and calls == ["observe", "generate", "simulate", "rank", "judge"]
+    calls.clear()
+    again = run_stages(ctx_for(session, PipelineParams(w_sem=0.9)), stages, has_ground_truth=True)
+    assert calls == ["rank", "judge"]
+    assert again["simulate"] == "cached" and again["generate"] == "cached"
+    calls.clear()
+    run_stages(ctx_for(session, PipelineParams(w_sem=0.9, seed=3)), stages, has_ground_truth=True)
+    assert calls == ["observe", "generate", "simulate", "rank", "judge"]
+
+
+def test_resume_continues_after_a_crash(session):
+    calls = []
+    with pytest.raises(RuntimeError):
+        run_stages(ctx_for(session, PipelineParams()), counting_stages(calls, crash_at="rank"), has_ground_truth=True)
+    assert session.manifest["stages"]["rank"]["status"] == "failed"
+    calls.clear()
+    run_stages(ctx_for(session, PipelineParams()), counting_stages(calls), has_ground_truth=True)
+    assert calls == ["rank", "judge"]
+
+
+def test_sensor_clouds_skip_ground_truth_stages(session):
+    calls = []
+    done = run_stages(ctx_for(session, PipelineParams()), counting_stages(calls), has_ground_truth=False)
+    assert done["simulate"] == "skipped" and done["judge"] == "skipped"
+    assert session.manifest["stages"]["simulate"]["status"] == "skipped"
+    assert "simulate" not in calls
+
+
+def test_real_graph_keeps_simulation_upstream_of_every_ranking_knob():
+    by_name = {s.name: s for s in STAGES}
+    names = [s.name for s in STAGES]
+    for stage in STAGES:                      # topological order
+        assert all(names.index(d) < names.index(stage.name) for d in stage.deps)
+
+    def upstream(name):
+        seen, todo = set(), [name]
+        while todo:
+            for d in by_name[todo.pop()].deps:
+                if d not in seen:
+                    seen.add(d)
+                    todo.append(d)
+        return seen
+
+    knobs = {"tau_s", "delta", "r_grip", "w_sem"}
+    for name in ("simulate", "generate", "segment", "score", "fuse", "assess"):
+        assert not knobs & set(by_name[name].params)
+        assert not any(knobs & set(by_name[u].params) for u in upstream(name))
+
+
+def test_params_validate_and_only_ranking_knobs_change_in_rerank():
+    with pytest.raises(Exception):
+        PipelineParams(sampler="euler")
+    with pytest.raises(Exception):
+        PipelineParams(candidates=0)
+    p = PipelineParams().with_ranking(w_sem=0.2, tau_s=None)
+    assert p.w_sem == 0.2 and p.tau_s == PipelineParams().tau_s
+    with pytest.raises(Exception):
+        PipelineParams().with_ranking(steps=5)
+    assert PipelineParams.from_dict(replace(PipelineParams(), seed=4).to_dict()).seed == 4
