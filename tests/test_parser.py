@@ -103,3 +103,9 @@ def test_factory_and_plugin():
 
     register_parser("fixed-test", Fixed)
     assert make_parser("fixed-test").parse("anything").object == "box"
+
+
+def test_vocabulary_names_exactly_the_library_categories_and_parts():
+    from ovgrasp_studio.objects.library import categories
+
+    assert {c: set(p) for c, p in categories().items()} == {c: set(e["parts"]) for c, e in VOCABULARY.items()}

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import segment_anything  # noqa: F401  at collection, before any test opens MuJoCo's EGL context (see sam/masks.py)
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
@@ -126,3 +127,26 @@ def test_filters_keep_good_masks_and_nms_removes_duplicates():
     assert len(deduped) == 1 and deduped.predicted_iou[0] == np.float32(0.95)
     again = ViewMasks.from_arrays(deduped.to_arrays())
     assert np.array_equal(again.masks, deduped.masks)
+
+
+def test_numpy_ports_agree_with_segment_anything_and_torchvision():
+    import torch
+    from segment_anything.utils.amg import batched_mask_to_box, build_point_grid, calculate_stability_score
+    from torchvision.ops import nms as tv_nms
+
+    from ovgrasp_studio.grounding.sam.automatic import grid_points
+    from ovgrasp_studio.grounding.sam.masks import box_nms, masks_to_boxes, stability_score
+
+    rng = np.random.default_rng(0)
+    logits = rng.normal(0, 3, (12, 30, 40)).astype(np.float32)
+    logits[:, :, :10] -= 20
+    logits[3] = -5                                                   # an empty mask
+    assert np.allclose(stability_score(logits[:3]), calculate_stability_score(torch.from_numpy(logits[:3]), 0.0, 1.0).numpy())
+    masks = logits > 0
+    assert np.array_equal(masks_to_boxes(masks), batched_mask_to_box(torch.from_numpy(masks)).numpy())
+    corner = rng.uniform(0, 30, (40, 2))
+    boxes = np.hstack([corner, corner + rng.uniform(2, 12, (40, 2))]).astype(np.float32)
+    scores = rng.random(40).astype(np.float32)
+    ref = tv_nms(torch.from_numpy(boxes), torch.from_numpy(scores), 0.3).numpy()
+    assert np.array_equal(box_nms(boxes, scores, 0.3), ref)
+    assert np.allclose(grid_points(5, (30, 40)), build_point_grid(5) * [40, 30] - 0.5)

@@ -9,6 +9,7 @@ from functools import partial
 
 import numpy as np
 import pytest
+import segment_anything  # noqa: F401  at collection, before any test opens MuJoCo's EGL context (see sam/masks.py)
 import torch
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError

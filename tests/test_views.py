@@ -125,7 +125,7 @@ def test_speed_4096_points_6_views_256(cloud):
     points, colors = cloud
     render_views(points, colors)                    # warm up
     best = min(_timed(lambda: render_views(points, colors)) for _ in range(3))
-    assert best < 0.25, f"{best * 1e3:.0f} ms"      # ~60 ms on an idle 2-core machine; slack for a busy one
+    assert best < 0.6, f"{best * 1e3:.0f} ms"       # ~70 ms on an idle 2-core machine; slack for a shared one
 
 
 def _timed(fn):

@@ -10,7 +10,8 @@ surface around them (``fill_pinholes``).
 
 Camera layout (deterministic): V cameras on a circle around and above the cloud centroid,
 azimuths ``azimuth0 + 2πk/V`` measured from world +x towards +y, elevation above the world
-x-y plane (``up`` = +z), at the distance where the cloud's bounding sphere fills the fov.
+x-y plane (``up`` = +z), at the distance where the cloud's bounding sphere fills the fov;
+then each camera zooms (K only) so the cloud fills ``fill`` of its image.
 """
 
 from __future__ import annotations
@@ -100,14 +101,32 @@ def view_cameras(center: np.ndarray, radius: float, n_views: int = 6, *, width: 
     return out
 
 
+def frame_points(cam: ViewCamera, points: np.ndarray, fill: float = 0.9) -> ViewCamera:
+    """The same camera with K changed so the points' projection is centred and spans ``fill``
+    of the image along its binding axis (all points stay in front of the camera)."""
+    p = points @ cam.world_to_camera[:3, :3].T + cam.world_to_camera[:3, 3]
+    xn = p[:, :2] / p[:, 2:3]                                 # normalised image coordinates
+    lo, hi = xn.min(axis=0), xn.max(axis=0)
+    span = np.maximum(hi - lo, 1e-9)
+    f = fill * min(cam.width / span[0], cam.height / span[1])
+    mid = 0.5 * (lo + hi)
+    K = np.array([[f, 0.0, 0.5 * (cam.width - 1) - f * mid[0]],
+                  [0.0, f, 0.5 * (cam.height - 1) - f * mid[1]],
+                  [0.0, 0.0, 1.0]])
+    return ViewCamera(K=K, world_to_camera=cam.world_to_camera, width=cam.width, height=cam.height)
+
+
 def render_views(points: np.ndarray, colors: np.ndarray, n_views: int = 6, image_size: int | tuple[int, int] = 256, *,
                  normals: np.ndarray | None = None, fov_y: float = np.deg2rad(40.0),
                  elevation: float | tuple = np.deg2rad(35.0), azimuth0: float = 0.0, radius_scale: float = 1.0,
-                 max_radius: int = 8, close_gaps: bool = True, shading: float = 0.5,
+                 max_radius: int = 8, close_gaps: bool = True, fill: float = 0.9, shading: float = 0.5,
                  background=(255, 255, 255), up=(0.0, 0.0, 1.0)) -> list[View]:
     """Render ``n_views`` splatted views of a colored cloud. image_size: side, or (width, height).
 
-    shading in [0, 1] darkens each point by ``1 - shading × (1 - |n·d|)`` (d: direction to the
+    fill in (0, 1]: zoom and re-centre each camera (focal length and principal point) so the
+    cloud's projection spans this fraction of the image's width or height, whichever binds
+    first; a tall bottle then fills the frame instead of a strip of it. fill=0 keeps the
+    bounding-sphere framing. shading in [0, 1] darkens each point by ``1 - shading × (1 - |n·d|)`` (d: direction to the
     camera, n: PCA normal) so SAM sees the surface's shape and not only flat color regions.
     """
     points, colors = _check_cloud(points, colors)
@@ -124,6 +143,8 @@ def render_views(points: np.ndarray, colors: np.ndarray, n_views: int = 6, image
     views = []
     for cam, az, el in view_cameras(center, radius, n_views, width=width, height=height, fov_y=fov_y,
                                     elevation=elevation, azimuth0=azimuth0, up=up):
+        if fill > 0:
+            cam = frame_points(cam, points, fill)
         uv, z, ok = cam.project(points)
         radius_px = np.clip(radius_scale * spacing * cam.K[0, 0] / np.maximum(z, 1e-9), 0.0, max_radius)
         index, depth = splat(uv, z, ok, radius_px, width, height)

@@ -17,13 +17,13 @@ from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
 
 
 def grid_points(points_per_side: int, image_hw: tuple[int, int]) -> np.ndarray:
-    """SAM's prompt grid (cell centres) in (x, y) pixel coordinates of an (H, W) image."""
-    from segment_anything.utils.amg import build_point_grid
-
+    """SAM's prompt grid (amg.build_point_grid: cell centres) in (x, y) pixel coordinates of an (H, W) image."""
     if points_per_side < 1:
         raise InvalidInputError(f"points_per_side must be >= 1, got {points_per_side}", hint="SAM's default is 32")
     h, w = image_hw
-    grid = build_point_grid(points_per_side) * np.array([w, h]) - 0.5    # [0,1] cell centres → pixel centres
+    side = (np.arange(points_per_side) + 0.5) / points_per_side
+    unit = np.stack([np.tile(side, points_per_side), np.repeat(side, points_per_side)], axis=1)
+    grid = unit * np.array([w, h]) - 0.5    # [0,1] cell centres → pixel centres
     return np.clip(grid, 0, [w - 1, h - 1]).astype(np.float32)
 
 

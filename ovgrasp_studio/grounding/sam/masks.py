@@ -1,8 +1,12 @@
 """Mask proposals of one view, and the filters SAM's automatic generator applies to them.
 
-The filters reuse segment_anything.utils.amg (stability score, mask → box) and torchvision's
-NMS, as SamAutomaticMaskGenerator does: predicted IoU > pred_iou_thresh, stability score ≥
-stability_thresh, then box NMS at box_nms_thresh keeping the higher predicted IoU.
+SamAutomaticMaskGenerator's filters: predicted IoU > pred_iou_thresh, stability score ≥
+stability_thresh, then box NMS at box_nms_thresh keeping the higher predicted IoU. The three
+helpers (stability score, mask → box, box NMS) are numpy ports of
+segment_anything.utils.amg.calculate_stability_score / batched_mask_to_box and
+torchvision.ops.batched_nms (tests check they agree): importing segment_anything pulls in
+torchvision → torch._dynamo → triton, and importing triton after MuJoCo has opened its EGL
+context (Mesa's LLVM is loaded) crashes the process, so the default path must not need it.
 """
 
 from __future__ import annotations
@@ -44,6 +48,46 @@ class ViewMasks:
                            ("masks", "predicted_iou", "stability", "prompts", "segment")))
 
 
+def stability_score(logits: np.ndarray, offset: float = 1.0, threshold: float = MASK_THRESHOLD) -> np.ndarray:
+    """(B,) IoU of each mask thresholded at threshold ± offset (amg.calculate_stability_score)."""
+    inter = (logits > threshold + offset).sum(axis=(-1, -2))
+    union = (logits > threshold - offset).sum(axis=(-1, -2))
+    return np.where(union > 0, inter / np.maximum(union, 1), 0.0).astype(np.float32)
+
+
+def masks_to_boxes(masks: np.ndarray) -> np.ndarray:
+    """(B,4) [x0, y0, x1, y1] of each mask's True pixels, inclusive; zeros if empty (amg.batched_mask_to_box)."""
+    rows, cols = masks.any(axis=2), masks.any(axis=1)
+    out = np.zeros((len(masks), 4), dtype=np.float32)
+    full = rows.any(axis=1)
+    h, w = masks.shape[1:]
+    out[full, 0] = cols[full].argmax(axis=1)
+    out[full, 1] = rows[full].argmax(axis=1)
+    out[full, 2] = w - 1 - cols[full][:, ::-1].argmax(axis=1)
+    out[full, 3] = h - 1 - rows[full][:, ::-1].argmax(axis=1)
+    return out
+
+
+def box_nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
+    """Indices kept by greedy NMS, best score first (torchvision.ops.nms; box area (x1-x0)(y1-y0))."""
+    order = np.argsort(-scores, kind="stable")
+    area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+    keep = []
+    suppressed = np.zeros(len(boxes), dtype=bool)
+    for i in order:
+        if suppressed[i]:
+            continue
+        keep.append(i)
+        x0 = np.maximum(boxes[i, 0], boxes[:, 0])
+        y0 = np.maximum(boxes[i, 1], boxes[:, 1])
+        x1 = np.minimum(boxes[i, 2], boxes[:, 2])
+        y1 = np.minimum(boxes[i, 3], boxes[:, 3])
+        inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+        iou = inter / np.maximum(area[i] + area - inter, 1e-12)
+        suppressed |= iou > iou_threshold
+    return np.asarray(keep, dtype=np.int64)
+
+
 def filter_logits(logits: np.ndarray, iou: np.ndarray, prompts: np.ndarray, segment: np.ndarray | None = None, *,
                   pred_iou_thresh: float = 0.88, stability_thresh: float = 0.95, stability_offset: float = 1.0,
                   on_cloud: np.ndarray | None = None, min_on_cloud: float = 0.5, min_area: int = 1) -> ViewMasks:
@@ -52,36 +96,24 @@ def filter_logits(logits: np.ndarray, iou: np.ndarray, prompts: np.ndarray, segm
     on_cloud (H,W) bool: pixels where a point was drawn; a mask mostly off the cloud (the
     view's background) is dropped, since nothing of P lies there to lift back to 3D.
     """
-    import torch
-    from segment_anything.utils.amg import calculate_stability_score
-
     seg = np.full(len(iou), -1, np.int32) if segment is None else np.asarray(segment, np.int32)
-    keep = iou > pred_iou_thresh
-    t = torch.from_numpy(np.ascontiguousarray(logits[keep]))
-    stab = calculate_stability_score(t, MASK_THRESHOLD, stability_offset).numpy().astype(np.float32)
-    masks = (t > MASK_THRESHOLD).numpy()
-    good = stab >= stability_thresh
+    idx = np.flatnonzero(iou > pred_iou_thresh)
+    kept = logits[idx]
+    stab = stability_score(kept, stability_offset)
+    masks = kept > MASK_THRESHOLD
     area = masks.sum(axis=(1, 2))
-    good &= area >= min_area
+    good = (stab >= stability_thresh) & (area >= min_area)
     if on_cloud is not None:
-        inside = (masks & on_cloud[None]).sum(axis=(1, 2))
-        good &= inside >= min_on_cloud * np.maximum(area, 1)
-    idx = np.flatnonzero(keep)[good]
+        good &= (masks & on_cloud[None]).sum(axis=(1, 2)) >= min_on_cloud * np.maximum(area, 1)
+    idx = idx[good]
     return ViewMasks(masks[good], iou[idx].astype(np.float32), stab[good], np.asarray(prompts, np.float32)[idx],
                      seg[idx])
 
 
 def nms(proposals: ViewMasks, box_nms_thresh: float = 0.7) -> ViewMasks:
     """Drop masks whose box overlaps a better one's by IoU > box_nms_thresh; sorted by predicted IoU."""
-    import torch
-    from segment_anything.utils.amg import batched_mask_to_box
-    from torchvision.ops.boxes import batched_nms
-
     if len(proposals) == 0:
         return proposals
-    masks = torch.from_numpy(proposals.masks)
-    boxes = batched_mask_to_box(masks).float()
-    scores = torch.from_numpy(proposals.predicted_iou.astype(np.float32))
-    keep = batched_nms(boxes, scores, torch.zeros(len(scores)), iou_threshold=box_nms_thresh).numpy()
+    keep = box_nms(masks_to_boxes(proposals.masks), proposals.predicted_iou, box_nms_thresh)
     return ViewMasks(*(getattr(proposals, f)[keep] for f in
                        ("masks", "predicted_iou", "stability", "prompts", "segment")))
