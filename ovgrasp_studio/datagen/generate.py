@@ -24,7 +24,7 @@ from ovgrasp_studio.datagen.dataset import is_finished, read_record, write_insta
 from ovgrasp_studio.datagen.instance import generate_instance, software_versions
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.library import categories as library_categories
-from ovgrasp_studio.objects.library import list_objects
+from ovgrasp_studio.objects.library import list_objects, load_object
 
 CAT10 = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 
@@ -124,14 +124,16 @@ def generate_dataset(
     for split, name in chosen:
         key = f"{split}:{name}"
         if is_finished(out_dir, split, name):
-            digest = read_record(out_dir, split, name).get("config_digest")
-            if digest == configs[split].digest():
+            record = read_record(out_dir, split, name)
+            digest, mesh_hash = record.get("config_digest"), record.get("mesh_hash")
+            if digest == configs[split].digest() and mesh_hash == load_object(name).mesh_hash:
                 summary.skipped.append(key)
                 continue
             if not regenerate_stale:
-                raise InvalidInputError(
-                    f"{out_dir / split / name}.json was made with another datagen config ({digest}, now {configs[split].digest()})",
-                    hint="use a fresh out_dir, or regenerate_stale=True (--regenerate-stale) to redo such instances")
+                what = (f"another datagen config ({digest}, now {configs[split].digest()})" if digest != configs[split].digest()
+                        else "another version of its mesh (the object library changed)")
+                raise InvalidInputError(f"{out_dir / split / name}.json was made with {what}",
+                                        hint="use a fresh out_dir, or regenerate_stale=True (--regenerate-stale) to redo such instances")
         todo.append((str(out_dir), split, name, configs[split], int(seed)))
 
     workers = max(1, min(workers, len(todo)))

@@ -10,12 +10,15 @@ config, never on the worker that ran it.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import platform
+import subprocess
 import time
 import zlib
 from collections import Counter
 from datetime import datetime, timezone
+from pathlib import Path
 
 import numpy as np
 
@@ -37,8 +40,19 @@ def instance_seed_sequence(name: str, seed: int) -> np.random.SeedSequence:
     return np.random.SeedSequence([int(seed), zlib.crc32(name.encode())])
 
 
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str | None:
+    """The source checkout's commit (labels depend on the trial code, not only its parameters)."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
+                             text=True, timeout=10)
+        return out.stdout.strip() or None if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def software_versions() -> dict:
-    out = {"python": platform.python_version()}
+    out = {"python": platform.python_version(), "git_commit": git_commit()}
     for package in ("ovgrasp-studio", "numpy", "mujoco", "trimesh", "coacd"):
         try:
             out[package] = importlib.metadata.version(package)

@@ -73,20 +73,29 @@ def grasps_to_world(poses_object: np.ndarray, object_pose: np.ndarray, cloud_tra
     return (T[None] @ np.asarray(poses_object, np.float64)).astype(np.float32)
 
 
-def render_cloud(name: str, seed: int, settings: RenderSettings = RenderSettings()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(cloud (N, 3) float32, object_pose, cloud_transform) of the library object ``name``."""
+def render_cloud(name: str, seed: int, settings: RenderSettings = RenderSettings(),
+                 mesh_hash: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cloud (N, 3) float32, object_pose, cloud_transform) of the library object ``name``.
+
+    With ``mesh_hash`` (the one the labels were made on), a library mesh that has since
+    changed is refused: its cloud would not match the grasps.
+    """
     from ovgrasp_studio.objects.library import load_object
     from ovgrasp_studio.perception.augment import AugmentConfig
     from ovgrasp_studio.perception.camera import ViewRange
     from ovgrasp_studio.perception.observe import observe
     from ovgrasp_studio.perception.scene import upright_pose
 
+    obj = load_object(name)
+    if mesh_hash is not None and obj.mesh_hash != mesh_hash:
+        raise InvalidInputError(f"the grasp labels of {name} were made on another version of its mesh",
+                                hint="regenerate them with `ovgrasp-studio datagen --regenerate-stale`")
     rng = np.random.default_rng(seed)
     object_pose = upright_pose(0.0, 0.0, float(rng.uniform(0.0, 2 * math.pi)))
     augment = AugmentConfig(random_view=True, view_range=ViewRange(distance=settings.distance, elevation=settings.elevation,
                                                                    target_jitter=settings.target_jitter),
                             rotate_z=False, max_tilt=0.0, dropout=0.0, crop_probability=0.0, noise_std=0.0)
-    obs = observe(load_object(name), poses=[object_pose], seed=int(seed), n_points=settings.n_points,
+    obs = observe(obj, poses=[object_pose], seed=int(seed), n_points=settings.n_points,
                   image_size=settings.image_size, augment=augment, shadows=False, allow_repeats=True)
     return obs.cloud.points.astype(np.float32), obs.object_poses[0], obs.cloud_transform
 
@@ -99,7 +108,7 @@ def _to_view(grasps: InstanceGrasps, seed: int, cloud, object_pose, cloud_transf
 
 def render_view(grasps: InstanceGrasps, seed: int, settings: RenderSettings = RenderSettings()) -> GraspView:
     """Render one partial view of the instance and pair it with its grasps (no cache)."""
-    return _to_view(grasps, seed, *render_cloud(grasps.name, seed, settings))
+    return _to_view(grasps, seed, *render_cloud(grasps.name, seed, settings, grasps.record.get("mesh_hash")))
 
 
 class ViewCache:
@@ -128,7 +137,7 @@ class ViewCache:
                     return arrays["cloud"], arrays["object_pose"], arrays["cloud_transform"]
             except (OSError, ValueError, KeyError):
                 pass   # damaged or foreign file: render again
-        cloud, object_pose, cloud_transform = render_cloud(name, seed, self.settings)
+        cloud, object_pose, cloud_transform = render_cloud(name, seed, self.settings, mesh_hash)
         save_npz(path, cloud=cloud, object_pose=object_pose, cloud_transform=cloud_transform, mesh_hash=np.array(mesh_hash))
         return cloud, object_pose, cloud_transform
 
