@@ -127,7 +127,7 @@ def test_loss_decreases_when_overfitting_one_example():
     model = GraspDiffusionModel(tiny_generator_config())
     before = _eval_loss(model, sample)
     result = train_generator(InMemoryGraspDataset([sample]), model=model, steps=60, progress=False,
-                             train=TrainConfig(lr=3e-3, batch_size=1, noise_draws=32, augment_yaw=False))
+                             train=TrainConfig(lr=3e-3, batch_size=1, grasps_per_cloud=32, augment_yaw=False))
     after = _eval_loss(result.model, sample)
     assert after < 0.75 * before, (before, after)
     assert result.history["loss"][-10:].mean() < result.history["loss"][:10].mean()

@@ -31,14 +31,14 @@ def samples(n=6, label=1.0, points=200):
 
 def test_training_is_seeded_and_follows_a_cosine_schedule():
     data = InMemoryGraspDataset(samples())
-    cfg = TrainConfig(batch_size=2, noise_draws=2)
+    cfg = TrainConfig(batch_size=2, grasps_per_cloud=2)
     a = train_generator(data, tiny_generator_config(), cfg, steps=6, progress=False)
     b = train_generator(data, tiny_generator_config(), cfg, steps=6, progress=False)
     assert np.array_equal(a.history["loss"], b.history["loss"])
     assert set(a.history) == {"loss", "loss_t", "loss_r", "lr"} and a.history["loss"].shape == (6,)
     lr = a.history["lr"]
     assert lr[0] == pytest.approx(1e-4) and np.all(np.diff(lr) < 0) and lr[-1] < 0.1e-4
-    c = train_generator(data, tiny_generator_config(), TrainConfig(batch_size=2, noise_draws=2, seed=1), steps=6,
+    c = train_generator(data, tiny_generator_config(), TrainConfig(batch_size=2, grasps_per_cloud=2, seed=1), steps=6,
                         progress=False)
     assert not np.array_equal(a.history["loss"], c.history["loss"])
 
@@ -56,9 +56,17 @@ def test_unusable_requests_are_refused():
     good = InMemoryGraspDataset(samples(2))
     with pytest.raises(InvalidInputError, match="exactly one"):
         train_generator(good, tiny_generator_config(), steps=1, epochs=1, progress=False)
-    bad = InMemoryGraspDataset([GraspSample(np.zeros((5, 2), np.float32), np.eye(4, dtype=np.float32))])
     with pytest.raises(InvalidInputError, match="sample 0"):
-        train_generator(bad, tiny_generator_config(), steps=1, progress=False)
+        InMemoryGraspDataset([GraspSample(np.zeros((5, 2), np.float32), np.eye(4, dtype=np.float32))])
+
+    class Lazy:   # a storage-backed dataset is checked batch by batch
+        labels = np.ones(1)
+        def __len__(self):
+            return 1
+        def __getitem__(self, i):
+            return GraspSample(np.zeros((5, 2), np.float32), np.eye(4, dtype=np.float32))
+    with pytest.raises(InvalidInputError, match="sample 0"):
+        train_generator(Lazy(), tiny_generator_config(), steps=1, progress=False)
 
 
 def test_batches_put_cloud_and_grasp_in_the_same_frame():
@@ -71,9 +79,34 @@ def test_batches_put_cloud_and_grasp_in_the_same_frame():
     assert np.allclose(poses[0, 0, :3, 3].numpy(), (tcp - centre) / cfg.scale_m, atol=1e-5)
     assert np.allclose(poses[0, 0, :3, :3].numpy(), s.grasp[:3, :3])
     # Yaw augmentation turns cloud and grasp together about the vertical through the centroid.
-    cloud, grasp = _yaw(s, np.pi / 2)
+    cloud, grasp = _yaw(s.cloud, s.grasp[None], np.pi / 2)
+    grasp = grasp[0]
     assert np.allclose(cloud.mean(0), centre, atol=1e-6)
     rel_before = np.linalg.inv(s.grasp) @ np.c_[s.cloud, np.ones(len(s.cloud))].T
     rel_after = np.linalg.inv(grasp) @ np.c_[cloud, np.ones(len(cloud))].T
     assert np.allclose(rel_before, rel_after, atol=1e-5)
     assert np.allclose(grasp[:3, 2], s.grasp[:3, 2], atol=1e-6)   # a top-down approach stays top-down
+
+
+def test_multi_grasp_samples_feed_positives_to_the_generator_and_all_to_qgeo():
+    from ovgrasp_studio.generation.qgeo import QGeoConfig
+    from ovgrasp_studio.generation.train import qgeo_batch
+
+    base = samples(1)[0]
+    grasps = np.stack([base.grasp.copy() for _ in range(5)])
+    grasps[:, 0, 3] += np.arange(5) * 0.01                   # five distinct grasps of one cloud
+    labels = np.array([1, 0, 1, 0, 0], np.float32)
+    s = GraspSample(base.cloud, grasps, labels)
+    cfg = tiny_generator_config()
+    _, poses = generator_batch([s], cfg, np.random.default_rng(0), augment_yaw=False, grasps_per_cloud=6)
+    assert poses.shape == (1, 6, 4, 4)
+    centre = base.cloud.mean(0)
+    used = set(np.round(poses[0, :, 0, 3].numpy() * cfg.scale_m + centre[0], 4))
+    positives = set(np.round(grasps[labels == 1, 0, 3], 4))   # TCP x = hand x for this top-down grasp
+    assert used == positives
+    points, feats, lab = qgeo_batch([s], QGeoConfig(num_local_points=16), torch.Generator().manual_seed(0))
+    assert points.shape == (5, 16, 3) and lab.tolist() == labels.tolist()
+    sub = qgeo_batch([s], QGeoConfig(num_local_points=16), torch.Generator(), np.random.default_rng(0), 3)
+    assert sub[0].shape[0] == 3
+    with pytest.raises(InvalidInputError, match="label shape"):
+        InMemoryGraspDataset([GraspSample(base.cloud, grasps, labels[:3])])

@@ -30,7 +30,8 @@ class TrainConfig:
     lr: float = 1e-4              # the paper's
     weight_decay: float = 1e-4
     batch_size: int = 16          # clouds per step
-    noise_draws: int = 4          # generator: noisy copies of each grasp per step, sharing one encoding
+    grasps_per_cloud: int = 8     # grasps drawn per cloud and step (repeats when a sample has fewer);
+                                  # they share one encoding, each gets its own noise
     min_lr_ratio: float = 0.0     # cosine decays lr to lr * min_lr_ratio
     grad_clip: float = 1.0
     augment_yaw: bool = True      # generator: rotate cloud + grasp about the vertical through the centroid
@@ -54,8 +55,9 @@ def _indices(dataset: GraspDataset, positives_only: bool) -> np.ndarray:
         idx = np.arange(n)
     else:
         labels = getattr(dataset, "labels", None)
-        labels = np.asarray(labels) if labels is not None else np.array([dataset[i].label for i in range(n)])
-        idx = np.flatnonzero(labels == 1)
+        if labels is None:
+            labels = np.array([float((dataset[i].grasps_and_labels()[1] == 1).any()) for i in range(n)])
+        idx = np.flatnonzero(np.asarray(labels) == 1)
     if idx.size == 0:
         what = "positive (label 1) samples" if positives_only else "samples"
         raise InvalidInputError(f"the dataset has no {what} to train on",
@@ -90,29 +92,38 @@ def _optimiser(model: nn.Module, cfg: TrainConfig, total: int):
     return opt, torch.optim.lr_scheduler.LambdaLR(opt, cosine)
 
 
-def _yaw(sample: GraspSample, angle: float) -> tuple[np.ndarray, np.ndarray]:
-    """Cloud and grasp rotated by ``angle`` about the world z axis through the cloud centroid."""
+def _yaw(cloud: np.ndarray, grasps: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cloud (N, 3) and grasps (G, 4, 4) rotated by ``angle`` about the world z axis through the centroid."""
     c, s = math.cos(angle), math.sin(angle)
     rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], np.float32)
-    centre = sample.cloud.mean(0)
-    cloud = (sample.cloud - centre) @ rot.T + centre
-    grasp = np.array(sample.grasp, np.float32, copy=True)
-    grasp[:3, :3] = rot @ grasp[:3, :3]
-    grasp[:3, 3] = rot @ (grasp[:3, 3] - centre) + centre
-    return cloud.astype(np.float32), grasp
+    centre = cloud.mean(0)
+    turned = np.array(grasps, np.float32, copy=True)
+    turned[:, :3, :3] = rot @ turned[:, :3, :3]
+    turned[:, :3, 3] = (turned[:, :3, 3] - centre) @ rot.T + centre
+    return ((cloud - centre) @ rot.T + centre).astype(np.float32), turned
+
+
+def _pick(n_available: int, n: int, rng: np.random.Generator, replace_if_short: bool) -> np.ndarray:
+    if n_available >= n:
+        return rng.choice(n_available, n, replace=False)
+    return rng.choice(n_available, n, replace=True) if replace_if_short else rng.permutation(n_available)
 
 
 def generator_batch(samples: list[GraspSample], config: GeneratorConfig, rng: np.random.Generator,
-                    augment_yaw: bool) -> tuple[torch.Tensor, torch.Tensor]:
-    """(B, N, 3) normalised clouds and (B, 1, 4, 4) normalised TCP poses, each in its cloud's frame."""
+                    augment_yaw: bool, grasps_per_cloud: int = 1) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, N, 3) normalised clouds and (B, grasps_per_cloud, 4, 4) normalised TCP poses of positive grasps."""
     clouds, poses = [], []
     for sample in samples:
-        cloud, grasp = (_yaw(sample, rng.uniform(0, 2 * math.pi)) if augment_yaw
-                        else (np.asarray(sample.cloud, np.float32), np.asarray(sample.grasp, np.float32)))
+        grasps, labels = sample.grasps_and_labels()
+        grasps = grasps[labels == 1]
+        grasps = grasps[_pick(len(grasps), grasps_per_cloud, rng, replace_if_short=True)]
+        cloud = np.asarray(sample.cloud, np.float32)
+        if augment_yaw:
+            cloud, grasps = _yaw(cloud, grasps, rng.uniform(0, 2 * math.pi))
         frame = NormalisedFrame.from_cloud(cloud, config.scale_m)
         clouds.append(frame.points_to_normalised(resample_cloud(cloud, config.num_points, rng)))
-        poses.append(frame.poses_to_normalised(torch.from_numpy(grasp)))
-    return torch.from_numpy(np.stack(clouds)).float(), torch.stack(poses)[:, None].float()
+        poses.append(frame.poses_to_normalised(torch.from_numpy(grasps)))
+    return torch.from_numpy(np.stack(clouds)).float(), torch.stack(poses).float()
 
 
 def _run(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg: TrainConfig, total: int,
@@ -162,20 +173,26 @@ def train_generator(dataset: GraspDataset, config: GeneratorConfig | None = None
     device = torch.device(train.device)
 
     def loss_fn(samples, rng, generator):
-        clouds, poses = generator_batch(samples, model.config, rng, train.augment_yaw)
-        poses = poses.expand(-1, train.noise_draws, -1, -1)
+        clouds, poses = generator_batch(samples, model.config, rng, train.augment_yaw, train.grasps_per_cloud)
         return diffusion_loss(model, clouds.to(device), poses.to(device), generator)
 
     return _run(model, loss_fn, dataset, idx, train, total, progress, "train generator")
 
 
-def qgeo_batch(samples: list[GraspSample], config: QGeoConfig, generator: torch.Generator):
-    """Stacked Q_geo inputs and labels of a list of samples (each with its own cloud)."""
-    points, feats = zip(*(qgeo_inputs(torch.as_tensor(s.grasp, dtype=torch.float32)[None],
-                                      torch.as_tensor(s.cloud, dtype=torch.float32), config, generator)
-                          for s in samples))
-    labels = torch.tensor([float(s.label) for s in samples])
-    return torch.cat(points), torch.cat(feats), labels
+def qgeo_batch(samples: list[GraspSample], config: QGeoConfig, generator: torch.Generator,
+               rng: np.random.Generator | None = None, grasps_per_cloud: int | None = None):
+    """Stacked Q_geo inputs and labels: every grasp of each sample, or up to ``grasps_per_cloud`` drawn by rng."""
+    points, feats, labels = [], [], []
+    for s in samples:
+        grasps, lab = s.grasps_and_labels()
+        if grasps_per_cloud is not None:
+            keep = _pick(len(grasps), grasps_per_cloud, rng, replace_if_short=False)
+            grasps, lab = grasps[keep], lab[keep]
+        p, f = qgeo_inputs(torch.from_numpy(grasps), torch.as_tensor(s.cloud, dtype=torch.float32), config, generator)
+        points.append(p)
+        feats.append(f)
+        labels.append(torch.from_numpy(np.ascontiguousarray(lab)))
+    return torch.cat(points), torch.cat(feats), torch.cat(labels)
 
 
 def train_discriminator(dataset: GraspDataset, config: QGeoConfig | None = None, train: TrainConfig = TrainConfig(),
@@ -189,7 +206,7 @@ def train_discriminator(dataset: GraspDataset, config: QGeoConfig | None = None,
     device = torch.device(train.device)
 
     def loss_fn(samples, rng, generator):
-        points, feats, labels = qgeo_batch(samples, model.config, generator)
+        points, feats, labels = qgeo_batch(samples, model.config, generator, rng, train.grasps_per_cloud)
         logits = model(points.to(device), feats.to(device))
         labels = labels.to(device)
         accuracy = ((logits > 0).float() == labels).float().mean()
