@@ -3,8 +3,9 @@
 #   libusb-1.0-0        open3d's native module links it
 #   libegl1 libgl1-mesa-dri  MuJoCo offscreen rendering with MUJOCO_GL=egl (the default here)
 #   libosmesa6          MUJOCO_GL=osmesa fallback
+#   mesa-vulkan-drivers the headless Rerun viewer (screenshots in tests) renders through lavapipe
 set -euo pipefail
-pkgs=(libusb-1.0-0 libegl1 libgl1-mesa-dri libosmesa6)
+pkgs=(libusb-1.0-0 libegl1 libgl1-mesa-dri libosmesa6 mesa-vulkan-drivers)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
