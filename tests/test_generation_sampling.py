@@ -176,3 +176,8 @@ def test_bad_sampling_arguments_are_rejected(model):
         sample_grasps(model, cloud, num_steps=0)
     with pytest.raises(InvalidInputError, match="unknown sampler"):
         sample_grasps(model, cloud, sampler="dpm")
+    for bad in ("many", None, 2.5):
+        with pytest.raises(InvalidInputError):
+            sample_grasps(model, cloud, num_candidates=bad)
+    with pytest.raises(InvalidInputError):
+        sample_grasps(model, cloud, seed=-1)

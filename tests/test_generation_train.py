@@ -110,3 +110,14 @@ def test_multi_grasp_samples_feed_positives_to_the_generator_and_all_to_qgeo():
     assert sub[0].shape[0] == 3
     with pytest.raises(InvalidInputError, match="label shape"):
         InMemoryGraspDataset([GraspSample(base.cloud, grasps, labels[:3])])
+
+
+def test_loss_curve_plot_is_written(tmp_path):
+    from ovgrasp_studio.generation.plots import save_loss_curve, smooth
+
+    assert np.allclose(smooth(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1.0, 2.0, 4.0, 6.0])
+    history = {"loss": np.linspace(5, 1, 40), "loss_t": np.linspace(3, 0.5, 40), "lr": np.ones(40)}
+    out = save_loss_curve(history, tmp_path / "curve.png", window=5)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(InvalidInputError):
+        save_loss_curve({"lr": np.ones(3)}, tmp_path / "x.png")

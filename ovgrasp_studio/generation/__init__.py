@@ -9,6 +9,7 @@
     Q_geo      qgeo.py         local-cloud grasp quality network and its BCE loss
     storage    checkpoint.py   safetensors + JSON config
     training   train.py, dataset.py   seeded AdamW + cosine loops over any GraspDataset
+    plots      plots.py        loss-curve PNG of a training history
 
 Design notes: docs/generation.md.
 """
@@ -23,6 +24,7 @@ from ovgrasp_studio.generation.checkpoint import (
 from ovgrasp_studio.generation.dataset import GraspDataset, GraspSample, InMemoryGraspDataset
 from ovgrasp_studio.generation.diffusion import add_noise, diffusion_loss
 from ovgrasp_studio.generation.model import GeneratorConfig, GraspDiffusionModel
+from ovgrasp_studio.generation.plots import save_loss_curve
 from ovgrasp_studio.generation.qgeo import QGeo, QGeoConfig, qgeo_loss, score_grasps
 from ovgrasp_studio.generation.sampling import SampleResult, sample_grasps
 from ovgrasp_studio.generation.schedulers import DDIMScheduler, DDPMScheduler, make_scheduler
@@ -38,6 +40,6 @@ __all__ = [
     "DDIMScheduler", "DDPMScheduler", "GeneratorConfig", "GraspDataset", "GraspDiffusionModel", "GraspSample",
     "InMemoryGraspDataset", "QGeo", "QGeoConfig", "SampleResult", "TrainConfig", "TrainResult", "add_noise",
     "default_checkpoint", "diffusion_loss", "evaluate_qgeo", "load_checkpoint", "load_generator", "load_qgeo",
-    "make_scheduler", "qgeo_loss", "sample_grasps", "save_checkpoint", "score_grasps", "train_discriminator",
+    "make_scheduler", "qgeo_loss", "sample_grasps", "save_checkpoint", "save_loss_curve", "score_grasps", "train_discriminator",
     "train_generator",
 ]

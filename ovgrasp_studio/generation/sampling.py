@@ -65,7 +65,11 @@ class SampleResult:
 
 
 def _check_int(name: str, value, lo: int, hi: int, hint: str) -> int:
-    if isinstance(value, bool) or int(value) != value or not lo <= value <= hi:
+    try:
+        ok = not isinstance(value, bool) and int(value) == value and lo <= value <= hi
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
         raise InvalidInputError(f"{name} = {value!r} is not an integer in {lo}..{hi}", hint)
     return int(value)
 
@@ -84,6 +88,10 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
     """
     clock = time.perf_counter()
     k = _check_int("num_candidates", num_candidates, 1, MAX_CANDIDATES, "ask for 1 to 10000 candidates (default 100)")
+    if any(p.device.type != "cpu" for p in model.parameters()):
+        raise InvalidInputError("sample_grasps runs on the CPU but the model is on another device",
+                                "move it first with model.cpu()")
+    seed = _check_int("seed", seed, 0, 2**63 - 1, "pass a non-negative integer seed")
     scheduler = make_scheduler(sampler, model.schedule)
     scheduler.set_timesteps(num_steps)
     cloud_w = validate_cloud(cloud)
