@@ -1,0 +1,69 @@
+"""Branch A in the recording: the diffusion trajectory on the ``denoise_step`` timeline.
+
+Step s shows trajectory[s] (s = 0: the prior sample, s = T: the final candidates) as ONE
+LineStrips3D batch holding all K grasps (Rerun slows down with many entities), coloured by
+whether the collision filter kept the candidate. The noise levels sigma_t/sigma_r (T + 1)
+and the norms of the prediction made at step s (mean over the K candidates) are plotted
+on the same timeline.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+
+from ovgrasp_studio.recording import colors
+from ovgrasp_studio.recording.data import SessionData
+from ovgrasp_studio.recording.wireframe import STRIPS_PER_GRASP, grasp_strips, per_strip
+
+TIMELINE = "denoise_step"
+CANDIDATES = "/world/generation/candidates"
+STRIP_RADIUS = 0.0006
+NORM_SERIES = {"eps_t_norm": "‖ε_t‖ (translation noise)", "eps_r_norm": "‖ε_r‖ (rotation noise)",
+               "score_r_norm": "‖score_r‖ (rotation score)"}
+
+
+def load_trajectory(data: SessionData) -> dict | None:
+    if not data.ready("generate", "trajectory.npz", what="the denoising trajectory"):
+        return None
+    return data.cached("trajectory", lambda: data.session.load_npz("generate", "trajectory"))
+
+
+def log_trajectory(rec: rr.RecordingStream, data: SessionData) -> None:
+    traj = load_trajectory(data)
+    if traj is None:
+        return
+    poses = np.asarray(traj["trajectory"], np.float32)        # (T + 1, K, 4, 4)
+    steps, k = poses.shape[:2]
+    kept = np.asarray(traj.get("kept", np.ones(k, bool)), bool)
+    strips = [s for step in poses for s in grasp_strips(step)]
+    rec.send_columns(CANDIDATES, indexes=[rr.TimeColumn(TIMELINE, sequence=np.arange(steps))],
+                     columns=rr.LineStrips3D.columns(strips=strips).partition([k * STRIPS_PER_GRASP] * steps))
+    # Colours and labels do not change along the trajectory: logged once at step 0, Rerun's
+    # latest-at join carries them to every later step.
+    rec.set_time(TIMELINE, sequence=0)
+    labels = [f"candidate {i}" + ("" if kept[i] else " (dropped by the collision filter)") for i in range(k)]
+    rec.log(CANDIDATES, rr.LineStrips3D.from_fields(
+        colors=per_strip(np.where(kept[:, None], colors.KEPT, colors.DROPPED).astype(np.uint8)),
+        radii=STRIP_RADIUS, labels=per_strip(np.asarray(labels)), show_labels=False))
+    rec.log(CANDIDATES, rr.AnyValues(candidates=k, kept=int(kept.sum()), steps=steps - 1))
+    rec.reset_time()
+
+
+def log_noise_plots(rec: rr.RecordingStream, data: SessionData) -> None:
+    traj = load_trajectory(data)
+    if traj is None:
+        return
+    for name in ("sigma_t", "sigma_r"):
+        if name in traj:
+            values = np.asarray(traj[name], np.float64)
+            _series(rec, f"/plots/noise/{name}", name, np.arange(len(values)), values)
+    for name, title in NORM_SERIES.items():
+        if name in traj:
+            norms = np.asarray(traj[name], np.float64)           # (T, K): the prediction made at step s
+            _series(rec, f"/plots/norms/{name}", f"{title}, mean over K", np.arange(len(norms)), norms.mean(axis=1))
+
+
+def _series(rec: rr.RecordingStream, path: str, name: str, steps: np.ndarray, values: np.ndarray) -> None:
+    rec.log(path, rr.SeriesLines(names=name), static=True)
+    rec.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, sequence=steps)], columns=rr.Scalars.columns(scalars=values))

@@ -1,0 +1,145 @@
+"""`ovgrasp-studio view`: serve a session's recording in Rerun's web viewer on 127.0.0.1.
+
+The viewer runs as a `rerun --web-viewer` subprocess bound to 127.0.0.1 (never 0.0.0.0) on
+two free ports: one serves the viewer's HTML/wasm, the other the gRPC stream of the .rrd.
+It is started in its own process group, so Ctrl-C reaches us first and we stop it by pid.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import quote
+
+from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
+from ovgrasp_studio.session import SessionStore
+
+HOST = "127.0.0.1"
+STARTUP_TIMEOUT_S = 30.0
+
+
+def free_port(host: str = HOST) -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def _port_open(port: int, host: str = HOST) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.settimeout(0.2)
+        return s.connect_ex((host, port)) == 0
+
+
+def rerun_command() -> list[str]:
+    """The rerun CLI of this environment (next to this Python, else on PATH, else `python -m rerun`)."""
+    beside = Path(sys.executable).with_name("rerun")
+    if beside.exists():
+        return [str(beside)]
+    found = shutil.which("rerun")
+    return [found] if found else [sys.executable, "-m", "rerun"]
+
+
+def viewer_url(web_port: int, grpc_port: int, host: str = HOST) -> str:
+    return f"http://{host}:{web_port}/?url=" + quote(f"rerun+http://{host}:{grpc_port}/proxy", safe="")
+
+
+def resolve_recording(session_or_rrd, store_root=None, rebuild: bool | None = None) -> Path:
+    """A .rrd path as given, or a session's recording (written first when missing or stale)."""
+    candidate = Path(str(session_or_rrd))
+    if candidate.suffix == ".rrd":
+        if not candidate.is_file():
+            raise NotFoundError(f"no recording at {candidate}", hint="pass a session id to build its recording")
+        return candidate.resolve()
+    from ovgrasp_studio.recording.write import RECORDING_NAME, write_recording
+
+    with SessionStore(store_root).open(str(session_or_rrd)) as session:
+        rrd = session.path / RECORDING_NAME
+        stale = not rrd.exists() or rrd.stat().st_mtime < (session.path / "session.json").stat().st_mtime
+        if rebuild or (rebuild is None and stale):
+            write_recording(session)
+        return rrd
+
+
+@dataclass
+class ViewerServer:
+    """A running web viewer; stop() ends it (also on `with` exit)."""
+
+    process: subprocess.Popen
+    url: str
+    web_port: int
+    grpc_port: int
+    recording: Path
+
+    def running(self) -> bool:
+        return self.process.poll() is None
+
+    def stop(self, timeout: float = 5.0) -> None:
+        if self.process.poll() is not None:
+            return
+        self.process.terminate()
+        try:
+            self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait(timeout)
+
+    def __enter__(self) -> "ViewerServer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def start_viewer(session_or_rrd, *, port: int | None = None, web_port: int | None = None, store_root=None,
+                 log_path: str | os.PathLike | None = None, timeout: float = STARTUP_TIMEOUT_S) -> ViewerServer:
+    """Start the web viewer on 127.0.0.1 and wait until it answers. ``port``: gRPC, ``web_port``: HTTP."""
+    rrd = resolve_recording(session_or_rrd, store_root)
+    grpc_port = port or free_port()
+    web_port = web_port or free_port()
+    if grpc_port == web_port:
+        raise InvalidInputError(f"the gRPC and web ports must differ (both {grpc_port})")
+    for p in (grpc_port, web_port):
+        if _port_open(p):
+            raise OvgraspError(f"port {p} on {HOST} is already in use", hint="pick another with --port / --web-port")
+    cmd = rerun_command() + ["--web-viewer", "--bind", HOST, "--web-viewer-port", str(web_port),
+                             "--port", str(grpc_port), str(rrd)]
+    log = open(log_path, "ab") if log_path else subprocess.DEVNULL
+    env = dict(os.environ, BROWSER="true")     # no browser to pop up on a server; we print the URL
+    try:
+        process = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                   start_new_session=True)
+    finally:
+        if log_path:
+            log.close()
+    server = ViewerServer(process, viewer_url(web_port, grpc_port), web_port, grpc_port, rrd)
+    deadline = time.monotonic() + timeout
+    while not (_port_open(web_port) and _port_open(grpc_port)):
+        if process.poll() is not None:
+            raise OvgraspError(f"the Rerun web viewer exited at start (status {process.returncode})",
+                               hint=f"run it by hand to see why: {' '.join(cmd)}")
+        if time.monotonic() > deadline:
+            server.stop()
+            raise OvgraspError(f"the Rerun web viewer did not answer on {HOST}:{web_port} within {timeout:.0f} s")
+        time.sleep(0.1)
+    return server
+
+
+def serve_viewer(session_or_rrd, *, port: int | None = None, web_port: int | None = None, store_root=None,
+                 out=print) -> str:
+    """Serve until Ctrl-C (or the viewer exits); prints and returns the URL."""
+    server = start_viewer(session_or_rrd, port=port, web_port=web_port, store_root=store_root)
+    try:
+        out(f"Rerun web viewer for {server.recording}\n  {server.url}\n(Ctrl-C stops it)")
+        while server.running():
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+    return server.url

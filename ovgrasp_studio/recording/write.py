@@ -1,0 +1,121 @@
+"""write_recording: a session's stages → ``<session>/recording.rrd``, atomically.
+
+The recording is derived: it is rebuilt from the session's files at any time and nothing
+reads it back into the store (a .rrd opens only in the same or the next Rerun version).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from ovgrasp_studio.errors import InvalidInputError, NotFoundError
+from ovgrasp_studio.recording import log_generation, log_grounding, log_info, log_ranking, log_rollouts, log_scene
+from ovgrasp_studio.recording.blueprint import Layout, build_blueprint, plan_layout
+from ovgrasp_studio.recording.data import Note, SessionData
+from ovgrasp_studio.recording.log_ranking import RankingPaths
+from ovgrasp_studio.session import Session, SessionStore
+
+APPLICATION_ID = "ovgrasp-studio"
+RECORDING_NAME = "recording.rrd"
+
+
+def _open(session, store_root) -> tuple[Session, bool]:
+    if isinstance(session, Session):
+        return session, False
+    if isinstance(session, str):
+        return SessionStore(store_root).open(session), True
+    raise InvalidInputError(f"expected a Session or a session id, got {type(session).__name__}")
+
+
+def _ranked_order(data: SessionData) -> list[int] | None:
+    s = data.session
+    if s.stage_status("rank") != "complete" or not s.has("rank", "ranking.parquet"):
+        return None
+    table = s.load_table("rank", "ranking")
+    rank, idx = np.asarray(table["rank"]), np.asarray(table["idx"])
+    keep = rank >= 0
+    return [int(i) for i in idx[keep][np.argsort(rank[keep], kind="stable")]]
+
+
+def _guarded(data: SessionData, what: str, fn, *args):
+    """A corrupt stage file costs its own part of the recording, not the whole recording."""
+    try:
+        return fn(*args)
+    except (InvalidInputError, NotFoundError) as exc:
+        data.note("ERROR", f"{what} left out: {exc}")
+        return None
+
+
+def log_session(rec: rr.RecordingStream, data: SessionData, ranked_order: list[int] | None) -> None:
+    """Every part of the session, one function per thing logged."""
+    log_scene.log_world_frame(rec)
+    _guarded(data, "the point cloud", log_scene.log_cloud, rec, data)
+    _guarded(data, "the table", log_scene.log_table, rec, data)
+    _guarded(data, "the camera image", log_scene.log_camera_image, rec, data)
+    _guarded(data, "the views and SAM masks", log_grounding.log_views, rec, data)
+    _guarded(data, "S(p) and P_target", log_grounding.log_point_scores, rec, data)
+    _guarded(data, "the denoising trajectory", log_generation.log_trajectory, rec, data)
+    _guarded(data, "the noise plots", log_generation.log_noise_plots, rec, data)
+    _guarded(data, "the ranking", log_ranking.log_ranking, rec, data, RankingPaths.main())
+    for name, info in data.variants().items():
+        _guarded(data, f"variant {name}", log_variant, rec, data, name, info)
+    _guarded(data, "the rollouts", log_rollouts.log_rollouts, rec, data, ranked_order)
+    log_info.log_summary(rec, data)      # after the rest, so it lists every note
+    log_info.log_notes(rec, data)
+
+
+def log_variant(rec: rr.RecordingStream, data: SessionData, name: str, info: dict) -> None:
+    paths = RankingPaths.variant(name, info)
+    tau_s = (info.get("params") or {}).get("tau_s")
+    if tau_s is not None and data.session.has("fuse", "point_scores.npy") and data.session.has("observe", "points.npy"):
+        points = data.points()
+        radius = data.cached("radius", lambda: log_scene.point_radius(points))
+        root = paths.grasps.rsplit("/", 1)[0]
+        log_grounding.log_target(rec, f"{root}/target", points, data.point_scores(), float(tau_s), radius)
+    log_ranking.log_ranking(rec, data, paths)
+
+
+def write_recording(session: Session | str, path: str | os.PathLike | None = None, *, store_root=None,
+                    notes: list[Note] | None = None) -> Path:
+    """(Re)write the session's Rerun recording; returns its path (default ``<session>/recording.rrd``).
+
+    ``session`` is an open Session or a session id (opened read-only from ``store_root``).
+    Stages that are missing are left out and named in the recording's text log; ``notes``,
+    when given, receives the same list.
+    """
+    session, opened = _open(session, store_root)
+    try:
+        target = Path(path) if path is not None else session.path / RECORDING_NAME
+        target.parent.mkdir(parents=True, exist_ok=True)
+        data = SessionData(session)
+        ranked_order = _guarded(data, "the ranking order", _ranked_order, data)
+        layout = _guarded(data, "the camera framing", plan_layout, data, ranked_order) or Layout()
+        blueprint = build_blueprint(layout)
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.tmp-", suffix=".rrd")
+        os.close(fd)
+        try:
+            rec = rr.RecordingStream(APPLICATION_ID, recording_id=session.id)
+            rec.set_log_time_enabled(False)      # identical sessions give identical recordings
+            rec.set_log_tick_enabled(False)
+            rec.save(tmp, default_blueprint=blueprint)
+            rec.send_recording_name(session.id)
+            log_session(rec, data, ranked_order)
+            rec.flush()
+            rec.disconnect()
+            with open(tmp, "rb") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        if notes is not None:
+            notes.extend(data.notes)
+        return target
+    finally:
+        if opened:
+            session.close()
