@@ -174,3 +174,19 @@ def test_pool_run_matches_serial_run(tmp_path):
         a, b = read_instance(tmp_path / "serial", "train", name), read_instance(tmp_path / "pooled", "train", name)
         assert np.array_equal(a.poses, b.poses) and np.array_equal(a.label, b.label)
         assert np.array_equal(a.reason, b.reason) and np.array_equal(a.trial_seed, b.trial_seed)
+
+
+def test_card_tables_count_what_is_on_disk(tiny, tmp_path):
+    from ovgrasp_studio.datagen.card import card_tables
+    from ovgrasp_studio.datagen.views import prerender
+
+    root, _ = tiny
+    g = read_instance(root, "train", "box/000")
+    text = card_tables(root)
+    assert f"| train | box | 1 | {g.n_positive} |" in text and "| box | antipodal |" in text
+    cache = ViewCache(tmp_path / "views")
+    tasks = [("box/000", 11, g.record["mesh_hash"])]
+    assert prerender(tasks, cache, workers=1, progress=False) == 1
+    assert prerender(tasks, cache, workers=1, progress=False) == 0      # cached: nothing to render
+    with pytest.raises(InvalidInputError, match="another version of its mesh"):
+        ViewCache(tmp_path / "other").cloud("box/000", 11, "0" * 64)

@@ -16,7 +16,7 @@ from collections import OrderedDict
 import numpy as np
 
 from ovgrasp_studio.datagen.dataset import InstanceGrasps, check_split, read_instance, read_manifest
-from ovgrasp_studio.datagen.views import N_POINTS, GraspView, ViewCache, view_seed
+from ovgrasp_studio.datagen.views import N_POINTS, GraspView, ViewCache, prerender, view_seed
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.generation.dataset import GraspSample
 from ovgrasp_studio.perception.augment import AugmentConfig, augment_cloud
@@ -109,14 +109,12 @@ class GraspViewDataset:
         cloud = resample_points(np.asarray(cloud, np.float32), self.n_points, rng)
         return GraspSample(cloud=cloud, grasp=grasp.astype(np.float32), label=float(view.labels[row]))
 
-    def prerender(self, progress: bool = True) -> int:
-        """Render every view of this split into the cache now (one process); returns how many."""
-        from tqdm import tqdm
-
-        keys = [(i, v) for i in range(len(self.instances)) for v in range(self.views_per_instance)]
-        for i, v in tqdm(keys, desc=f"rendering {self.split} views", unit="view", disable=not progress):
-            self.view(i, v)
-        return len(keys)
+    def prerender(self, workers: int | None = None, progress: bool = True) -> int:
+        """Render every view of this split into the disk cache now, on ``workers`` processes
+        (default all cores); returns how many had to be rendered."""
+        tasks = [(g.name, view_seed(g.name, v, self.seed), g.record["mesh_hash"])
+                 for g in self.instances for v in range(self.views_per_instance)]
+        return prerender(tasks, self.cache, workers=workers, progress=progress)
 
 
 def load_split(root, split: str = "train", **kwargs) -> GraspViewDataset:

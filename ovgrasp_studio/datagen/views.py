@@ -143,3 +143,47 @@ class ViewCache:
 
     def view(self, grasps: InstanceGrasps, seed: int) -> GraspView:
         return _to_view(grasps, seed, *self.cloud(grasps.name, seed, grasps.record["mesh_hash"]))
+
+
+def _render_task(task: tuple[str, int, str, str, RenderSettings]) -> bool:
+    name, seed, mesh_hash, root, settings = task
+    cache = ViewCache(root, settings)
+    existed = cache.path(name, seed).exists()
+    cache.cloud(name, seed, mesh_hash)
+    return not existed
+
+
+def prerender(tasks: list[tuple[str, int, str]], cache: ViewCache | None = None, workers: int | None = None,
+              progress: bool = True) -> int:
+    """Render (name, view seed, mesh hash) views missing from the cache on ``workers`` processes;
+    returns how many were rendered. Workers are spawned, not forked (a renderer forked from a
+    process that has rendered hangs on its EGL context), so a calling script needs the usual
+    ``if __name__ == "__main__":`` guard."""
+    import multiprocessing as mp
+    import os
+    import sys
+
+    from tqdm import tqdm
+
+    cache = cache or ViewCache()
+    # files already there are left to the loader's mesh-hash check: spawning workers costs seconds
+    jobs = [(n, int(s), h, str(cache.root), cache.settings) for n, s, h in tasks if not cache.path(n, s).exists()]
+    if not jobs:
+        return 0
+    workers = max(1, min(len(os.sched_getaffinity(0)) if workers is None else int(workers), len(jobs)))
+    bar = tqdm(total=len(jobs), desc="rendering views", unit="view", disable=not progress, file=sys.stderr)
+    rendered = 0
+    try:
+        if workers == 1:
+            results = map(_render_task, jobs)
+            for new in results:
+                rendered += int(new)
+                bar.update(1)
+        else:
+            with mp.get_context("spawn").Pool(workers) as pool:
+                for new in pool.imap_unordered(_render_task, jobs):
+                    rendered += int(new)
+                    bar.update(1)
+    finally:
+        bar.close()
+    return rendered
