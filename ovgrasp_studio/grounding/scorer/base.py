@@ -80,13 +80,18 @@ def check_image_masks(image, masks) -> tuple[np.ndarray, np.ndarray]:
     return image, masks
 
 
-def score_views(scorer: Scorer, phrase: str, views: Sequence, view_masks: Sequence) -> list[np.ndarray]:
-    """s_{v,k} for one phrase over every view: a list of (M_v,) float32 arrays (empty for a view without masks).
+def score_views(scorer: Scorer, target, views: Sequence, view_masks: Sequence) -> list[np.ndarray]:
+    """s_{v,k} of one target over every view: a list of (M_v,) float32 arrays (empty for a view without masks).
 
-    ``view_masks`` holds per view an (M,H,W) bool array or an object with a ``.masks`` attribute
-    (grounding.sam.ViewMasks).
+    ``target``: a (D,) text embedding, a phrase (encoded as typed) or a TargetPhrase (its prompt
+    ensemble, prompts.encode_target). ``view_masks`` holds per view an (M,H,W) bool array or
+    an object with a ``.masks`` attribute (grounding.sam.ViewMasks).
     """
-    text = scorer.encode_text([phrase])[0]
+    if isinstance(target, np.ndarray):
+        text = np.asarray(target, np.float32).reshape(-1)
+    else:
+        from ovgrasp_studio.grounding.scorer.prompts import encode_target
+        text = encode_target(scorer, target)
     out = []
     for view, vm in zip(views, view_masks, strict=True):
         masks = np.asarray(getattr(vm, "masks", vm))

@@ -1,0 +1,282 @@
+"""Training crops for the offline scorer, made on the real inference path (no domain gap).
+
+For each library object: ``observe`` with a random camera and the usual cloud augmentations →
+``render_views`` (6 views, 256 px, as at inference) → per view a pool of masks labelled by the
+ground truth that rides along the cloud (``part_id``, read here and only here, for labels):
+
+- every visible part's exact mask (pixel → point → part id) and the whole object;
+- imperfect versions, as SAM makes them: eroded/dilated parts, partial parts (a half-plane
+  cut), unions of two parts, blobs (over-segmentation fragments), the object with its
+  silhouette bled into the background;
+- optionally real SAM masks (fast mode) for a fraction of the objects.
+
+Each mask's label is its pixel IoU with every part and with the whole object, so training can
+tell a perfect handle mask from a half one. Colours are varied too (another object colour, or
+part tints equalised) so the tower cannot learn "part 0 is the base tint". The set is rendered
+once into ``cache_dir()/scorer/crops-<key>.npz`` and reused.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from ovgrasp_studio.atomic import load_npz, save_npz
+from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderConfig, tower_input
+from ovgrasp_studio.paths import cache_dir
+
+DATA_VERSION = 3          # bump when the recipe changes: the cache key includes it
+MAX_PARTS = 3             # relevance columns: parts 0..2, then the whole object
+WHOLE = MAX_PARTS
+
+
+@dataclass(frozen=True)
+class CropDatasetSpec:
+    instances: tuple[str, ...]           # library names, e.g. ("mug/000", ...)
+    observations: int = 1               # observations (random cameras) per instance
+    n_views: int = 6
+    image_size: int = 256
+    sam_fraction: float = 0.0           # share of observations that also get real SAM (fast mode) masks
+    recolor: float = 0.5                # chance of another object colour
+    untint: float = 0.3                 # chance of equalising the part tints
+    min_pixels: int = 30                # a part smaller than this in a view gets no exact mask
+    seed: int = 0
+
+    def key(self, config: DualEncoderConfig) -> str:
+        d = dataclasses.asdict(self)
+        d["crop"] = [config.crop_size, config.local_margin, config.context_margin, config.min_side]
+        d["version"] = DATA_VERSION
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def train_instances(categories=None, indices=range(0, 36)) -> tuple[str, ...]:
+    from ovgrasp_studio.objects.library import categories as all_categories
+
+    cats = list(all_categories()) if categories is None else list(categories)
+    return tuple(f"{c}/{i:03d}" for c in cats for i in indices)
+
+
+# --------------------------------------------------------------------------- mask pools
+
+def _disk(r: int) -> np.ndarray:
+    y, x = np.mgrid[-r:r + 1, -r:r + 1]
+    return x * x + y * y <= r * r
+
+
+def imperfect_masks(part_masks: list[np.ndarray], whole: np.ndarray, rng: np.random.Generator) -> list[np.ndarray]:
+    """SAM-like variants of the exact masks (see module docstring)."""
+    out = []
+    for m in part_masks:
+        kind = rng.integers(4)
+        if kind == 0:
+            v = ndimage.binary_erosion(m, _disk(int(rng.integers(1, 4))))
+        elif kind == 1:
+            v = ndimage.binary_dilation(m, _disk(int(rng.integers(1, 5))))
+        else:                                        # keep one side of a random line through the part
+            ys, xs = np.nonzero(m)
+            c = np.array([xs.mean(), ys.mean()])
+            a = rng.uniform(0, 2 * np.pi)
+            d = (xs - c[0]) * np.cos(a) + (ys - c[1]) * np.sin(a)
+            cut = np.quantile(d, rng.uniform(0.3, 0.7))
+            v = np.zeros_like(m)
+            keep = d >= cut if kind == 2 else d <= cut
+            v[ys[keep], xs[keep]] = True
+        out.append(v)
+    if len(part_masks) >= 2:
+        i, j = rng.choice(len(part_masks), 2, replace=False)
+        out.append(part_masks[i] | part_masks[j])
+    ys, xs = np.nonzero(whole)
+    k = rng.integers(len(ys))
+    r = rng.uniform(0.15, 0.4) * np.sqrt(len(ys))                 # a blob of a few % to ~half the object
+    yy, xx = np.mgrid[:whole.shape[0], :whole.shape[1]]
+    out.append(whole & ((yy - ys[k]) ** 2 + (xx - xs[k]) ** 2 <= r * r))
+    out.append(ndimage.binary_dilation(whole, _disk(int(rng.integers(2, 6)))))
+    return [v for v in out if v.sum() >= 10]
+
+
+def relevance(masks: np.ndarray, part_map: np.ndarray, n_parts: int) -> np.ndarray:
+    """(M, MAX_PARTS + 1) float32 pixel IoU of each mask with parts 0..n-1 and the whole object (col WHOLE)."""
+    rel = np.zeros((len(masks), MAX_PARTS + 1), np.float32)
+    regions = [part_map == p for p in range(n_parts)] + [None] * (MAX_PARTS - n_parts) + [part_map >= 0]
+    flat = masks.reshape(len(masks), -1)
+    for c, region in enumerate(regions):
+        if region is None or not region.any():
+            continue
+        r = region.ravel()
+        inter = (flat & r).sum(axis=1)
+        union = (flat | r).sum(axis=1)
+        rel[:, c] = inter / np.maximum(union, 1)
+    return rel
+
+
+def equalise_tints(colors: np.ndarray, part_id: np.ndarray) -> np.ndarray:
+    """Scale each part's colours so its median matches the object's: the parts look alike in colour."""
+    colors = colors.astype(np.float32)
+    target = np.median(colors, axis=0)
+    out = colors.copy()
+    for p in np.unique(part_id):
+        sel = part_id == p
+        med = np.maximum(np.median(colors[sel], axis=0), 1.0)
+        out[sel] = colors[sel] * (target / med)
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+# --------------------------------------------------------------------------- one observation
+
+def observation_crops(name: str, seed: int, spec: CropDatasetSpec, config: DualEncoderConfig,
+                      use_sam: bool = False) -> dict[str, np.ndarray]:
+    """Crops and labels of one observation of one object (every view's pool)."""
+    from ovgrasp_studio.grounding.views import render_views
+    from ovgrasp_studio.objects.library import load_object
+    from ovgrasp_studio.perception.augment import AugmentConfig
+    from ovgrasp_studio.perception.observe import observe
+    from ovgrasp_studio.perception.scene import PALETTE
+
+    rng = np.random.default_rng([spec.seed, seed, int(hashlib.sha256(name.encode()).hexdigest()[:8], 16)])
+    obj = load_object(name)
+    if rng.random() < spec.recolor:
+        rgba = PALETTE[int(rng.integers(len(PALETTE)))] if rng.random() < 0.5 else (*rng.uniform(0.15, 0.9, 3), 1.0)
+        obj = dataclasses.replace(obj, meta={**obj.meta, "rgba": tuple(float(v) for v in rgba)})
+    obs = observe([obj], seed=int(rng.integers(1 << 31)), augment=AugmentConfig(random_view=True), allow_repeats=True)
+    cloud = obs.cloud
+    colors = equalise_tints(cloud.colors, cloud.part_id) if rng.random() < spec.untint else cloud.colors
+    views = render_views(cloud.points, colors, spec.n_views, spec.image_size)
+    sam_masks = None
+    if use_sam:
+        from ovgrasp_studio.grounding.sam import default_sam, segment_views_fast
+        sam_masks = [vm.masks for vm in segment_views_fast(default_sam(), views, cloud.points)]
+    n_parts = len(obj.part_names)
+    xs, rels, view_ids, sources = [], [], [], []
+    for v, view in enumerate(views):
+        part_map = np.where(view.index >= 0, cloud.part_id[np.maximum(view.index, 0)], -1)
+        whole = part_map >= 0
+        if whole.sum() < spec.min_pixels:
+            continue
+        exact = [part_map == p for p in range(n_parts) if (part_map == p).sum() >= spec.min_pixels]
+        pool = exact + [whole] + imperfect_masks(exact, whole, rng)
+        source = [0] * (len(exact) + 1) + [1] * (len(pool) - len(exact) - 1)
+        if sam_masks is not None and len(sam_masks[v]):
+            pool += list(sam_masks[v])
+            source += [2] * len(sam_masks[v])
+        masks = np.stack(pool)
+        xs.append(tower_input(view.rgb, masks, config))
+        rels.append(relevance(masks, part_map, n_parts))
+        view_ids += [v] * len(masks)
+        sources += source
+    from ovgrasp_studio.objects.library import categories
+
+    category_ids = sorted(categories())
+    if obj.category not in category_ids:
+        raise InvalidInputError(f"{name} is not of a library category", hint="train on procedural instances")
+    return {"x": np.concatenate(xs), "rel": np.concatenate(rels),
+            "view": np.asarray(view_ids, np.int16), "source": np.asarray(sources, np.int8),
+            "category": np.full(len(view_ids), category_ids.index(obj.category), np.int16)}
+
+
+def _worker(args) -> dict[str, np.ndarray]:
+    name, seed, spec, config, use_sam = args
+    import torch
+    torch.set_num_threads(1)
+    out = observation_crops(name, seed, spec, config, use_sam)
+    out["name"] = np.array(name)
+    return out
+
+
+# --------------------------------------------------------------------------- the cached set
+
+@dataclass(frozen=True, eq=False)
+class CropDataset:
+    x: np.ndarray            # (N, 8, S, S) uint8 tower inputs
+    rel: np.ndarray          # (N, MAX_PARTS + 1) float32 IoU with parts 0..2 and the whole object
+    category: np.ndarray     # (N,) int16 index into sorted category names
+    group: np.ndarray        # (N,) int32 one id per (observation, view): the masks that compete at inference
+    instance: np.ndarray     # (N,) int32 index into names
+    source: np.ndarray       # (N,) int8 0 exact, 1 imperfect, 2 SAM
+    names: tuple[str, ...]
+    categories: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def subset(self, keep: np.ndarray) -> "CropDataset":
+        return dataclasses.replace(self, **{f: getattr(self, f)[keep] for f in
+                                            ("x", "rel", "category", "group", "instance", "source")})
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {"x": self.x, "rel": self.rel, "category": self.category, "group": self.group,
+                "instance": self.instance, "source": self.source, "names": np.array(self.names, dtype=np.str_),
+                "categories": np.array(self.categories, dtype=np.str_)}
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> "CropDataset":
+        return cls(x=a["x"], rel=a["rel"].astype(np.float32), category=a["category"], group=a["group"],
+                   instance=a["instance"], source=a["source"], names=tuple(a["names"].tolist()),
+                   categories=tuple(a["categories"].tolist()))
+
+
+def build_crop_dataset(spec: CropDatasetSpec, config: DualEncoderConfig = DualEncoderConfig(), *,
+                       workers: int = 1, progress: bool = True, cache: bool = True,
+                       path: str | Path | None = None) -> CropDataset:
+    """Render (or load from the cache) the crop set of ``spec``."""
+    from ovgrasp_studio.objects.library import categories
+
+    if not spec.instances:
+        raise InvalidInputError("the crop dataset needs at least one instance", hint="e.g. train_instances()")
+    path = Path(path) if path is not None else cache_dir() / "scorer" / f"crops-{spec.key(config)}.npz"
+    if cache and path.is_file():
+        return CropDataset.from_arrays(load_npz(path))
+    jobs = []
+    every = int(round(1 / spec.sam_fraction)) if spec.sam_fraction > 0 else 0
+    for i, name in enumerate(spec.instances):
+        for o in range(spec.observations):
+            k = i * spec.observations + o
+            jobs.append((name, o, spec, config, bool(every) and k % every == 0))
+    results = []
+    bar = _progress(len(jobs), progress, "rendering scorer crops")
+    if workers > 1:
+        import multiprocessing as mp
+        with mp.get_context("spawn").Pool(workers) as pool:
+            for r in pool.imap(_worker, jobs):
+                results.append(r)
+                bar.update(1)
+    else:
+        for job in jobs:
+            results.append(_worker(job))
+            bar.update(1)
+    bar.close()
+    names = tuple(dict.fromkeys(str(r["name"]) for r in results))
+    groups, offset = [], 0
+    for r in results:
+        groups.append(r["view"].astype(np.int32) + offset)
+        offset += spec.n_views
+    ds = CropDataset(x=np.concatenate([r["x"] for r in results]), rel=np.concatenate([r["rel"] for r in results]),
+                     category=np.concatenate([r["category"] for r in results]), group=np.concatenate(groups),
+                     instance=np.concatenate([np.full(len(r["view"]), names.index(str(r["name"])), np.int32)
+                                              for r in results]),
+                     source=np.concatenate([r["source"] for r in results]), names=names,
+                     categories=tuple(sorted(categories())))
+    if cache:
+        save_npz(path, **ds.to_arrays())
+    return ds
+
+
+class _NoBar:
+    def update(self, n: int) -> None: ...
+    def close(self) -> None: ...
+
+
+def _progress(total: int, enabled: bool, desc: str):
+    if not enabled:
+        return _NoBar()
+    try:
+        from tqdm import tqdm
+        return tqdm(total=total, desc=desc, unit="obs")
+    except ImportError:
+        return _NoBar()
