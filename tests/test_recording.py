@@ -119,7 +119,7 @@ def test_trajectory_colours_mark_the_dropped_candidate(rec):
 
     df = frame(rec, "/world/generation/candidates", index="denoise_step")
     col = "/world/generation/candidates:LineStrips3D:colors"
-    packed = np.asarray(df[df[col].notna()][col].iloc[0], np.uint32)
+    packed = np.asarray(df[df[col].notna()][col].iloc[0], np.uint32)    # 0xRRGGBBAA
     rgb = np.stack([(packed >> 24) & 255, (packed >> 16) & 255, (packed >> 8) & 255], 1)
     per_grasp = rgb[::STRIPS_PER_GRASP]
     assert tuple(per_grasp[DROPPED]) == DROPPED_RGB
@@ -318,3 +318,11 @@ def test_label_image_keeps_small_masks_on_top():
 def test_the_recording_never_feeds_back_into_the_session(root, sid, rrd):
     manifest = json.loads((SessionStore(root).path_of(sid) / "session.json").read_text())
     assert "recording.rrd" not in json.dumps(manifest["stages"])
+
+
+@pytest.mark.slow
+def test_the_headless_viewer_draws_the_scene(rrd, tmp_path_factory):
+    from test_recording_session import assert_scene_drawn, headless_screenshot
+
+    out = tmp_path_factory.mktemp("screenshots") / "recording.png"
+    assert_scene_drawn(headless_screenshot(str(rrd), out))

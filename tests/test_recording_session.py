@@ -31,6 +31,7 @@ INSTRUCTION = "grasp the mug by its handle"
 PARAMS = PipelineParams(candidates=K, steps=T, n_views=VIEWS, view_size=128, n_points=1024, record_rollouts=3,
                         tau_s=0.25)
 DROPPED = K - 1       # the stand-in collision filter drops the last candidate
+DEMO_PARAMS = PipelineParams(tau_s=0.25)   # the demo's size: K = 100, T = 25, 6 views of 256², 4096 points, 5 rollouts
 
 
 # --- stand-ins for the stages that need trained models ----------------------------------
@@ -62,7 +63,7 @@ def fake_score(ctx):
     """s_{v,k}: the handle scores highest, the whole mug next, the other parts lowest."""
     handle = ctx.source.object_model().part_names.index("handle")
     rows = {"view": [], "mask": [], "score": []}
-    for v in range(VIEWS):
+    for v in range(ctx.params.n_views):
         _, parts = _mask_parts(ctx, v)
         for k, p in enumerate(parts):
             rows["view"].append(v)
@@ -100,6 +101,7 @@ def fake_generate(ctx):
     from scipy.spatial.transform import Rotation, Slerp
 
     pc = cloud(ctx)
+    K, T = ctx.params.candidates, ctx.params.steps
     rng = np.random.default_rng(0)
     handle = ctx.source.object_model().part_names.index("handle")
     centre = pc.points.mean(axis=0)
@@ -128,7 +130,7 @@ def fake_generate(ctx):
         traj[:, k, 3, 3] = 1.0
     traj[-1] = poses
     kept = np.ones(K, bool)
-    kept[DROPPED] = False
+    kept[K - 1] = False
     sigma = np.linspace(1.0, 0.0, T + 1, dtype=np.float32)
     norms = rng.uniform(0.5, 1.5, (3, T, K)).astype(np.float32) * sigma[:T, None]
     ctx.session.save_array("generate", "poses", poses)
@@ -139,7 +141,7 @@ def fake_generate(ctx):
 
 
 def fake_assess(ctx):
-    ctx.session.save_array("assess", "q_geo", np.linspace(0.9, 0.3, K).astype(np.float32))
+    ctx.session.save_array("assess", "q_geo", np.linspace(0.9, 0.3, ctx.params.candidates).astype(np.float32))
     return {}
 
 
@@ -167,22 +169,22 @@ def plain_grounding_check():
 
 
 def build_session(store_root, *, source: Source | None = None, stop_after: str | None = None,
-                  variant: bool = True) -> str:
+                  variant: bool = True, params: PipelineParams = PARAMS) -> str:
     """A session in ``store_root`` through the real stage graph (stand-ins where weights are needed).
 
     stop_after: leave the run interrupted after that stage (the manifest says "running").
     """
     with plain_grounding_check():
-        return _build_session(store_root, source=source, stop_after=stop_after, variant=variant)
+        return _build_session(store_root, source=source, stop_after=stop_after, variant=variant, params=params)
 
 
-def _build_session(store_root, *, source, stop_after, variant) -> str:
+def _build_session(store_root, *, source, stop_after, variant, params) -> str:
     source = source or Source.library("mug/003")
     store = SessionStore(store_root)
-    inputs = source.inputs | {"instruction": INSTRUCTION, "seed": PARAMS.seed}
+    inputs = source.inputs | {"instruction": INSTRUCTION, "seed": params.seed}
     if source.kind == "object":
         inputs["category"] = inputs["object"].split("/")[0]
-    session = store.create("pipeline", inputs, PARAMS.to_dict(), label=source.label)
+    session = store.create("pipeline", inputs, params.to_dict(), label=source.label)
     try:
         source.copy_into(session)
         session.manifest["status"] = "running"
@@ -190,7 +192,7 @@ def _build_session(store_root, *, source, stop_after, variant) -> str:
         stages = SYNTHETIC_STAGES
         if stop_after is not None:
             stages = stages[:[s.name for s in stages].index(stop_after) + 1]
-        ctx = RunContext(session=session, params=PARAMS, inputs=session.manifest["inputs"], models=ModelRegistry(),
+        ctx = RunContext(session=session, params=params, inputs=session.manifest["inputs"], models=ModelRegistry(),
                          source=source, progress=False)
         run_stages(ctx, stages, has_ground_truth=source.has_ground_truth)
         if stop_after is None:
@@ -220,3 +222,33 @@ def test_the_synthetic_session_is_complete_and_has_the_documented_files(store):
         assert s.load_json("rank", "best")["best"] is not None
         assert any(s.stage_dir("rollouts").glob("rollout_*.npz"))
         assert "strict" in s.manifest["variants"]
+
+
+# --- rendering checks shared by the recording and viewer tests ---------------------------
+def headless_screenshot(source: str, out, size: str = "1280x800", timeout: float = 180) -> np.ndarray:
+    """Render ``source`` (a .rrd or a rerun+http URL) with the headless native viewer (Vulkan
+    lavapipe); returns the screenshot as an (H, W, 3) array and keeps the PNG at ``out``."""
+    import os
+    import subprocess
+
+    from PIL import Image
+
+    from ovgrasp_studio.recording.viewer import rerun_command
+
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    proc = subprocess.run(rerun_command() + ["--headless", "--window-size", size, "--screenshot-to", str(out), source],
+                          env=env, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0 and os.path.exists(out), proc.stderr[-2000:]
+    return np.asarray(Image.open(out).convert("RGB"))
+
+
+def assert_scene_drawn(image: np.ndarray) -> None:
+    """The 3D scene view (top left of the layout) shows the cloud, P_target and C(g*)."""
+    from ovgrasp_studio.recording import colors
+
+    h, w = image.shape[:2]
+    region = image[int(0.08 * h):int(0.5 * h), int(0.01 * w):int(0.58 * w)].astype(int)
+    assert region.std() > 20, "the 3D view is blank"
+    for name, rgb in (("P_target", colors.TARGET), ("C(g*)", colors.CONTACTS), ("table", (200, 190, 175))):
+        near = (np.abs(region - np.array(rgb)).max(axis=-1) < 25).sum()
+        assert near > 200, f"no {name} pixels in the 3D view ({near})"

@@ -99,7 +99,7 @@ def variant_view(layout: Layout, name: str, paths: RankingPaths) -> rrb.Spatial3
 
 def image_grid(layout: Layout) -> rrb.Grid:
     views = [rrb.Spatial2DView(name="Camera (observe)", origin="/camera")] if layout.has_camera else []
-    views += [rrb.Spatial2DView(name=f"View {v}: SAM masks, m_v*", origin=f"/views/{v}") for v in range(layout.n_views)]
+    views += [rrb.Spatial2DView(name=f"View {v}", origin=f"/views/{v}") for v in range(layout.n_views)]
     if not views:
         views = [rrb.TextDocumentView(name="No views", origin="/info/summary")]
     return rrb.Grid(*views, grid_columns=max(1, math.ceil(math.sqrt(len(views)))))

@@ -18,7 +18,8 @@ from ovgrasp_studio.recording.wireframe import STRIPS_PER_GRASP, grasp_strips, p
 
 TIMELINE = "denoise_step"
 CANDIDATES = "/world/generation/candidates"
-STRIP_RADIUS = 0.0006
+STRIP_RADIUS = 0.0004
+ALPHA = 170                  # a little see-through: K candidates read as one cloud of grasps
 NORM_SERIES = {"eps_t_norm": "‖ε_t‖ (translation noise)", "eps_r_norm": "‖ε_r‖ (rotation noise)",
                "score_r_norm": "‖score_r‖ (rotation score)"}
 
@@ -44,7 +45,8 @@ def log_trajectory(rec: rr.RecordingStream, data: SessionData) -> None:
     rec.set_time(TIMELINE, sequence=0)
     labels = [f"candidate {i}" + ("" if kept[i] else " (dropped by the collision filter)") for i in range(k)]
     rec.log(CANDIDATES, rr.LineStrips3D.from_fields(
-        colors=per_strip(np.where(kept[:, None], colors.KEPT, colors.DROPPED).astype(np.uint8)),
+        colors=per_strip(np.concatenate([np.where(kept[:, None], colors.KEPT, colors.DROPPED),
+                                         np.full((k, 1), ALPHA)], axis=1).astype(np.uint8)),
         radii=STRIP_RADIUS, labels=per_strip(np.asarray(labels)), show_labels=False))
     rec.log(CANDIDATES, rr.AnyValues(candidates=k, kept=int(kept.sum()), steps=steps - 1))
     rec.reset_time()

@@ -100,8 +100,8 @@ def annotation_context(scores: np.ndarray, chosen: ChosenMask | None) -> rr.Anno
 
 
 def chosen_label(chosen: ChosenMask) -> str:
-    which = "hand-corrected mask" if chosen.corrected else f"mask {chosen.index}"
-    return f"m_v* = {which}" + (f", s_v* = {chosen.score:.3f}" if chosen.score is not None else "")
+    which = "hand-corrected" if chosen.corrected else f"mask {chosen.index}"
+    return f"m_v* = {which}" + (f", s={chosen.score:.3f}" if chosen.score is not None else "")
 
 
 def _box(mask: np.ndarray) -> list[float] | None:

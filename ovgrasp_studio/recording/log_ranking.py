@@ -18,7 +18,7 @@ from ovgrasp_studio.recording.data import SessionData
 from ovgrasp_studio.recording.wireframe import grasp_strips, per_strip
 
 TIMELINE = "rank"            # rows of the ranking table: 1..R ranked, then the discarded ones
-RANKED_RADIUS = 0.0009
+RANKED_RADIUS = (0.0003, 0.0014)   # thin for the lowest Score_final, thick for the highest: the best pop out
 DISCARDED_RADIUS = 0.0004
 BEST_RADIUS = 0.002
 SCORE_COLORMAP = "autumn"    # red (low Score_final) → yellow (high); none of the other colours
@@ -126,6 +126,13 @@ def grasp_label(rows: RankingRows, j: int) -> str:
             + f" → {rows.outcome[j]}")
 
 
+def score_radii(score: np.ndarray) -> np.ndarray:
+    lo, hi = RANKED_RADIUS
+    span = score.max() - score.min() if len(score) else 0.0
+    t = (score - score.min()) / span if span > 0 else np.ones_like(score)
+    return (lo + (hi - lo) * t).astype(np.float32)
+
+
 def log_grasps(rec: rr.RecordingStream, data: SessionData, paths: RankingPaths, rows: RankingRows) -> None:
     if not data.ready("generate", "poses.npy", what="the final grasp poses"):
         return
@@ -134,7 +141,7 @@ def log_grasps(rec: rr.RecordingStream, data: SessionData, paths: RankingPaths, 
     if ranked.any():
         score = rows.score_final[ranked]
         rec.log(f"{paths.grasps}/ranked", rr.LineStrips3D(
-            grasp_strips(poses[rows.idx[ranked]]), radii=RANKED_RADIUS,
+            grasp_strips(poses[rows.idx[ranked]]), radii=per_strip(score_radii(score)),
             colors=per_strip(colors.colormap(score, name=SCORE_COLORMAP)),
             labels=per_strip(np.asarray([grasp_label(rows, j) for j in np.flatnonzero(ranked)])), show_labels=False),
             static=True)

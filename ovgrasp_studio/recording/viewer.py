@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,12 +37,23 @@ def _port_open(port: int, host: str = HOST) -> bool:
 
 
 def rerun_command() -> list[str]:
-    """The rerun CLI of this environment (next to this Python, else on PATH, else `python -m rerun`)."""
-    beside = Path(sys.executable).with_name("rerun")
-    if beside.exists():
-        return [str(beside)]
+    """The rerun binary itself. The `rerun` on PATH is a Python wrapper that runs the binary
+    as its child, so stopping the wrapper would orphan the viewer; rerun-sdk ships the
+    binary in the rerun_cli package (RERUN_CLI_PATH overrides, as the wrapper allows)."""
+    if os.environ.get("RERUN_CLI_PATH"):
+        return [os.environ["RERUN_CLI_PATH"]]
+    try:
+        import rerun_cli
+
+        binary = Path(rerun_cli.__file__).with_name("rerun")
+        if binary.exists():
+            return [str(binary)]
+    except ImportError:
+        pass
     found = shutil.which("rerun")
-    return [found] if found else [sys.executable, "-m", "rerun"]
+    if not found:
+        raise NotFoundError("the rerun command is not installed", hint="pip install rerun-sdk (see requirements.txt)")
+    return [found]
 
 
 def viewer_url(web_port: int, grpc_port: int, host: str = HOST) -> str:
@@ -80,14 +91,21 @@ class ViewerServer:
         return self.process.poll() is None
 
     def stop(self, timeout: float = 5.0) -> None:
-        if self.process.poll() is not None:
-            return
-        self.process.terminate()
+        """End the viewer and anything it started: its process group (it leads the group we
+        started it in), SIGTERM first, SIGKILL if it lingers. Once it has exited, nothing is sent."""
+        if self.process.poll() is None:
+            self._signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self._signal(signal.SIGKILL)
+                self.process.wait(timeout)
+
+    def _signal(self, sig: int) -> None:
         try:
-            self.process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait(timeout)
+            os.killpg(self.process.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            pass
 
     def __enter__(self) -> "ViewerServer":
         return self
