@@ -326,3 +326,54 @@ def test_the_headless_viewer_draws_the_scene(rrd, tmp_path_factory):
 
     out = tmp_path_factory.mktemp("screenshots") / "recording.png"
     assert_scene_drawn(headless_screenshot(str(rrd), out))
+
+
+def test_one_recording_per_session_nothing_shared_between_writes(tmp_path, root, sid, rrd):
+    from rerun.chunk import RrdReader
+
+    other = build_session(tmp_path, stop_after="views")
+    second = write_recording(other, store_root=tmp_path)
+    for path, session_id in ((rrd, sid), (second, other)):
+        recordings = RrdReader(path).recordings()
+        assert [r.recording_id for r in recordings] == [session_id]
+    assert "/world/grasps/best" not in entity_paths(read(second))
+
+
+def test_a_hand_corrected_mask_is_the_one_shown(tmp_path, root, sid):
+    shutil.copytree(SessionStore(root).path_of(sid), tmp_path / sid)
+    with SessionStore(tmp_path).open(sid, write=True) as s:
+        masks = s.load_npz("segment", "masks_1")["masks"]
+        painted = masks[0] & ~masks[-1]
+        s.save_array("corrections", "view1-0001", painted)
+        s.add_annotation("mask_correction", {"view": 1, "mask_file": "view1-0001"}, reason="test")
+    rec = read(write_recording(sid, store_root=tmp_path))
+    context = cell(frame(rec, "/views/1"), "/views/1:AnnotationContext:context")[0]
+    labels = {c["class_id"]: c["class_description"]["info"]["label"] for c in context}
+    assert labels[len(masks) + 1].startswith("m_v* = hand-corrected")
+    buf = np.asarray(cell(frame(rec, "/views/1/chosen"), "/views/1/chosen:SegmentationImage:buffer")[0])
+    np.testing.assert_array_equal(buf.reshape(painted.shape) > 0, painted)
+
+
+@pytest.mark.slow
+def test_a_demo_sized_recording_stays_under_20_mb(tmp_path):
+    from test_recording_session import DEMO_PARAMS
+
+    sid = build_session(tmp_path, params=DEMO_PARAMS, variant=False)
+    path = write_recording(sid, store_root=tmp_path)
+    assert path.stat().st_size < 20e6
+    df = frame(read(path), "/world/generation/candidates", index="denoise_step")
+    strips = df["/world/generation/candidates:LineStrips3D:strips"].dropna()
+    assert len(strips) == DEMO_PARAMS.steps + 1 and len(strips.iloc[-1]) == STRIPS_PER_GRASP * DEMO_PARAMS.candidates
+
+
+def test_a_moved_user_mesh_is_read_from_the_session_copy(tmp_path):
+    from ovgrasp_studio.recording.data import SessionData
+    from ovgrasp_studio.recording.log_rollouts import _with_copies
+
+    inputs = {"source": "mesh", "mesh": "/gone/mug.obj", "scale": 1.0, "parts": {"handle": "/gone/h.stl"},
+              "mesh_copy": "inputs/mug.obj"}
+    with SessionStore(tmp_path).create("pipeline", inputs, {}) as s:
+        copies = _with_copies(SessionData(s), inputs)
+        assert copies["mesh"] == str(s.path / "inputs" / "mug.obj")
+        assert copies["parts"] == {"handle": str(s.path / "inputs" / "part-handle.stl")}
+        assert _with_copies(SessionData(s), {"source": "object"}) is None

@@ -10,6 +10,7 @@ with send_columns, one call per entity.
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import rerun as rr
@@ -37,20 +38,27 @@ def rollout_candidates(data: SessionData, ranked_order: list[int] | None = None)
     return sorted(found, key=lambda k: (position.get(k, len(position)), k))
 
 
+def _with_copies(data: SessionData, inputs: dict) -> dict | None:
+    """The inputs pointed at the copies the session keeps under inputs/ (see Source.copy_into)."""
+    if not inputs.get("mesh_copy"):
+        return None
+    folder = data.session.path / "inputs"
+    parts = {name: str(folder / f"part-{name}{Path(path).suffix}") for name, path in (inputs.get("parts") or {}).items()}
+    return inputs | {"mesh": str(data.session.path / inputs["mesh_copy"]), "parts": parts}
+
+
 def object_model(data: SessionData):
     """The ObjectModel the simulation used, or None (sensor cloud, or the mesh is gone)."""
     def load():
         from ovgrasp_studio.pipeline.source import Source
 
-        inputs = dict(data.inputs)
         try:
-            return Source.from_inputs(inputs).object_model()
+            return Source.from_inputs(dict(data.inputs)).object_model()
         except (OvgraspError, OSError) as exc:
-            # a user mesh that moved: the session keeps a copy under inputs/
-            if inputs.get("mesh_copy"):
-                inputs["mesh"] = str(data.session.path / inputs["mesh_copy"])
+            copies = _with_copies(data, dict(data.inputs))      # the user's mesh moved or changed
+            if copies is not None:
                 try:
-                    return Source.from_inputs(inputs).object_model()
+                    return Source.from_inputs(copies).object_model()
                 except (OvgraspError, OSError):
                     pass
             data.note("WARN", f"rollouts: the object mesh could not be loaded ({exc}); the hand is shown alone")

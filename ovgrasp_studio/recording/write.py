@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from ovgrasp_studio.errors import InvalidInputError, NotFoundError
+from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 from ovgrasp_studio.recording import log_generation, log_grounding, log_info, log_ranking, log_rollouts, log_scene
 from ovgrasp_studio.recording.blueprint import Layout, build_blueprint, plan_layout
 from ovgrasp_studio.recording.data import Note, SessionData
@@ -43,12 +43,15 @@ def _ranked_order(data: SessionData) -> list[int] | None:
 
 
 def _guarded(data: SessionData, what: str, fn, *args):
-    """A corrupt stage file costs its own part of the recording, not the whole recording."""
+    """A corrupt or malformed stage file costs its own part of the recording, not the whole
+    recording; the note names it (and the CLI prints the notes)."""
     try:
         return fn(*args)
-    except (InvalidInputError, NotFoundError) as exc:
+    except OvgraspError as exc:
         data.note("ERROR", f"{what} left out: {exc}")
-        return None
+    except (KeyError, ValueError, IndexError, TypeError) as exc:     # a file not in the documented format
+        data.note("ERROR", f"{what} left out: malformed stage file ({type(exc).__name__}: {exc})")
+    return None
 
 
 def log_session(rec: rr.RecordingStream, data: SessionData, ranked_order: list[int] | None) -> None:
@@ -65,7 +68,7 @@ def log_session(rec: rr.RecordingStream, data: SessionData, ranked_order: list[i
     for name, info in data.variants().items():
         _guarded(data, f"variant {name}", log_variant, rec, data, name, info)
     _guarded(data, "the rollouts", log_rollouts.log_rollouts, rec, data, ranked_order)
-    log_info.log_summary(rec, data)      # after the rest, so it lists every note
+    _guarded(data, "the summary", log_info.log_summary, rec, data)   # last: it lists every note
     log_info.log_notes(rec, data)
 
 
