@@ -161,6 +161,25 @@ def cmd_rerank(args) -> None:
     _emit(args, result, text + "\n".join(rows))
 
 
+def cmd_record(args) -> None:
+    from ovgrasp_studio.recording import write_recording
+
+    notes: list = []
+    path = write_recording(args.session, store_root=args.store, notes=notes)
+    payload = {"session": args.session, "recording": str(path), "bytes": path.stat().st_size,
+               "notes": [list(n) if isinstance(n, tuple) else n for n in notes]}
+    text = f"recording {path} ({path.stat().st_size / 1e6:.1f} MB)"
+    if notes:
+        text += "\n" + "\n".join(f"  {n}" for n in notes)
+    _emit(args, payload, text)
+
+
+def cmd_view(args) -> None:
+    from ovgrasp_studio.recording import serve_viewer
+
+    serve_viewer(args.session, port=args.port, web_port=args.web_port, store_root=args.store)
+
+
 # --- parser -----------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ovgrasp-studio", description=__doc__.splitlines()[0])
@@ -218,6 +237,16 @@ def build_parser() -> argparse.ArgumentParser:
     for flag in ("--tau-s", "--delta", "--r-grip", "--w-sem"):
         p.add_argument(flag, type=float)
     p.add_argument("--name", help="variant name (default from the parameters)")
+    p.add_argument("--store")
+
+    p = command("record", cmd_record, "(re)write a session's Rerun recording from its stage files")
+    p.add_argument("session")
+    p.add_argument("--store")
+    p = sub.add_parser("view", help="serve a session's recording in Rerun's web viewer on 127.0.0.1")
+    p.set_defaults(func=cmd_view)
+    p.add_argument("session", help="a session id or an .rrd file")
+    p.add_argument("--port", type=int, help="gRPC port (default: a free one)")
+    p.add_argument("--web-port", type=int, help="web viewer port (default: a free one)")
     p.add_argument("--store")
     return parser
 

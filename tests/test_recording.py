@@ -364,16 +364,3 @@ def test_a_demo_sized_recording_stays_under_20_mb(tmp_path):
     df = frame(read(path), "/world/generation/candidates", index="denoise_step")
     strips = df["/world/generation/candidates:LineStrips3D:strips"].dropna()
     assert len(strips) == DEMO_PARAMS.steps + 1 and len(strips.iloc[-1]) == STRIPS_PER_GRASP * DEMO_PARAMS.candidates
-
-
-def test_a_moved_user_mesh_is_read_from_the_session_copy(tmp_path):
-    from ovgrasp_studio.recording.data import SessionData
-    from ovgrasp_studio.recording.log_rollouts import _with_copies
-
-    inputs = {"source": "mesh", "mesh": "/gone/mug.obj", "scale": 1.0, "parts": {"handle": "/gone/h.stl"},
-              "mesh_copy": "inputs/mug.obj"}
-    with SessionStore(tmp_path).create("pipeline", inputs, {}) as s:
-        copies = _with_copies(SessionData(s), inputs)
-        assert copies["mesh"] == str(s.path / "inputs" / "mug.obj")
-        assert copies["parts"] == {"handle": str(s.path / "inputs" / "part-handle.stl")}
-        assert _with_copies(SessionData(s), {"source": "object"}) is None

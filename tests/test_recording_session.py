@@ -12,7 +12,6 @@ onto them from noise. K = 8 candidates, T = 5 steps, 2 views.
 from __future__ import annotations
 
 import dataclasses
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -150,35 +149,12 @@ FAKES = {"segment": fake_segment, "score": fake_score, "fuse": fake_fuse, "gener
 SYNTHETIC_STAGES = [dataclasses.replace(s, run=FAKES.get(s.name, s.run)) for s in STAGES]
 
 
-@contextmanager
-def plain_grounding_check():
-    """evaluation.grounding_check returns numpy scalars under numpy 2 (np.count_nonzero gives
-    np.intp), which json cannot write: convert them until the pipeline does (reported)."""
-    from ovgrasp_studio.pipeline import evaluation
-
-    real = evaluation.grounding_check
-
-    def plain(ctx, tau_s):
-        return {k: v.item() if isinstance(v, np.generic) else v for k, v in real(ctx, tau_s).items()}
-
-    evaluation.grounding_check = plain
-    try:
-        yield
-    finally:
-        evaluation.grounding_check = real
-
-
 def build_session(store_root, *, source: Source | None = None, stop_after: str | None = None,
                   variant: bool = True, params: PipelineParams = PARAMS) -> str:
     """A session in ``store_root`` through the real stage graph (stand-ins where weights are needed).
 
     stop_after: leave the run interrupted after that stage (the manifest says "running").
     """
-    with plain_grounding_check():
-        return _build_session(store_root, source=source, stop_after=stop_after, variant=variant, params=params)
-
-
-def _build_session(store_root, *, source, stop_after, variant, params) -> str:
     source = source or Source.library("mug/003")
     store = SessionStore(store_root)
     inputs = source.inputs | {"instruction": INSTRUCTION, "seed": params.seed}

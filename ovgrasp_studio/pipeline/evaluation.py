@@ -28,7 +28,7 @@ GROUNDING_MIN_PRECISION = 0.5    # P_target counts as "on the part" when ≥ hal
 
 
 def _object(ctx: RunContext):
-    return ctx.remember("object_model", ctx.source.object_model)
+    return ctx.remember("object_model", lambda: ctx.source.object_model(ctx.session.path))
 
 
 def _object_pose(ctx: RunContext) -> np.ndarray:
@@ -138,12 +138,13 @@ def grounding_check(ctx: RunContext, tau_s: float) -> dict:
     else:
         on_part = pc.part_id == names.index(target["part"])
     inter = float(np.count_nonzero(in_target & on_part))
-    precision = inter / np.count_nonzero(in_target)
-    recall = inter / max(np.count_nonzero(on_part), 1)
-    iou = inter / max(np.count_nonzero(in_target | on_part), 1)
-    ok = precision >= GROUNDING_MIN_PRECISION
+    precision = inter / int(np.count_nonzero(in_target))
+    recall = inter / max(int(np.count_nonzero(on_part)), 1)
+    iou = inter / max(int(np.count_nonzero(in_target | on_part)), 1)
+    ok = bool(precision >= GROUNDING_MIN_PRECISION)
     return {"ok": ok, "reason": None if ok else f"only {precision:.0%} of P_target lies on the {target['part']}",
-            "precision": precision, "recall": recall, "iou": iou, "target_points": int(in_target.sum())}
+            "precision": float(precision), "recall": float(recall), "iou": float(iou),
+            "target_points": int(in_target.sum())}
 
 
 def judge(ctx: RunContext, ranking) -> tuple[dict[str, np.ndarray], dict]:

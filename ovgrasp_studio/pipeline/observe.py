@@ -41,7 +41,7 @@ def run_observe(ctx) -> dict:
         return observe_sensor_cloud(ctx)
     from ovgrasp_studio.perception.observe import observe
 
-    obj = ctx.remember("object_model", ctx.source.object_model)
+    obj = ctx.remember("object_model", lambda: ctx.source.object_model(ctx.session.path))
     obs = observe([obj], seed=ctx.params.seed, n_points=ctx.params.n_points)
     save_observation(ctx.session, obs, [list(obj.part_names)])
     ctx.memo["cloud"] = obs.cloud

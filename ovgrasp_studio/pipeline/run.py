@@ -73,7 +73,22 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
     session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms,
                                     "load_ms": dict(ctx.models.load_ms)}
     session.finish("complete", candidates=ctx.memo.get("index_rows"))
+    write_recording_quietly(session, progress)
     return result_record(session, ctx)
+
+
+def write_recording_quietly(session: Session, progress: bool) -> None:
+    """The .rrd is derived: a failure to write it is reported, never fatal to the run."""
+    from ovgrasp_studio.recording import write_recording
+
+    notes: list = []
+    try:
+        write_recording(session, notes=notes)
+    except Exception as exc:  # the session is complete and intact either way
+        _say(True, f"warning: recording not written ({type(exc).__name__}: {exc}); "
+                   f"retry with `ovgrasp-studio record {session.id}`")
+    for note in notes:
+        _say(progress, f"recording: {note}")
 
 
 def _timings(session: Session, ctx: RunContext | None) -> dict:

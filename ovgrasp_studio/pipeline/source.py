@@ -74,12 +74,20 @@ class Source:
                 target = folder / Path(self.inputs[key]).name
                 shutil.copyfile(self.inputs[key], target)
                 session.manifest["inputs"][f"{key}_copy"] = str(target.relative_to(session.path))
+        copies = {}
         for name, path in self.inputs.get("parts", {}).items():
             target = folder / f"part-{name}{Path(path).suffix}"
             shutil.copyfile(path, target)
+            copies[name] = str(target.relative_to(session.path))
+        if copies:
+            session.manifest["inputs"]["parts_copy"] = copies
 
-    def object_model(self):
-        """The ObjectModel behind the run (None for sensor clouds)."""
+    def object_model(self, session_path=None):
+        """The ObjectModel behind the run (None for sensor clouds).
+
+        With ``session_path`` a user mesh is read from the session's own copies, so the
+        session does not depend on the user's files staying where they were.
+        """
         if self.kind == "object":
             from ovgrasp_studio.objects.library import load_object
 
@@ -87,8 +95,11 @@ class Source:
         if self.kind == "mesh":
             from ovgrasp_studio.objects.importer import import_mesh
 
-            parts = self.inputs.get("parts") or None
-            return import_mesh(self.inputs["mesh"], scale=self.inputs["scale"], parts=parts)
+            mesh, parts = self.inputs["mesh"], dict(self.inputs.get("parts") or {})
+            if session_path is not None and "mesh_copy" in self.inputs:
+                mesh = Path(session_path) / self.inputs["mesh_copy"]
+                parts = {k: Path(session_path) / v for k, v in self.inputs.get("parts_copy", {}).items()}
+            return import_mesh(mesh, scale=self.inputs["scale"], parts=parts or None)
         return None
 
     @classmethod

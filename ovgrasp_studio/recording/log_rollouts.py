@@ -10,7 +10,6 @@ with send_columns, one call per entity.
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 import rerun as rr
@@ -38,29 +37,14 @@ def rollout_candidates(data: SessionData, ranked_order: list[int] | None = None)
     return sorted(found, key=lambda k: (position.get(k, len(position)), k))
 
 
-def _with_copies(data: SessionData, inputs: dict) -> dict | None:
-    """The inputs pointed at the copies the session keeps under inputs/ (see Source.copy_into)."""
-    if not inputs.get("mesh_copy"):
-        return None
-    folder = data.session.path / "inputs"
-    parts = {name: str(folder / f"part-{name}{Path(path).suffix}") for name, path in (inputs.get("parts") or {}).items()}
-    return inputs | {"mesh": str(data.session.path / inputs["mesh_copy"]), "parts": parts}
-
-
 def object_model(data: SessionData):
-    """The ObjectModel the simulation used, or None (sensor cloud, or the mesh is gone)."""
+    """The ObjectModel the simulation used (from the session's own copies), or None."""
     def load():
         from ovgrasp_studio.pipeline.source import Source
 
         try:
-            return Source.from_inputs(dict(data.inputs)).object_model()
+            return Source.from_inputs(dict(data.inputs)).object_model(data.session.path)
         except (OvgraspError, OSError) as exc:
-            copies = _with_copies(data, dict(data.inputs))      # the user's mesh moved or changed
-            if copies is not None:
-                try:
-                    return Source.from_inputs(copies).object_model()
-                except (OvgraspError, OSError):
-                    pass
             data.note("WARN", f"rollouts: the object mesh could not be loaded ({exc}); the hand is shown alone")
             return None
     return data.cached("object_model", load)
