@@ -176,6 +176,7 @@ def rerank(session_id: str, *, variant: str | None = None, store_root=None, **ch
         session.manifest["variants"][name] = {"params": params.ranking.to_dict(), "rank_stage": rank_stage,
                                               "judge_stage": judge_stage if source.has_ground_truth else None}
         session.save_manifest()
+        write_recording_quietly(session, progress=False)
         record = result_record(session, None, stage=rank_stage, judge_stage=judge_stage)
         record["variant"] = name
         record["timings_ms"] = {"rank": ctx.timings_ms["rank"]}
