@@ -15,17 +15,40 @@ from ovgrasp_studio.grounding.sam.transforms import (
 
 def test_grid_layout_for_six_views_of_256():
     layout = TileLayout.grid(6, (256, 256))
-    assert layout.tile_hw == (341, 341)
-    assert layout.origins == ((0, 0), (341, 0), (682, 0), (0, 341), (341, 341), (682, 341))
-    assert TileLayout.grid(4, (256, 256)).tile_hw == (512, 512)
-    assert TileLayout.grid(16, (256, 256)).tile_hw == (256, 256)
-    wide = TileLayout.grid(2, (100, 300))
-    assert wide.tile_hw[1] * 2 <= 1024 and wide.tile_hw[0] <= 1024
+    assert {t[2] - t[0] for t in layout.tiles} == {341} and {t[3] - t[1] for t in layout.tiles} == {341}
+    assert [t[:2] for t in layout.tiles] == [(0, 0), (341, 0), (682, 0), (0, 341), (341, 341), (682, 341)]
+    assert TileLayout.grid(4, (256, 256)).tiles[0] == (0, 0, 512, 512)
+    assert TileLayout.grid(16, (256, 256)).tiles[5] == (256, 256, 512, 512)
+    # six tall crops (a bottle) pack as one row at a larger scale than six squares
+    tall = TileLayout.grid(6, (256, 256), crops=[(100, 10, 160, 250)] * 6)
+    assert tall.scale_xy(0)[0] > 1024 / 3 / 256 and all(t[2] <= 1024 and t[3] <= 1024 for t in tall.tiles)
+
+
+def test_cropped_tiles_map_back():
+    from ovgrasp_studio.grounding.sam.tiling import cloud_crop
+
+    index = np.full((256, 256), -1, np.int32)
+    index[40:200, 100:140] = 7
+    crop = cloud_crop(index, margin=8)
+    assert crop == (92, 32, 148, 208)
+    layout = TileLayout.grid(2, (256, 256), crops=[crop, (0, 0, 256, 256)])
+    img = np.full((256, 256, 3), 255, np.uint8)
+    img[index >= 0] = (10, 20, 30)
+    canvas = layout.compose([img, img])
+    x, y = np.rint(layout.view_to_canvas(0, np.array([[120, 100]]))[0]).astype(int)
+    assert tuple(canvas[y, x]) == (10, 20, 30)
+    pts = np.array([[95.0, 40.0], [147.0, 200.0]])
+    assert np.allclose(layout.canvas_to_view(0, layout.view_to_canvas(0, pts)), pts, atol=1e-3)
+    low = np.where(np.all(canvas == (10, 20, 30), axis=2).reshape(256, 4, 256, 4).mean(axis=(1, 3)) > 0.5, 5.0, -5.0)
+    back = (sample_logits(low, layout.region(0), (256, 256)) > 0) & layout.shown(0)
+    truth = index >= 0
+    assert (back & truth).sum() / (back | truth).sum() > 0.9
 
 
 def test_tiling_maps_coordinates_and_pixels_back():
     rng = np.random.default_rng(0)
     layout = TileLayout.grid(6, (256, 256))
+    assert layout.n_tiles == 6
     views, boxes = [], []
     for k in range(6):
         img = np.full((256, 256, 3), 255, np.uint8)
@@ -150,3 +173,18 @@ def test_numpy_ports_agree_with_segment_anything_and_torchvision():
     ref = tv_nms(torch.from_numpy(boxes), torch.from_numpy(scores), 0.3).numpy()
     assert np.array_equal(box_nms(boxes, scores, 0.3), ref)
     assert np.allclose(grid_points(5, (30, 40)), build_point_grid(5) * [40, 30] - 0.5)
+
+
+def test_best_views_pick_the_views_showing_most_of_each_patch():
+    from ovgrasp_studio.grounding.sam.seeds import best_views
+
+    labels = np.array([0, 0, 1, 1], np.int32)
+    a = np.array([[0, 0, 1, -1]])            # patch 0: 2 px, patch 1: 1 px
+    b = np.array([[2, 3, 3, -1]])            # patch 0: 0 px, patch 1: 3 px
+    c = np.array([[0, 2, -1, -1]])           # patch 0: 1 px, patch 1: 1 px
+    chosen = best_views([a, b, c], labels, per_segment=1)
+    assert chosen.tolist() == [[True, False], [False, True], [False, False]]
+    two = best_views([a, b, c], labels, per_segment=2)
+    assert two[:, 0].tolist() == [True, False, True]          # a patch not seen in a view is never chosen there
+    xy, seg = view_prompts(np.array([[0, 0, 2, 2]] * 4), labels, min_pixels=1, allowed=np.array([False, True]))
+    assert seg.tolist() == [1]

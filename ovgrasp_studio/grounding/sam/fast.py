@@ -2,7 +2,7 @@
 
 Instead of a 16 × 16 grid per view (256 prompts, one encoder pass each view), every view
 gets one prompt per visible surface patch of the cloud (seeds.py, ~6–12 per view), and the
-views share one encoder pass, tiled on a 1024² canvas (tiling.py). Each prompt's four low-res
+views share one encoder pass, cropped to the cloud and tiled on a 1024² canvas (tiling.py). Each prompt's four low-res
 mask tokens are resampled straight into its view's pixels, and the same filters as the
 automatic mode apply. The mask pool then has the masks of the parts the geometry separates,
 at a fraction of the decoder calls.
@@ -15,18 +15,20 @@ import numpy as np
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.sam.backend import SamBackend, select_tokens
 from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
-from ovgrasp_studio.grounding.sam.seeds import segment_cloud, view_prompts
-from ovgrasp_studio.grounding.sam.tiling import TileLayout
+from ovgrasp_studio.grounding.sam.seeds import best_views, segment_cloud, view_prompts
+from ovgrasp_studio.grounding.sam.tiling import TileLayout, cloud_crop
 from ovgrasp_studio.grounding.sam.transforms import sample_logits
 
 
 def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals: np.ndarray | None = None, *,
                        segments: np.ndarray | None = None, n_segments: int = 12, min_pixels: int = 30,
-                       views_per_image: int | None = None, pred_iou_thresh: float = 0.88,
+                       views_per_segment: int | None = None,
+                       views_per_image: int | None = None, crop: bool = True, pred_iou_thresh: float = 0.88,
                        stability_thresh: float = 0.95, stability_offset: float = 1.0, box_nms_thresh: float = 0.7,
                        min_on_cloud: float = 0.5, background=(255, 255, 255)) -> list[ViewMasks]:
     """Masks per view from geometry-seeded prompts. ``points`` is the cloud the views were rendered from;
-    ``segments`` (N,) may give its patch labels (else k-means, seeds.segment_cloud)."""
+    ``segments`` (N,) may give its patch labels (else k-means, seeds.segment_cloud).
+    views_per_segment: prompt each patch only in the views that show most of it (fewer decodes)."""
     if not views:
         raise InvalidInputError("no views to segment", hint="render views first (grounding.views.render_views)")
     labels = segment_cloud(points, normals, n_segments) if segments is None else np.asarray(segments, np.int32)
@@ -34,20 +36,23 @@ def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals
         raise InvalidInputError(f"segments must be one non-negative label per point ({len(points)}), got {labels.shape}",
                                 hint="pass None to cut the cloud by k-means")
     per = len(views) if views_per_image is None else int(views_per_image)
+    allowed = None if views_per_segment is None else best_views([v.index for v in views], labels, views_per_segment)
     results: list[ViewMasks] = []
     for start in range(0, len(views), per):
         group = views[start:start + per]
-        layout = TileLayout.grid(len(group), group[0].size)
+        crops = [cloud_crop(v.index) for v in group] if crop else None
+        layout = TileLayout.grid(len(group), group[0].size, crops)
         sam.set_image(layout.compose([v.rgb for v in group], background))
         for k, view in enumerate(group):
             h, w = view.size
-            xy, seg = view_prompts(view.index, labels, min_pixels)
+            xy, seg = view_prompts(view.index, labels, min_pixels, None if allowed is None else allowed[start + k])
             if len(xy) == 0:
                 results.append(ViewMasks.empty(h, w))
                 continue
             low, iou = select_tokens(*sam.predict_low_res(layout.view_to_canvas(k, xy)[:, None, :],
                                                           np.ones((len(xy), 1), np.float32)), multimask=True)
             logits = sample_logits(low, layout.region(k), (h, w))          # (S, 3, h, w)
+            logits[..., ~layout.shown(k)] = -np.inf                        # outside the crop SAM saw nothing
             m = logits.shape[1]
             found = filter_logits(logits.reshape(-1, h, w), iou.reshape(-1), np.repeat(xy, m, axis=0),
                                   np.repeat(seg, m), pred_iou_thresh=pred_iou_thresh,

@@ -51,10 +51,12 @@ def segment_cloud(points: np.ndarray, normals: np.ndarray | None = None, n_segme
     return labels.astype(np.int32)
 
 
-def view_prompts(index: np.ndarray, labels: np.ndarray, min_pixels: int = 30) -> tuple[np.ndarray, np.ndarray]:
+def view_prompts(index: np.ndarray, labels: np.ndarray, min_pixels: int = 30,
+                 allowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """For one view's index map: ((S,2) float32 (x, y) prompt pixels, (S,) int32 patch ids).
 
-    A patch with fewer than ``min_pixels`` visible pixels gets no prompt.
+    A patch with fewer than ``min_pixels`` visible pixels gets no prompt, nor one whose
+    ``allowed[patch]`` is False.
     """
     seg = np.where(index >= 0, labels[np.maximum(index, 0)], -1)
     # a pixel is on a border if a 4-neighbour belongs to another patch or to the background
@@ -68,7 +70,20 @@ def view_prompts(index: np.ndarray, labels: np.ndarray, min_pixels: int = 30) ->
     counts = np.bincount(flat_seg[drawn], minlength=int(labels.max()) + 1)
     order = drawn[np.lexsort((-flat_d[drawn], flat_seg[drawn]))]     # by patch, most interior first
     first = order[np.r_[True, flat_seg[order][1:] != flat_seg[order][:-1]]]
-    first = first[counts[flat_seg[first]] >= min_pixels]
+    keep = counts[flat_seg[first]] >= min_pixels
+    if allowed is not None:
+        keep &= np.asarray(allowed, bool)[flat_seg[first]]
+    first = first[keep]
     w = seg.shape[1]
     xy = np.stack([first % w, first // w], axis=1).astype(np.float32)
     return xy, flat_seg[first].astype(np.int32)
+
+
+def best_views(indices: list[np.ndarray], labels: np.ndarray, per_segment: int) -> np.ndarray:
+    """(V, S) bool: for each patch, the ``per_segment`` views that show most of its pixels."""
+    n_seg = int(labels.max()) + 1
+    counts = np.stack([np.bincount(labels[ix[ix >= 0]], minlength=n_seg) for ix in indices])   # (V, S)
+    order = np.argsort(-counts, axis=0, kind="stable")[:per_segment]
+    chosen = np.zeros_like(counts, dtype=bool)
+    np.put_along_axis(chosen, order, True, axis=0)
+    return chosen & (counts > 0)
