@@ -1,0 +1,104 @@
+"""The session's Rerun recording embedded in the notebook, following the panel's choices.
+
+The viewer gets its own recording stream (``<session>-studio``), logged from the session with
+the recording package's own functions and blueprint, so it shows what ``ovgrasp-studio view``
+shows. On top, the panel draws its current g* at ``/world/studio/chosen`` (inside the scene
+view) and moves the ``denoise_step`` timeline; nothing is written to the session.
+
+rerun-notebook must not fetch its JavaScript from the internet: ``RERUN_NOTEBOOK_ASSET`` is
+set to ``inline`` before it is imported (facts.md) unless the user chose ``serve-local``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ovgrasp_studio.errors import OvgraspError
+
+CHOSEN = "/world/studio/chosen"
+CHOSEN_COLOR = (40, 220, 90)
+CHOSEN_RADIUS = 0.0025
+DENOISE_TIMELINE = "denoise_step"
+
+
+def _import_notebook_viewer():
+    asset = os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")
+    if not (asset in ("inline", "serve-local") or asset.startswith("http://127.0.0.1")
+            or asset.startswith("http://localhost")):
+        raise OvgraspError(f"RERUN_NOTEBOOK_ASSET={asset!r} would load the viewer from the internet",
+                           hint="unset it (the studio then uses 'inline') or set it to 'serve-local'")
+    try:
+        import rerun.notebook as rrn
+    except Exception as exc:  # rerun-notebook missing or its assets unreadable
+        raise OvgraspError(f"the embedded Rerun viewer is unavailable ({type(exc).__name__}: {exc})",
+                           hint='install it with `pip install "rerun-sdk[notebook]==0.41.0"`') from None
+    return rrn
+
+
+def ranked_order(session) -> list[int] | None:
+    """The session's ranked candidates, best first (what the recording's rollout tabs follow)."""
+    if session.stage_status("rank") != "complete" or not session.has("rank", "ranking.parquet"):
+        return None
+    table = session.load_table("rank", "ranking")
+    rank, idx = np.asarray(table["rank"]), np.asarray(table["idx"])
+    keep = rank >= 0
+    return [int(i) for i in idx[keep][np.argsort(rank[keep], kind="stable")]]
+
+
+class StudioViewer:
+    """An embedded viewer of one session; ``widget`` is what the panels place in their layout."""
+
+    def __init__(self, session, *, width: int | str = "auto", height: int = 560):
+        import rerun as rr
+
+        from ovgrasp_studio.recording.blueprint import build_blueprint, plan_layout
+        from ovgrasp_studio.recording.data import SessionData
+        from ovgrasp_studio.recording.write import APPLICATION_ID, log_session
+
+        rrn = _import_notebook_viewer()
+        self.session_id = session.id
+        data = SessionData(session)
+        order = ranked_order(session)
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"{session.id}-studio")
+        self.rec.set_log_time_enabled(False)
+        self.rec.set_log_tick_enabled(False)
+        self.viewer = rrn.Viewer(recording=self.rec, blueprint=build_blueprint(plan_layout(data, order)),
+                                 width=width, height=height)
+        log_session(self.rec, data, order)
+        self.notes = [n.text for n in data.notes]
+        self._shown: tuple | None = None
+
+    @property
+    def widget(self):
+        """The ipywidget (the rerun-notebook anywidget) to put in a layout."""
+        return self.viewer._viewer
+
+    def show_choice(self, pose: np.ndarray | None, label: str = "") -> bool:
+        """Draw the panel's g* (a 4×4 hand pose), or clear it when there is none.
+
+        Returns True when something was sent (only when the choice changed)."""
+        import rerun as rr
+
+        from ovgrasp_studio.recording.wireframe import grasp_strips
+
+        key = None if pose is None else (np.asarray(pose, np.float32).round(6).tobytes(), label)
+        if key == self._shown:
+            return False
+        if pose is None:
+            self.rec.log(CHOSEN, rr.Clear(recursive=True), static=True)
+        else:
+            self.rec.log(CHOSEN, rr.LineStrips3D(grasp_strips(np.asarray(pose)[None]), radii=CHOSEN_RADIUS,
+                                                 colors=CHOSEN_COLOR, labels=[label, ""], show_labels=True),
+                         static=True)
+        self.rec.flush()
+        self._shown = key
+        return True
+
+    def set_step(self, step: int) -> None:
+        """Move the viewer's timeline to ``denoise_step`` = step."""
+        self.viewer.set_time_ctrl(timeline=DENOISE_TIMELINE, sequence=int(step))
+
+    def close(self) -> None:
+        self.rec.disconnect()

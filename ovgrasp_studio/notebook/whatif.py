@@ -1,0 +1,176 @@
+"""The studio's what-if engine: Eq. (5)–(9) over one session or a batch, fast enough to drag.
+
+LiveSession.rank (pipeline.live) re-ranks one session in ~1 ms, but a panel over 100 sessions
+that also draws a GSR–SAR curve over w_sem would need 100 × (1 + curve points) rankings per
+slider move. Two observations keep a move under 100 ms:
+
+- the contact set C(g) of Eq. (5) depends on r_grip alone, so its (K, N) indicator is kept
+  between moves and rebuilt only when r_grip changes;
+- for fixed (tau_s, delta, r_grip), Score_sem and Score_geo are fixed, and every w_sem on the
+  curve is one argmax of Eq. (8) over the same Eq. (9) feasible set: a (W, K) product.
+
+The arithmetic is the same as ranking.rank's, operation for operation, so g* agrees exactly
+(tests/test_notebook_whatif.py checks it against LiveSession.rank and batch_whatif).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ovgrasp_studio.pipeline import evaluation
+from ovgrasp_studio.pipeline.geometric import load_kept
+from ovgrasp_studio.pipeline.live import BatchMetrics, LiveSession
+from ovgrasp_studio.ranking import RankingParams
+
+CURVE_W_SEM = tuple(np.round(np.linspace(0.0, 1.0, 21), 2))   # the GSR–SAR curve's w_sem samples
+
+
+class SessionEngine:
+    """One finished session's what-ifs; every array it needs is loaded at construction."""
+
+    def __init__(self, live: LiveSession):
+        self.live = live
+        self.cache, geo, self.point_scores = evaluation.ranking_inputs(live.ctx)
+        self.geo = np.asarray(geo, dtype=np.float64)
+        self.eligible = np.asarray(load_kept(live.ctx), dtype=bool)
+        self.target_part = live.target_part
+        outcomes = live.outcomes
+        self.judged = outcomes is not None
+        k = self.cache.num_candidates
+        self.success = np.array([bool(o["success"]) for o in outcomes]) if self.judged else np.zeros(k, bool)
+        self.semantic = (np.array([evaluation.semantic_ok(o, self.target_part) for o in outcomes])
+                         if self.judged else np.zeros(k, bool))
+        self._r_grip: float | None = None
+        self._contact = self._count = None
+        for tau in self.level_taus():          # warm LiveSession's per-P_target grounding memo
+            live.grounding(tau)
+
+    @property
+    def id(self) -> str:
+        return self.live.id
+
+    @property
+    def category(self) -> str:
+        inputs = self.live.session.manifest["inputs"]
+        return inputs.get("category") or inputs.get("source", "?")
+
+    def level_taus(self) -> list[float]:
+        """One tau_s inside each interval where P_target = {S(p) > tau_s} is constant."""
+        levels = self.cache.levels
+        if not len(levels):
+            return [0.0]
+        return [float(levels[0]) - 1.0] + [float(x) for x in levels]
+
+    def _contacts(self, r_grip: float) -> tuple[np.ndarray, np.ndarray]:
+        if r_grip != self._r_grip:
+            inside = self.cache.contact_dist < r_grip                       # Eq. (5)
+            self._contact, self._count = inside.astype(np.float32), np.count_nonzero(inside, axis=1)
+            self._r_grip = r_grip
+        return self._contact, self._count
+
+    def score_sem(self, tau_s: float, delta: float, r_grip: float) -> np.ndarray:
+        """Eq. (6) for every candidate (zeros when P_target is empty)."""
+        contact, count = self._contacts(r_grip)
+        target_dist = self.cache.target_distance(tau_s)
+        if target_dist is None:
+            return np.zeros(self.cache.num_candidates)
+        near = (target_dist < delta).astype(np.float32)
+        return np.divide(contact @ near, count, out=np.zeros(self.cache.num_candidates), where=count > 0)
+
+    def choose(self, sem: np.ndarray, w_sems) -> np.ndarray:
+        """g* of Eq. (9) for each w_sem: (W,) candidate index, −1 where no candidate is feasible."""
+        w = np.asarray(w_sems, dtype=np.float64).reshape(-1, 1)
+        feasible = (sem > 0) & self.eligible
+        if not feasible.any():
+            return np.full(len(w), -1)
+        final = w * sem + (1.0 - w) * self.geo                              # Eq. (8)
+        masked = np.where(feasible, final, -np.inf)
+        best = np.argmax(masked, axis=1)            # first maximum = ranking.rank's stable order
+        first = int(np.flatnonzero(feasible)[0])
+        return np.where(feasible[best], best, first)
+
+    def verdict(self, best: int, tau_s: float) -> dict:
+        """What LiveSession.verdict says for this g*, from the cached outcomes."""
+        grounding = self.live.grounding(tau_s)
+        if best < 0:
+            return {"best": None, "failure_type": "grounding_miss", "success": False, "semantic_ok": False,
+                    "grounding": grounding}
+        if not self.judged:
+            return {"best": int(best), "failure_type": "unjudged", "success": None, "semantic_ok": None,
+                    "grounding": grounding}
+        outcome = self.live.outcomes[best]
+        return {"best": int(best), "success": bool(self.success[best]), "semantic_ok": bool(self.semantic[best]),
+                "failure_type": evaluation.failure_type(outcome, self.target_part, bool(grounding["ok"])),
+                "reason": outcome["reason"], "grounding": grounding}
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    w_sem: float
+    gsr: float
+    sar: float
+    hmean: float
+
+
+def metrics_from(success: np.ndarray, semantic: np.ndarray) -> tuple[float, float, float]:
+    """GSR, SAR (on held grasps) and H-Mean over sessions, as BatchMetrics defines them."""
+    n = len(success)
+    held = int(success.sum())
+    gsr = held / n if n else 0.0
+    sar = int((success & semantic).sum()) / held if held else 0.0
+    hmean = 2 * gsr * sar / (gsr + sar) if gsr + sar > 0 else 0.0
+    return gsr, sar, hmean
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    params: RankingParams
+    metrics: BatchMetrics
+    verdicts: list[dict]            # one per session, in the engine's order (with "session" and "category")
+    curve: list[CurvePoint]         # GSR/SAR/H-Mean over CURVE_W_SEM at this (tau_s, delta, r_grip)
+
+
+class BatchEngine:
+    """What-ifs over many sessions; the curve is cached per (P_target level, delta, r_grip)."""
+
+    def __init__(self, engines: list[SessionEngine], curve_w_sem=CURVE_W_SEM):
+        self.engines = list(engines)
+        self.curve_w_sem = np.asarray(curve_w_sem, dtype=np.float64)
+        self._curve_key = None
+        self._curve: list[CurvePoint] = []
+        self._sem: list[np.ndarray] = []
+
+    @classmethod
+    def from_live(cls, sessions: list[LiveSession], **kwargs) -> "BatchEngine":
+        return cls([SessionEngine(s) for s in sessions], **kwargs)
+
+    def __len__(self) -> int:
+        return len(self.engines)
+
+    def _level_key(self, tau_s: float) -> tuple:
+        return tuple(int(np.searchsorted(e.cache.levels, tau_s, side="right")) for e in self.engines)
+
+    def evaluate(self, params: RankingParams) -> BatchResult:
+        key = (self._level_key(params.tau_s), params.delta, params.r_grip)
+        if key != self._curve_key:
+            self._sem = [e.score_sem(params.tau_s, params.delta, params.r_grip) for e in self.engines]
+            self._curve = self._curve_points(params.tau_s)
+            self._curve_key = key
+        verdicts = []
+        for engine, sem in zip(self.engines, self._sem):
+            best = int(engine.choose(sem, [params.w_sem])[0])
+            verdicts.append(engine.verdict(best, params.tau_s) | {"session": engine.id, "category": engine.category})
+        return BatchResult(params, BatchMetrics.from_verdicts(verdicts), verdicts, list(self._curve))
+
+    def _curve_points(self, tau_s: float) -> list[CurvePoint]:
+        w = self.curve_w_sem
+        success = np.zeros((len(w), len(self.engines)), bool)
+        semantic = np.zeros_like(success)
+        for j, (engine, sem) in enumerate(zip(self.engines, self._sem)):
+            best = engine.choose(sem, w)
+            ok = best >= 0
+            success[ok, j] = engine.success[best[ok]]
+            semantic[ok, j] = engine.semantic[best[ok]]
+        return [CurvePoint(float(wi), *metrics_from(success[i], semantic[i])) for i, wi in enumerate(w)]
