@@ -1,0 +1,169 @@
+"""One case = one session judged at one parameter set: what a report page and the failure
+browser show about it. Loading is read-only; figures are made on demand (``CaseFigures``).
+
+A target for a report is a session id, a list of them, or a run: a folder or JSON file whose
+``sessions`` list names session ids (strings, or objects with a ``session`` key), which is how
+a benchmark run lists its trials.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
+from ovgrasp_studio.pipeline import evaluation, semantic
+from ovgrasp_studio.pipeline.geometric import load_poses
+from ovgrasp_studio.ranking import Ranking, RankingParams
+from ovgrasp_studio.session.ids import validate_session_id
+
+TOP_GRASPS = 3
+RUN_FILE = "run.json"
+
+
+def resolve_targets(target) -> list[str]:
+    """Session ids named by ``target`` (see the module docstring)."""
+    if isinstance(target, (list, tuple)):
+        return [validate_session_id(str(getattr(t, "id", t))) for t in target]
+    text = str(target)
+    path = Path(text).expanduser()
+    if path.is_dir() and (path / RUN_FILE).is_file():
+        path = path / RUN_FILE
+    if path.is_file():
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise InvalidInputError(f"{path} is not a readable run file ({exc})",
+                                    hint='a run file is JSON with a "sessions" list of session ids') from None
+        entries = record.get("sessions") if isinstance(record, dict) else record
+        if not isinstance(entries, list):
+            raise InvalidInputError(f"{path} has no 'sessions' list", hint='write {"sessions": ["<id>", ...]}')
+        ids = [e.get("session") if isinstance(e, dict) else e for e in entries]
+        if not all(isinstance(i, str) for i in ids):
+            raise InvalidInputError(f"{path}: every entry of 'sessions' must be an id or have a 'session' id")
+        return [validate_session_id(i) for i in ids]
+    if path.exists():
+        raise NotFoundError(f"{path} is a folder without {RUN_FILE}", hint="pass a session id or a run folder")
+    return [validate_session_id(text)]
+
+
+def chosen_masks(ctx) -> list[int | None]:
+    """m_v* per view as the fuse stage recorded it (two record layouts are read), else argmax s_{v,k}."""
+    n = ctx.params.n_views
+    try:
+        record = ctx.session.load_json("fuse", "best_masks")
+    except OvgraspError:
+        record = {}
+    if isinstance(record.get("views"), list):
+        out: list[int | None] = [None] * n
+        for entry in record["views"]:
+            v, m = entry.get("view"), entry.get("mask")
+            if isinstance(v, int) and 0 <= v < n:
+                out[v] = m if isinstance(m, int) and m >= 0 else None
+        return out
+    if isinstance(record.get("chosen"), list):
+        return [c if isinstance(c, int) and c >= 0 else None for c in record["chosen"]][:n]
+    return [int(np.argmax(s)) if len(s) else None for s in semantic.mask_scores_by_view(ctx)]
+
+
+@dataclass
+class Case:
+    live: object                       # pipeline.live.LiveSession
+    params: RankingParams
+    ranking: Ranking
+    verdict: dict
+    top: list[int]                     # the top ranked candidates, best first
+    _memo: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def load(cls, live, params: RankingParams | None = None, top: int = TOP_GRASPS) -> "Case":
+        params = params or live.params.ranking
+        ranking = live.rank(params)
+        return cls(live, params, ranking, live.verdict(ranking), [int(k) for k in ranking.order[:top]])
+
+    # --- what the page says -------------------------------------------------------------
+    @property
+    def session_id(self) -> str:
+        return self.live.id
+
+    @property
+    def inputs(self) -> dict:
+        return self.live.session.manifest["inputs"]
+
+    @property
+    def instruction(self) -> str:
+        return str(self.inputs.get("instruction", ""))
+
+    @property
+    def category(self) -> str:
+        return str(self.inputs.get("category") or self.inputs.get("source") or "?")
+
+    @property
+    def object_name(self) -> str:
+        return str(self.inputs.get("object") or Path(str(self.inputs.get("mesh") or self.inputs.get("points") or "?")).name)
+
+    @property
+    def target(self) -> dict:
+        return semantic.load_target(self.live.ctx)
+
+    @property
+    def failure_type(self) -> str:
+        return self.verdict["failure_type"]
+
+    def outcome(self, k: int) -> dict | None:
+        outcomes = self.live.outcomes
+        return outcomes[k] if outcomes else None
+
+    def candidate_rows(self) -> list[dict]:
+        r, part = self.ranking, self.live.target_part
+        grounding_ok = bool(self.verdict.get("grounding", {}).get("ok"))
+        rows = []
+        for rank, k in enumerate(self.top):
+            o = self.outcome(k)
+            rows.append({"rank": rank + 1, "candidate": k, "score_final": float(r.score_final[k]),
+                         "score_sem": float(r.score_sem[k]), "score_geo": float(r.score_geo[k]),
+                         "contacts": int(r.contact_count[k]), "outcome": o["reason"] if o else "not simulated",
+                         "detail": (o or {}).get("detail"),
+                         "failure_type": evaluation.failure_type(o, part, grounding_ok)})
+        return rows
+
+    # --- what the figures read ----------------------------------------------------------
+    def _get(self, key, load):
+        if key not in self._memo:
+            self._memo[key] = load()
+        return self._memo[key]
+
+    def views(self) -> list:
+        return self._get("views", lambda: semantic.load_views(self.live.ctx))
+
+    def masks(self) -> list:
+        return self._get("masks", lambda: semantic.load_masks(self.live.ctx))
+
+    def chosen(self) -> list[int | None]:
+        return self._get("chosen", lambda: chosen_masks(self.live.ctx))
+
+    def corrections(self) -> dict:
+        return self._get("corrections", lambda: semantic.corrections(self.live.ctx) or {})
+
+    def points(self) -> np.ndarray:
+        return semantic.cloud(self.live.ctx).points
+
+    def point_scores(self) -> np.ndarray:
+        return evaluation.ranking_inputs(self.live.ctx)[2]
+
+    def poses(self) -> np.ndarray:
+        return load_poses(self.live.ctx)
+
+    def object_model(self):
+        return self._get("object", lambda: self.live.source.object_model(self.live.session.path))
+
+    def object_pose(self) -> np.ndarray:
+        observation = self.live.session.load_json("observe", "observation")
+        return np.asarray(observation["object_poses"][0], np.float64)
+
+    def rollout(self, k: int) -> dict | None:
+        s = self.live.session
+        return s.load_npz("rollouts", f"rollout_{k}") if s.has("rollouts", f"rollout_{k}.npz") else None

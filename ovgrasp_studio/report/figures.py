@@ -1,0 +1,121 @@
+"""Images of one case, as uint8 arrays and PNG bytes: views with their SAM masks, the target
+points seen from a view, and a rollout plot. Shared by the reports and the notebook widgets.
+
+Colours follow recording.colors, so a report reads like the recording: P_target magenta,
+the chosen mask m_v* red, S(p) below tau_s blue-grey, points in no chosen mask grey.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import numpy as np
+
+from ovgrasp_studio.recording import colors as C
+
+MASK_ALPHA = 0.35
+CORRECTION = (40, 220, 90)        # a hand-corrected mask: the studio's green
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    from PIL import Image
+
+    image = np.asarray(image)
+    if image.dtype == bool:
+        image = image.astype(np.uint8) * 255
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(image)).save(buf, format="PNG", optimize=False)
+    return buf.getvalue()
+
+
+def png_base64(image: np.ndarray) -> str:
+    return base64.b64encode(png_bytes(image)).decode("ascii")
+
+
+def outline(mask: np.ndarray, width: int = 1) -> np.ndarray:
+    """The pixels of ``mask`` that touch a pixel outside it."""
+    from scipy.ndimage import binary_erosion
+
+    mask = np.asarray(mask, bool)
+    return mask & ~binary_erosion(mask, iterations=width, border_value=0)
+
+
+def view_with_masks(rgb: np.ndarray, masks: np.ndarray, chosen: int | None = None,
+                    corrected: np.ndarray | None = None, selected=()) -> np.ndarray:
+    """The view image with every SAM mask tinted (distinct colours), m_v* outlined red,
+    ``selected`` masks filled brighter, and a corrected mask outlined green."""
+    out = np.asarray(rgb, np.float32).copy()
+    masks = np.asarray(masks, bool).reshape(-1, *out.shape[:2])
+    palette = C.distinct(len(masks))[:, :3].astype(np.float32)
+    for k, m in enumerate(masks):
+        alpha = 0.6 if k in selected else MASK_ALPHA
+        out[m] = (1 - alpha) * out[m] + alpha * palette[k]
+    if chosen is not None and 0 <= chosen < len(masks):
+        out[outline(masks[chosen], 2)] = C.CHOSEN_MASK
+    if corrected is not None:
+        corrected = np.asarray(corrected, bool)
+        out[corrected] = 0.55 * out[corrected] + 0.45 * np.asarray(CORRECTION, np.float32)
+        out[outline(corrected, 2)] = CORRECTION
+    return out.round().clip(0, 255).astype(np.uint8)
+
+
+def splat_points(view, points: np.ndarray, colors: np.ndarray, radius: int = 1,
+                 background=(255, 255, 255)) -> np.ndarray:
+    """Points drawn as small squares through a View's camera, nearest on top."""
+    h, w = view.size
+    image = np.empty((h, w, 3), np.uint8)
+    image[:] = background
+    uv, z, ok = view.project(np.asarray(points, np.float64))
+    order = np.flatnonzero(ok)[np.argsort(-z[ok])]              # far first, near drawn last
+    px = np.rint(uv[order]).astype(np.int64)
+    cols = np.asarray(colors, np.uint8)[order]
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            x, y = px[:, 0] + dx, px[:, 1] + dy
+            inside = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+            image[y[inside], x[inside]] = cols[inside]
+    return image
+
+
+def target_colors(point_scores: np.ndarray, tau_s: float) -> np.ndarray:
+    scores = np.asarray(point_scores, np.float64)
+    out = np.tile(np.asarray(C.NO_SCORE, np.uint8), (len(scores), 1))
+    finite = np.isfinite(scores)
+    out[finite] = (110, 140, 190)
+    out[finite & (scores > tau_s)] = C.TARGET
+    return out
+
+
+def target_points_image(view, points: np.ndarray, point_scores: np.ndarray, tau_s: float) -> np.ndarray:
+    """P_target = {S(p) > tau_s} (magenta) among the cloud, seen through ``view``'s camera."""
+    return splat_points(view, points, target_colors(point_scores, tau_s), radius=1)
+
+
+def rollout_plot(rollout: dict, title: str = "") -> np.ndarray:
+    """Heights of the object and the hand and the finger opening against sim time."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    t = np.asarray(rollout["times"], np.float64)
+    obj_z = np.asarray(rollout["object_poses"], np.float64)[:, 2, 3]
+    hand_z = np.asarray(rollout["hand_poses"], np.float64)[:, 2, 3]
+    width = np.asarray(rollout["width"], np.float64)
+    fig = Figure(figsize=(4.0, 2.4), dpi=90)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(t, (obj_z - obj_z[0]) * 100, label="object Δz (cm)", color="#cf222e")
+    ax.plot(t, (hand_z - hand_z[0]) * 100, label="hand Δz (cm)", color="#0969da", linestyle="--")
+    ax.plot(t, width * 100, label="opening (cm)", color="#57606a", linestyle=":")
+    ax.set_xlabel("sim time (s)")
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(alpha=0.3)
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(buf.getvalue())).convert("RGB"))

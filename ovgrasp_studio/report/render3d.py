@@ -1,0 +1,112 @@
+"""Top grasps drawn in 3D around the object with MuJoCo's offscreen renderer.
+
+A scene of its own (nothing is simulated): the table top, the object at its observed pose
+with the asked-for part tinted (recording.colors.TARGET_PART), and one Panda hand per grasp
+built from gripper.hand_boxes at full opening, coloured per rank. World frame as everywhere:
+metres, +z up, the table top at z = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ovgrasp_studio.perception import gl
+
+gl.ensure_backend()
+
+import mujoco  # noqa: E402
+
+from ovgrasp_studio import gripper  # noqa: E402
+from ovgrasp_studio.errors import OvgraspError  # noqa: E402
+from ovgrasp_studio.perception.camera import rotation_to_quat  # noqa: E402
+from ovgrasp_studio.recording import colors as C  # noqa: E402
+
+HAND_ALPHA = 0.6          # see-through, so the part inside the fingers shows
+RANK_COLORS = ((46, 160, 67), (9, 105, 218), (191, 135, 0), (130, 80, 223), (207, 34, 46))
+
+
+def _rgba(rgb, alpha: float = 1.0) -> list[float]:
+    return [c / 255 for c in rgb] + [alpha]
+
+
+def build_model(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: str | None,
+                size: tuple[int, int]) -> mujoco.MjModel:
+    spec = mujoco.MjSpec()
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = int(size[0]), int(size[1])
+    spec.visual.headlight.ambient = [0.45, 0.45, 0.45]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.visual.quality.offsamples = 4
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.97, 0.97, 0.98], rgb2=[0.80, 0.84, 0.90], width=64, height=64)
+    world = spec.worldbody
+    world.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.4, 0.4, 0.01], pos=[0, 0, -0.01],
+                   rgba=_rgba((200, 190, 175)))
+    pose = np.asarray(object_pose, np.float64)
+    body = world.add_body(name="object", pos=pose[:3, 3].tolist(), quat=rotation_to_quat(pose[:3, :3]).tolist())
+    for p, name in enumerate(obj.part_names):
+        faces = np.flatnonzero(obj.face_part == p)
+        if faces.size == 0:
+            continue
+        sub = obj.mesh.submesh([faces], append=True)
+        verts = np.asarray(sub.vertices, np.float64)
+        if len(verts) < 4:
+            verts = np.vstack([verts, np.repeat(verts[:1], 4 - len(verts), axis=0)])
+        mesh = spec.add_mesh(name=f"part{p}")
+        mesh.uservert = verts.ravel().tolist()
+        mesh.userface = np.asarray(sub.faces, np.int64).ravel().tolist()
+        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+        color = C.TARGET_PART if name == target_part else C.OTHER_PART
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name, rgba=_rgba(color))
+    boxes = gripper.hand_boxes(gripper.MAX_WIDTH)
+    for i, g in enumerate(np.asarray(poses, np.float64).reshape(-1, 4, 4)):
+        hand = world.add_body(name=f"hand{i}", pos=g[:3, 3].tolist(), quat=rotation_to_quat(g[:3, :3]).tolist())
+        rgba = _rgba(RANK_COLORS[i % len(RANK_COLORS)], HAND_ALPHA)
+        for box in boxes:
+            hand.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=box.half_extents.tolist(), pos=box.center.tolist(),
+                          rgba=rgba)
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise OvgraspError(f"MuJoCo could not build the grasp picture: {exc}") from None
+
+
+def side_views(poses: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """Two (azimuth, elevation) camera angles (degrees, MuJoCo's convention) around the best
+    grasp's approach: square to it and low, where the fingers and the part between them show,
+    then from above and behind the hand."""
+    approach = np.asarray(poses, np.float64).reshape(-1, 4, 4)[0, :3, 2]
+    base = float(np.degrees(np.arctan2(approach[1], approach[0]))) if np.hypot(*approach[:2]) > 1e-3 else 0.0
+    return (base + 90.0, -20.0), (base + 35.0, -55.0)
+
+
+def render_grasps(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: str | None = None, *,
+                  size: tuple[int, int] = (420, 320), angles=None) -> list[np.ndarray]:
+    """One RGB image per (azimuth, elevation) in degrees (default side_views) of the object
+    with the given grasps (best first)."""
+    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+    angles = angles or (side_views(poses) if len(poses) else ((-60.0, -30.0), (30.0, -30.0)))
+    model = build_model(obj, object_pose, poses, target_part, size)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    lo, hi = np.asarray(obj.mesh.bounds, np.float64)
+    centre = np.asarray(object_pose, np.float64)[:3, :3] @ ((lo + hi) / 2) + np.asarray(object_pose)[:3, 3]
+    extent = max(float(np.linalg.norm(hi - lo)), 0.05)
+    if len(poses):    # frame the object and the best hand (its origin is ~10 cm behind the TCP)
+        centre = 0.7 * centre + 0.3 * poses[0, :3, 3]
+        extent = max(extent, float(np.linalg.norm(poses[0, :3, 3] - centre)) * 1.6)
+    try:
+        renderer = mujoco.Renderer(model, height=int(size[1]), width=int(size[0]))
+    except Exception as exc:
+        raise OvgraspError(f"no OpenGL context for MuJoCo ({exc})", hint=gl.context_hint()) from None
+    images = []
+    try:
+        camera = mujoco.MjvCamera()
+        camera.lookat[:] = centre
+        camera.distance = 1.7 * extent + 0.1
+        for az, el in angles:
+            camera.azimuth, camera.elevation = az, el
+            renderer.update_scene(data, camera=camera)
+            images.append(renderer.render().copy())
+    finally:
+        renderer.close()
+    return images
