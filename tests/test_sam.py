@@ -14,6 +14,7 @@ from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.grounding.sam import (
     ViewMasks, make_sam, sam_weights_dir, segment_everything, segment_views_fast, segment_with_points,
 )
+from ovgrasp_studio.grounding.sam.masks import PRED_IOU_THRESH, STABILITY_THRESH
 from ovgrasp_studio.grounding.sam.onnx_backend import OnnxSamBackend
 
 
@@ -92,7 +93,7 @@ def test_segment_everything_finds_both_blobs(sam):
     assert isinstance(found, ViewMasks) and 2 <= len(found) <= 12
     assert max(_iou(m, disk) for m in found.masks) > 0.85
     assert max(_iou(m, square) for m in found.masks) > 0.85
-    assert (found.predicted_iou > 0.88).all() and (found.stability >= 0.95).all()
+    assert (found.predicted_iou > PRED_IOU_THRESH).all() and (found.stability >= STABILITY_THRESH).all()
 
 
 def test_fast_mode_on_views_of_a_mug_finds_body_and_handle(sam):

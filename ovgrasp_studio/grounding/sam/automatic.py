@@ -13,7 +13,7 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.sam.backend import SamBackend
-from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
+from ovgrasp_studio.grounding.sam.masks import PRED_IOU_THRESH, STABILITY_THRESH, ViewMasks, filter_logits, nms
 
 
 def grid_points(points_per_side: int, image_hw: tuple[int, int]) -> np.ndarray:
@@ -28,7 +28,8 @@ def grid_points(points_per_side: int, image_hw: tuple[int, int]) -> np.ndarray:
 
 
 def segment_everything(sam: SamBackend, rgb: np.ndarray, *, points_per_side: int = 16, points_per_batch: int = 16,
-                       pred_iou_thresh: float = 0.88, stability_thresh: float = 0.95, stability_offset: float = 1.0,
+                       pred_iou_thresh: float = PRED_IOU_THRESH, stability_thresh: float = STABILITY_THRESH,
+                       stability_offset: float = 1.0,
                        box_nms_thresh: float = 0.7, on_cloud: np.ndarray | None = None,
                        min_on_cloud: float = 0.5) -> ViewMasks:
     """All masks SAM finds in one image from a points_per_side × points_per_side prompt grid."""

@@ -14,7 +14,7 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.sam.backend import SamBackend, select_tokens
-from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
+from ovgrasp_studio.grounding.sam.masks import PRED_IOU_THRESH, STABILITY_THRESH, ViewMasks, filter_logits, nms
 from ovgrasp_studio.grounding.sam.seeds import best_views, segment_cloud, view_prompts
 from ovgrasp_studio.grounding.sam.tiling import TileLayout, cloud_crop
 from ovgrasp_studio.grounding.sam.transforms import sample_logits
@@ -22,13 +22,14 @@ from ovgrasp_studio.grounding.sam.transforms import sample_logits
 
 def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals: np.ndarray | None = None, *,
                        segments: np.ndarray | None = None, n_segments: int = 12, min_pixels: int = 30,
-                       views_per_segment: int | None = None,
-                       views_per_image: int | None = None, crop: bool = True, pred_iou_thresh: float = 0.88,
-                       stability_thresh: float = 0.95, stability_offset: float = 1.0, box_nms_thresh: float = 0.7,
+                       views_per_segment: int | None = 4,
+                       views_per_image: int | None = None, crop: bool = True, pred_iou_thresh: float = PRED_IOU_THRESH,
+                       stability_thresh: float = STABILITY_THRESH, stability_offset: float = 1.0, box_nms_thresh: float = 0.7,
                        min_on_cloud: float = 0.5, background=(255, 255, 255)) -> list[ViewMasks]:
     """Masks per view from geometry-seeded prompts. ``points`` is the cloud the views were rendered from;
     ``segments`` (N,) may give its patch labels (else k-means, seeds.segment_cloud).
-    views_per_segment: prompt each patch only in the views that show most of it (fewer decodes)."""
+    views_per_segment: prompt each patch only in the views that show most of it (fewer decodes;
+    None prompts it wherever it has min_pixels)."""
     if not views:
         raise InvalidInputError("no views to segment", hint="render views first (grounding.views.render_views)")
     labels = segment_cloud(points, normals, n_segments) if segments is None else np.asarray(segments, np.int32)

@@ -83,6 +83,10 @@ class OnnxSamBackend(SamBackendBase):
                 self._cache.popitem(last=False)
         self._embedding, self._hw = self._cache[key], tuple(rgb.shape[:2])
 
+    def clear_cache(self) -> None:
+        """Forget cached embeddings (the next set_image encodes again), e.g. to time the encoder."""
+        self._cache.clear()
+
     @property
     def image_hw(self) -> tuple[int, int]:
         if self._embedding is None:

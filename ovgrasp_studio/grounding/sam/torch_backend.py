@@ -98,6 +98,9 @@ class TorchSamBackend(SamBackendBase):
             self._key = key
             self.encoder_runs += 1
 
+    def clear_cache(self) -> None:
+        self._key = None
+
     @property
     def image_hw(self) -> tuple[int, int]:
         if not self.predictor.is_image_set:

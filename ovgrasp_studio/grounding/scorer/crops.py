@@ -1,8 +1,8 @@
 """Masked crops of a view: what a scorer's image tower sees of one mask.
 
 A crop is the square around the mask's bounding box, widened by ``margin`` × its longer side
-on every side (at least ``min_side`` view pixels), resampled to ``size`` × ``size`` by area
-averaging (k × k bilinear sub-samples per output pixel), so thin masks keep their aspect
+on every side (at least ``min_side`` view pixels), snapped to the pixel grid and resampled to
+``size`` × ``size`` (PIL: box filter = area average when shrinking, bilinear when enlarging), so thin masks keep their aspect
 ratio and tiny masks are not blown up into noise. Outside the mask the pixels are
 
 - ``"grey"``: replaced by a flat grey (the CLIP default, as in mask-crop open-vocabulary
@@ -85,8 +85,6 @@ def masked_crops(image: np.ndarray, masks: np.ndarray, spec: CropSpec = CropSpec
 
     ``image`` (H,W,3) uint8 and ``masks`` (M,H,W) bool (see module docstring for the rules).
     """
-    import torch
-
     image = np.asarray(image)
     masks = np.asarray(masks, dtype=bool)
     if masks.ndim == 2:
@@ -97,56 +95,49 @@ def masked_crops(image: np.ndarray, masks: np.ndarray, spec: CropSpec = CropSpec
     m, s = len(masks), spec.size
     if m == 0:
         return np.zeros((0, s, s, 3), np.uint8), np.zeros((0, s, s), np.float32)
-    boxes = square_boxes(mask_boxes(masks), spec.margin, spec.min_side,
-                         image.shape[:2] if spec.within_image else None)
-    with torch.inference_mode():
-        img = torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).float()[None]
-        grid, k = _sampling_grid(boxes, s, image.shape[:2])
-        inside = (grid.abs() <= 1).all(dim=-1).float()[:, None]                   # sub-sample lies on the image
-        rgb = _area_sample(img, grid.reshape(1, m * s * k, s * k, 2), k).reshape(3, m, s, s).transpose(0, 1)
-        cov = _area_sample(inside, None, k)                                        # fraction of each pixel on the image
-        soft = _area_sample(torch.from_numpy(masks).float()[:, None], grid, k, inside)[:, 0].clamp_(0, 1)
-        fill = torch.tensor(spec.fill, dtype=torch.float32)[None, :, None, None]
-        rgb = cov * rgb + (1 - cov) * fill                 # off-image samples read as the fill grey
-        if spec.background != "keep":
-            outside = fill if spec.background == "grey" else spec.dim * rgb + (1 - spec.dim) * fill
-            w = soft[:, None]
-            rgb = w * rgb + (1 - w) * outside
-        out = rgb.round().clamp_(0, 255).to(torch.uint8).permute(0, 2, 3, 1).numpy()
-    return out, soft.numpy()
+    boxes = pixel_squares(square_boxes(mask_boxes(masks), spec.margin, spec.min_side,
+                                       image.shape[:2] if spec.within_image else None))
+    fill = np.asarray(spec.fill, dtype=np.uint8)
+    rgb = np.empty((m, s, s, 3), np.uint8)
+    soft = np.empty((m, s, s), np.float32)
+    for i, box in enumerate(boxes):
+        rgb[i], soft[i] = _crop_one(image, masks[i], box, s, fill)
+    if spec.background != "keep":
+        w = soft[..., None]
+        pix = rgb.astype(np.float32)
+        outside = fill.astype(np.float32) if spec.background == "grey" else spec.dim * pix + (1 - spec.dim) * fill
+        rgb = np.clip(np.rint(w * pix + (1 - w) * outside), 0, 255).astype(np.uint8)
+    return rgb, soft
 
 
-MAX_SUPERSAMPLE = 4
+def pixel_squares(boxes: np.ndarray) -> np.ndarray:
+    """(M,4) int64 squares on the pixel grid (x0, y0, x0 + side, y0 + side), side >= 1."""
+    side = np.maximum(np.rint(boxes[:, 2] - boxes[:, 0]), 1).astype(np.int64)
+    x0 = np.rint(0.5 * (boxes[:, 0] + boxes[:, 2]) - 0.5 * side).astype(np.int64)
+    y0 = np.rint(0.5 * (boxes[:, 1] + boxes[:, 3]) - 0.5 * side).astype(np.int64)
+    return np.stack([x0, y0, x0 + side, y0 + side], axis=1)
 
 
-def _sampling_grid(boxes: np.ndarray, size: int, image_hw: tuple[int, int]):
-    """(M, S·k, S·k, 2) grid_sample coordinates of k × k sub-samples per output pixel, and k.
+def _crop_one(image: np.ndarray, mask: np.ndarray, box, size: int, fill: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One square: copy the part inside the image onto a fill-coloured canvas, then resize.
 
-    k = the largest box side over the output size (at most MAX_SUPERSAMPLE), so averaging the
-    sub-samples is an area average when shrinking; k = 1 when enlarging.
+    Shrinking uses PIL's box filter (an exact area average), enlarging bilinear interpolation.
     """
-    import torch
+    from PIL import Image
 
-    h, w = image_hw
-    k = int(np.clip(np.ceil((boxes[:, 2] - boxes[:, 0]).max() / size), 1, MAX_SUPERSAMPLE))
-    n = size * k
-    t = (np.arange(n) + 0.5) / n                                        # sub-sample centres in [0, 1]
-    xs = boxes[:, 0:1] + t[None] * (boxes[:, 2:3] - boxes[:, 0:1])      # pixel-edge coordinates
-    ys = boxes[:, 1:2] + t[None] * (boxes[:, 3:4] - boxes[:, 1:2])
-    gx = torch.from_numpy((2 * xs / w - 1).astype(np.float32))          # align_corners=False convention
-    gy = torch.from_numpy((2 * ys / h - 1).astype(np.float32))
-    grid = torch.stack([gx[:, None, :].expand(-1, n, -1), gy[:, :, None].expand(-1, -1, n)], dim=-1)
-    return grid, k
-
-
-def _area_sample(x, grid, k: int, weight=None):
-    """Bilinear samples at ``grid`` (edge pixels repeat outside), times ``weight``, averaged over k × k blocks.
-
-    ``grid`` None: ``x`` already holds the samples (only the block average is taken).
-    """
-    import torch.nn.functional as F
-
-    out = x if grid is None else F.grid_sample(x, grid, mode="bilinear", padding_mode="border", align_corners=False)
-    if weight is not None:
-        out = out * weight
-    return F.avg_pool2d(out, k) if k > 1 else out
+    x0, y0, x1, y1 = (int(v) for v in box)
+    side = x1 - x0
+    h, w = mask.shape
+    ix0, iy0, ix1, iy1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+    canvas = np.empty((side, side, 3), np.uint8)
+    canvas[:] = fill
+    mcanvas = np.zeros((side, side), np.uint8)
+    if ix1 > ix0 and iy1 > iy0:
+        canvas[iy0 - y0:iy1 - y0, ix0 - x0:ix1 - x0] = image[iy0:iy1, ix0:ix1]
+        mcanvas[iy0 - y0:iy1 - y0, ix0 - x0:ix1 - x0] = mask[iy0:iy1, ix0:ix1] * np.uint8(255)
+    if side == size:
+        return canvas, mcanvas.astype(np.float32) / 255.0
+    resample = Image.BOX if side > size else Image.BILINEAR
+    rgb = np.asarray(Image.fromarray(canvas).resize((size, size), resample))
+    soft = np.asarray(Image.fromarray(mcanvas).resize((size, size), resample), dtype=np.float32) / 255.0
+    return rgb, soft

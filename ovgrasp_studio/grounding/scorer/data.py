@@ -7,7 +7,8 @@ ground truth that rides along the cloud (``part_id``, read here and only here, f
 - every visible part's exact mask (pixel → point → part id) and the whole object;
 - imperfect versions, as SAM makes them: eroded/dilated parts, partial parts (a half-plane
   cut), unions of two parts, blobs (over-segmentation fragments), the object with its
-  silhouette bled into the background;
+  silhouette bled into the background, and the geometric patches the fast SAM mode seeds
+  its prompts with (single patches, and the union of one part's patches);
 - optionally real SAM masks (fast mode) for a fraction of the objects.
 
 Each mask's label is its pixel IoU with every part and with the whole object, so training can
@@ -32,7 +33,7 @@ from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderConfig, tower_input
 from ovgrasp_studio.paths import cache_dir
 
-DATA_VERSION = 3          # bump when the recipe changes: the cache key includes it
+DATA_VERSION = 4          # bump when the recipe changes: the cache key includes it
 MAX_PARTS = 3             # relevance columns: parts 0..2, then the whole object
 WHOLE = MAX_PARTS
 
@@ -101,6 +102,21 @@ def imperfect_masks(part_masks: list[np.ndarray], whole: np.ndarray, rng: np.ran
     return [v for v in out if v.sum() >= 10]
 
 
+def patch_masks(patch_map: np.ndarray, part_of_patch: np.ndarray, rng: np.random.Generator,
+                min_pixels: int = 30) -> list[np.ndarray]:
+    """Masks like the fast SAM mode's: single geometric patches, and the union of the patches of one part."""
+    ids, counts = np.unique(patch_map[patch_map >= 0], return_counts=True)
+    ids = ids[counts >= min_pixels]
+    if len(ids) == 0:
+        return []
+    out = [patch_map == j for j in rng.choice(ids, size=min(2, len(ids)), replace=False)]
+    j = rng.choice(ids)
+    same = [k for k in ids if part_of_patch[k] == part_of_patch[j]]
+    if len(same) > 1:
+        out.append(np.isin(patch_map, same))
+    return out
+
+
 def relevance(masks: np.ndarray, part_map: np.ndarray, n_parts: int) -> np.ndarray:
     """(M, MAX_PARTS + 1) float32 pixel IoU of each mask with parts 0..n-1 and the whole object (col WHOLE)."""
     rel = np.zeros((len(masks), MAX_PARTS + 1), np.float32)
@@ -133,6 +149,7 @@ def equalise_tints(colors: np.ndarray, part_id: np.ndarray) -> np.ndarray:
 def observation_crops(name: str, seed: int, spec: CropDatasetSpec, config: DualEncoderConfig,
                       use_sam: bool = False) -> dict[str, np.ndarray]:
     """Crops and labels of one observation of one object (every view's pool)."""
+    from ovgrasp_studio.grounding.sam.seeds import segment_cloud
     from ovgrasp_studio.grounding.views import render_views
     from ovgrasp_studio.objects.library import load_object
     from ovgrasp_studio.perception.augment import AugmentConfig
@@ -148,6 +165,9 @@ def observation_crops(name: str, seed: int, spec: CropDatasetSpec, config: DualE
     cloud = obs.cloud
     colors = equalise_tints(cloud.colors, cloud.part_id) if rng.random() < spec.untint else cloud.colors
     views = render_views(cloud.points, colors, spec.n_views, spec.image_size)
+    patches = segment_cloud(cloud.points, n_segments=12)           # the fast SAM mode's seed patches
+    part_of_patch = np.array([np.bincount(cloud.part_id[patches == j]).argmax() if (patches == j).any() else -1
+                              for j in range(int(patches.max()) + 1)])
     sam_masks = None
     if use_sam:
         from ovgrasp_studio.grounding.sam import default_sam, segment_views_fast
@@ -160,7 +180,9 @@ def observation_crops(name: str, seed: int, spec: CropDatasetSpec, config: DualE
         if whole.sum() < spec.min_pixels:
             continue
         exact = [part_map == p for p in range(n_parts) if (part_map == p).sum() >= spec.min_pixels]
-        pool = exact + [whole] + imperfect_masks(exact, whole, rng)
+        patch_map = np.where(view.index >= 0, patches[np.maximum(view.index, 0)], -1)
+        pool = exact + [whole] + imperfect_masks(exact, whole, rng) + patch_masks(patch_map, part_of_patch, rng,
+                                                                                  spec.min_pixels)
         source = [0] * (len(exact) + 1) + [1] * (len(pool) - len(exact) - 1)
         if sam_masks is not None and len(sam_masks[v]):
             pool += list(sam_masks[v])

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -169,17 +170,39 @@ def load_dual_encoder(directory: str | os.PathLike | None = None):
     return model.eval(), config
 
 
+@contextmanager
+def torch_threads(n: int | None):
+    """Run torch ops with ``n`` intra-op threads (None: leave as is), restoring the setting after.
+
+    The tower's batches are small: on a busy 2-core machine one thread measured 5-10× faster
+    than two (OpenMP threads wait for each other when the cores are shared).
+    """
+    import torch
+
+    if n is None:
+        yield
+        return
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
 class DualEncoderScorer:
     """The Scorer protocol over a trained DualEncoder."""
 
     name = "offline"
 
-    def __init__(self, model, config: DualEncoderConfig, text_encoder=None, batch_size: int = 256):
+    def __init__(self, model, config: DualEncoderConfig, text_encoder=None, batch_size: int = 256,
+                 threads: int | None = 1):
         self.model = model.eval()
         self.config = config
         self.embed_dim = config.embed_dim
         self.default_tau_s = float(config.tau_s)
         self.batch_size = batch_size
+        self.threads = threads
         self._text_encoder = text_encoder
         self._text_cache: dict[str, np.ndarray] = {}
 
@@ -201,7 +224,7 @@ class DualEncoderScorer:
         phrases = check_phrases(phrases)
         missing = list(dict.fromkeys(p for p in phrases if p not in self._text_cache))
         if missing:
-            with torch.inference_mode():
+            with torch.inference_mode(), torch_threads(self.threads):
                 emb = self.model.text(torch.from_numpy(self.text_encoder.embed(missing))).numpy()
             self._text_cache.update(zip(missing, emb.astype(np.float32)))
         return np.stack([self._text_cache[p] for p in phrases])
@@ -215,7 +238,7 @@ class DualEncoderScorer:
         import torch
 
         out = []
-        with torch.inference_mode():
+        with torch.inference_mode(), torch_threads(self.threads):
             for i in range(0, len(x), self.batch_size):
                 out.append(self.model.image(torch.from_numpy(np.ascontiguousarray(x[i:i + self.batch_size]))).numpy())
         return np.concatenate(out).astype(np.float32) if out else np.zeros((0, self.embed_dim), np.float32)

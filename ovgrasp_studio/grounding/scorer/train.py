@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,8 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.scorer.data import MAX_PARTS, WHOLE, CropDataset, CropDatasetSpec, build_crop_dataset, train_instances
-from ovgrasp_studio.grounding.scorer.dual_encoder import WEIGHTS_DIR, DualEncoderConfig, build_model, save_dual_encoder
+from ovgrasp_studio.grounding.scorer.dual_encoder import (WEIGHTS_DIR, DualEncoderConfig, build_model, save_dual_encoder,
+                                                          torch_threads)
 from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases, phrasings
 
 TARGET_TEMPERATURE = 0.1       # softness of the IoU → target weight map
@@ -229,11 +231,13 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
 def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch_size: int = 160, seed: int = 0,
                  progress: bool = True, observations: int = 1, sam_fraction: float = 0.0, workers: int = 2,
                  lr: float = 2e-3, train_indices=range(0, 36), val_indices=range(36, 40),
-                 config: DualEncoderConfig = DualEncoderConfig(), eval_every: int = 250) -> dict:
+                 config: DualEncoderConfig = DualEncoderConfig(), eval_every: int = 250,
+                 threads: int | None = 1) -> dict:
     """Render (once, cached) the crop set, train, calibrate tau_s, save weights + config + loss curve.
 
     ``out_path`` is the folder for dual_encoder.safetensors/.json, loss_curve.png and
     training_history.json. ``batch_size`` is crops per step (whole views of ~9 masks each).
+    ``threads``: torch threads while training (1 measured 3-5× faster than 2 on the shared 2 cores).
     Returns the history: per-step loss parts, validation metrics, timings, tau_s.
     """
     from ovgrasp_studio.grounding.scorer.text_encoder import shared_minilm
@@ -254,11 +258,12 @@ def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch
     t_text = time.time() - t0 - t_data
     model = build_model(config)
     t1 = time.time()
-    history = fit(model, ds, bank, steps=steps, batch_size=batch_size, lr=lr, seed=seed, val=val,
-                  text_encoder=encoder, eval_every=eval_every, progress=progress)
-    t_train = time.time() - t1
-    model.eval()
-    ev = evaluate(model, val, encoder)
+    with torch_threads(threads):
+        history = fit(model, ds, bank, steps=steps, batch_size=batch_size, lr=lr, seed=seed, val=val,
+                      text_encoder=encoder, eval_every=eval_every, progress=progress)
+        t_train = time.time() - t1
+        model.eval()
+        ev = evaluate(model, val, encoder)
     tau = calibrate_tau_s(ev["best_scores"], ev["best_right"])
     meta = {"steps": steps, "batch_size": batch_size, "seed": seed, "lr": lr, "observations": observations,
             "sam_fraction": sam_fraction, "train_crops": len(ds), "train_views": int(len(np.unique(ds.group))),
@@ -266,6 +271,7 @@ def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch
             "train_instances": f"{train_indices.start:03d}-{train_indices.stop - 1:03d}",
             "val_instances": f"{val_indices.start:03d}-{val_indices.stop - 1:03d}",
             "seconds": {"data": round(t_data, 1), "text": round(t_text, 1), "train": round(t_train, 1)},
+            "threads": threads, "load_average_at_end": round(os.getloadavg()[0], 1),
             "final_temperature": history["temperature"][-1]}
     final = DualEncoderConfig.from_dict({**config.to_dict(), "tau_s": round(tau, 4), "meta": meta})
     save_dual_encoder(model, final, out)
