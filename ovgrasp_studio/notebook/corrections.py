@@ -1,0 +1,253 @@
+"""Grounding-mask corrections of a session: preview, apply, revert, export.
+
+    preview(live, view, mask)            → what Eq. (3)–(9) would give with this mask (nothing written)
+    apply_mask(session_id, view, mask)   → stages/corrections/<name>.npy + an append-only
+                                           "mask_correction" annotation, then run.resume re-runs
+                                           fuse → rank → judge (the fuse hash covers corrections)
+    revert_last(session_id, view)        → a new annotation restoring the view's previous mask
+    export_png(...), export_coco(...)    → corrected masks as PNGs and as COCO RLE
+
+Annotations are never rewritten or deleted: a revert is one more annotation. A correction is
+refused (nothing written) when the mask is empty or the wrong size, or when the session is not
+complete or another process holds it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ovgrasp_studio import atomic
+from ovgrasp_studio.errors import InvalidInputError, OvgraspError
+from ovgrasp_studio.pipeline import evaluation, semantic
+from ovgrasp_studio.pipeline.geometric import load_contacts, load_kept, load_poses, load_q_geo
+from ovgrasp_studio.session import SessionStore
+
+KIND = "mask_correction"
+CORRECTIONS_STAGE = "corrections"
+
+
+# --- reading ----------------------------------------------------------------------------
+def original_mask(ctx, view: int) -> np.ndarray:
+    """m_v* as segmentation and scoring chose it: argmax_k s_{v,k} (Sec. III-B.2)."""
+    masks = semantic.load_masks(ctx)[view].masks
+    scores = semantic.mask_scores_by_view(ctx)[view]
+    if not len(masks) or not len(scores):
+        h, w = semantic.load_views(ctx)[view].size
+        return np.zeros((h, w), bool)
+    return np.asarray(masks[int(np.argmax(scores))], bool)
+
+
+def current_mask(ctx, view: int) -> np.ndarray:
+    """The mask fusion uses for ``view`` now: the latest correction, else m_v*."""
+    latest = semantic.corrections(ctx) or {}
+    return np.asarray(latest[view], bool) if view in latest else original_mask(ctx, view)
+
+
+def view_corrections(session, view: int | None = None) -> list[dict]:
+    notes = session.annotations(KIND)
+    return [n for n in notes if view is None or int(n["data"]["view"]) == view]
+
+
+def fusion_inputs(ctx):
+    """FusionInputs of the session as stored, with its recorded corrections."""
+    from ovgrasp_studio.grounding.fusion import CORRECTED_SCORE, FusionInputs, ViewCorrection
+
+    def build():
+        views, masks = semantic.load_views(ctx), semantic.load_masks(ctx)
+        corr = tuple(ViewCorrection(view=v, kind="mask", mask=np.asarray(m, bool), score=CORRECTED_SCORE)
+                     for v, m in (semantic.corrections(ctx) or {}).items())
+        return FusionInputs(points=semantic.cloud(ctx).points, views=tuple(views), masks=tuple(m.masks for m in masks),
+                            scores=tuple(semantic.mask_scores_by_view(ctx)), corrections=corr)
+
+    return ctx.remember("studio_fusion_inputs", build)
+
+
+def _grounding(ctx, in_target: np.ndarray) -> dict:
+    """P_target against the ground-truth part (the judge's definition; evaluation only)."""
+    pc = semantic.cloud(ctx)
+    if not in_target.any():
+        return {"ok": False, "precision": 0.0, "reason": "P_target is empty"}
+    if pc.part_id is None:
+        return {"ok": None, "precision": None, "reason": "no ground truth"}
+    names = ctx.session.load_json("observe", "observation")["part_names"][0]
+    part = semantic.load_target(ctx)["part"]
+    on_part = pc.part_id == names.index(part) if part in names else (
+        pc.object_id == 0 if pc.object_id is not None else np.ones(len(in_target), bool))
+    precision = float(np.count_nonzero(in_target & on_part) / np.count_nonzero(in_target))
+    ok = precision >= evaluation.GROUNDING_MIN_PRECISION
+    return {"ok": ok, "precision": precision,
+            "reason": None if ok else f"only {precision:.0%} of P_target lies on the {part}"}
+
+
+def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
+    """Fuse (Eq. 3–4) with ``mask`` for ``view``, rank (Eq. 5–9) and look up g*'s cached
+    outcome. Nothing is written; the pipeline does the same on apply."""
+    from ovgrasp_studio.grounding.fusion import apply_correction, fuse
+    from ovgrasp_studio.ranking import build_cache, rank
+
+    ctx = live.ctx
+    params = params or live.params.ranking
+    inputs = fusion_inputs(ctx)
+    base = ctx.remember("studio_fusion_base", lambda: fuse(inputs, params.tau_s))
+    result = apply_correction(base, view, mask=np.asarray(mask, bool), tau_s=params.tau_s)
+    scores = result.point_score.astype(np.float64)
+    cache = build_cache(semantic.cloud(ctx).points, load_poses(ctx), scores, contact_dist=load_contacts(ctx))
+    ranking = rank(cache, load_q_geo(ctx), params, scores, eligible=load_kept(ctx))
+    grounding = _grounding(ctx, scores > params.tau_s)
+    best = ranking.best
+    out = {"point_scores": scores, "target_size": int(np.count_nonzero(scores > params.tau_s)), "best": best,
+           "ranking": ranking, "grounding": grounding, "failure": ranking.failure, "fusion_status": result.status,
+           "fusion_reason": result.reason}
+    outcomes = live.outcomes
+    if best is None:
+        out |= {"failure_type": "grounding_miss", "success": False, "reason": ranking.failure}
+    elif outcomes is None:
+        out |= {"failure_type": "unjudged", "success": None, "reason": "not simulated"}
+    else:
+        o = outcomes[best]
+        out |= {"failure_type": evaluation.failure_type(o, live.target_part, bool(grounding["ok"])),
+                "success": bool(o["success"]), "reason": o["reason"]}
+    return out
+
+
+# --- writing ----------------------------------------------------------------------------
+def check_mask(mask, shape: tuple[int, int]) -> np.ndarray:
+    mask = np.asarray(mask)
+    if mask.shape != tuple(shape):
+        raise InvalidInputError(f"a corrected mask must be {tuple(shape)} (the view's size), got {mask.shape}",
+                                hint="draw the mask on the view's own image")
+    if mask.dtype != bool:
+        if not np.isin(np.unique(mask), (0, 1)).all():
+            raise InvalidInputError("a corrected mask must be boolean (or 0/1)", hint="threshold it first")
+        mask = mask.astype(bool)
+    if not mask.any():
+        raise InvalidInputError("the corrected mask is empty: nothing was recorded",
+                                hint="select a SAM mask, add a positive point or paint the region first")
+    return mask
+
+
+def _record(session_id: str, view: int, mask: np.ndarray, reason: str, details: dict, store_root) -> dict:
+    store = SessionStore(store_root)
+    session = store.open(session_id, write=True)        # SessionBusyError while a run writes it
+    try:
+        if session.status != "complete":
+            raise OvgraspError(f"session {session_id} is {session.status}, not complete: nothing was recorded",
+                               hint=f"finish it first: ovgrasp-studio run --resume {session_id}")
+        views = session.load_npz("views", "views")
+        n_views = len(views["index"])
+        if not isinstance(view, (int, np.integer)) or not 0 <= view < n_views:
+            raise InvalidInputError(f"view {view!r} out of range: the session has {n_views} views")
+        mask = check_mask(mask, views["index"].shape[1:])
+        name = f"view{int(view)}-{len(session.annotations()) + 1:04d}-{time.strftime('%Y%m%d%H%M%S', time.gmtime())}"
+        session.save_array(CORRECTIONS_STAGE, name, mask)
+        note = session.add_annotation(KIND, {"view": int(view), "mask_file": name, "mask_pixels": int(mask.sum()),
+                                             **details}, reason=reason)
+    finally:
+        session.close()
+    return {"annotation": note.name, "mask_file": name}
+
+
+def apply_mask(session_id: str, view: int, mask: np.ndarray, *, reason: str = "", details: dict | None = None,
+               store_root=None, rerun=None) -> dict:
+    """Record the correction, then re-run the pipeline from fuse (``rerun``: run.resume by default).
+
+    If the re-run fails, the correction stays recorded and the error says how to retry."""
+    from ovgrasp_studio.pipeline.run import resume
+
+    record = _record(session_id, view, mask, reason, details or {}, store_root)
+    try:
+        record["result"] = (rerun or resume)(session_id, store_root=store_root, progress=False)
+    except OvgraspError as exc:
+        raise OvgraspError(f"the correction was recorded ({record['annotation']}) but re-running the pipeline "
+                           f"failed: {exc.message}", hint=f"retry with `ovgrasp-studio run --resume {session_id}`"
+                           + (f"; {exc.hint}" if exc.hint else "")) from None
+    return record
+
+
+def revert_last(session_id: str, view: int, *, reason: str = "revert", store_root=None, rerun=None) -> dict:
+    """Undo the view's latest applied correction with one more annotation that restores the mask
+    before it (an earlier correction, or m_v*). Earlier annotations stay as they are."""
+    from ovgrasp_studio.notebook.sessions import open_live
+
+    live = open_live(session_id, store_root)
+    notes = view_corrections(live.session, view)
+    if not notes:
+        raise InvalidInputError(f"view {view} of {session_id} has no correction to revert")
+    last = notes[-1]
+    earlier = notes[:-1]
+    if earlier:
+        previous = live.session.load_array(CORRECTIONS_STAGE, earlier[-1]["data"]["mask_file"])
+    else:
+        previous = original_mask(live.ctx, view)
+    return apply_mask(session_id, view, previous, reason=reason, details={"revert_of": last["file"]},
+                      store_root=store_root, rerun=rerun)
+
+
+# --- exporting ------------------------------------------------------------------------
+def corrected_views(session) -> dict[int, tuple[np.ndarray, dict]]:
+    """The latest correction of each corrected view: {view: (mask, annotation)}."""
+    out = {}
+    for note in view_corrections(session):
+        out[int(note["data"]["view"])] = (np.asarray(session.load_array(CORRECTIONS_STAGE, note["data"]["mask_file"]),
+                                                     bool), note)
+    return out
+
+
+def _sessions(session_ids, store_root):
+    ids = [session_ids] if isinstance(session_ids, str) else list(session_ids)
+    store = SessionStore(store_root)
+    return [store.open(i) for i in ids]
+
+
+def export_png(session_ids, folder, *, store_root=None) -> list[Path]:
+    """<folder>/<session>_view<v>.png (the view) and ..._mask.png (0/255) per corrected view."""
+    from ovgrasp_studio.report.figures import png_bytes
+
+    folder = Path(folder)
+    written = []
+    for session in _sessions(session_ids, store_root):
+        views = session.load_npz("views", "views")
+        for v, (mask, _note) in corrected_views(session).items():
+            for suffix, image in (("", views["rgb"][v]), ("_mask", mask)):
+                path = folder / f"{session.id}_view{v}{suffix}.png"
+                atomic.write_bytes(path, png_bytes(image))
+                written.append(path)
+    return written
+
+
+def export_coco(session_ids, path, *, store_root=None) -> Path:
+    """A COCO instance-segmentation file of the corrected masks (RLE), with the view images
+    written beside it, one category per asked-for part: a grounding dataset."""
+    from ovgrasp_studio.notebook import rle
+    from ovgrasp_studio.report.figures import png_bytes
+
+    path = Path(path)
+    images, annotations, categories = [], [], {}
+    for session in _sessions(session_ids, store_root):
+        views = session.load_npz("views", "views")
+        target = session.load_json("parse", "target")
+        name = target.get("part") or target.get("object") or "target"
+        cat = categories.setdefault(name, {"id": len(categories) + 1, "name": name})
+        for v, (mask, note) in sorted(corrected_views(session).items()):
+            file_name = f"{session.id}_view{v}.png"
+            atomic.write_bytes(path.parent / file_name, png_bytes(views["rgb"][v]))
+            image_id = len(images) + 1
+            h, w = mask.shape
+            images.append({"id": image_id, "file_name": file_name, "height": int(h), "width": int(w),
+                           "session": session.id, "view": int(v),
+                           "instruction": session.manifest["inputs"].get("instruction"), "prompt": target.get("prompt")})
+            annotations.append({"id": len(annotations) + 1, "image_id": image_id, "category_id": cat["id"],
+                                "segmentation": rle.encode(mask), "area": rle.area(mask), "bbox": rle.bbox(mask),
+                                "iscrowd": 0, "annotation_file": note["file"], "time": note["time"],
+                                "reason": note["reason"]})
+    if not annotations:
+        raise InvalidInputError("no corrected masks to export", hint="apply a correction in the mask editor first")
+    atomic.write_text(path, json.dumps({"info": {"description": "ovgrasp-studio corrected grounding masks",
+                                                 "date_created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
+                                        "images": images, "annotations": annotations,
+                                        "categories": list(categories.values())}, indent=1))
+    return path
