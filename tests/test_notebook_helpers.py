@@ -58,16 +58,18 @@ def synthetic_resume(session_id, *, store_root=None, progress=False):
         session.close()
 
 
-def copy_session(store_root, session_id: str, new_id: str, edit=None) -> str:
-    """A copy of a session folder under a new id (``edit(path)`` may change its files)."""
+def copy_session(store_root, session_id: str, new_id: str, edit=None, dest_root=None) -> str:
+    """A copy of a session folder under a new id, in ``dest_root`` (default: the same store);
+    ``edit(path)`` may change its files."""
     root = Path(store_root)
-    shutil.copytree(root / session_id, root / new_id, ignore=shutil.ignore_patterns(".lock", "recording.rrd"))
-    manifest_path = root / new_id / "session.json"
+    dest = Path(dest_root) if dest_root is not None else root
+    shutil.copytree(root / session_id, dest / new_id, ignore=shutil.ignore_patterns(".lock", "recording.rrd"))
+    manifest_path = dest / new_id / "session.json"
     manifest = json.loads(manifest_path.read_text())
     manifest["id"] = new_id
     manifest_path.write_text(json.dumps(manifest))
     if edit is not None:
-        edit(root / new_id)
+        edit(dest / new_id)
     return new_id
 
 
