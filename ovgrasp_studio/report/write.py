@@ -20,7 +20,7 @@ from ovgrasp_studio.report.cases import TOP_GRASPS, Case, resolve_targets
 from ovgrasp_studio.session import SessionStore
 
 
-def _images(figs: dict, width: int | None = None) -> dict:
+def html_figures(figs: dict, width: int | None = None) -> dict:
     html_figs = {k: [page.figure(im, cap, width if k == "views" else None) for im, cap in v]
                  for k, v in figs.items() if k != "notes"}
     html_figs["notes"] = figs.get("notes", [])
@@ -62,17 +62,17 @@ def write_report(target, path=None, *, store_root=None, params=None, failures_on
     ids = resolve_targets(target)
     if not ids:
         raise InvalidInputError("nothing to report: no session ids given", hint="pass a session id or a run")
+    out = Path(path) if path is not None else default_path(ids, store_root)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise InvalidInputError(f"report path {out} should end in .html", hint="e.g. -o report.html")
     cases, problems = collect_cases(ids, store_root=store_root, params=params, failures_only=failures_only, top=top)
     if not cases and problems and len(problems) == len(ids):
         raise OvgraspError(f"none of the {len(ids)} session(s) could be opened: {problems[0]}",
                            hint="check the ids with `ovgrasp-studio sessions list`")
-    out = Path(path) if path is not None else default_path(ids, store_root)
-    if out.suffix.lower() not in (".html", ".htm"):
-        raise InvalidInputError(f"report path {out} should end in .html", hint="e.g. -o report.html")
     title = title or (f"ovgrasp-studio failure report: {len(cases)} case(s)" if failures_only
                       else f"ovgrasp-studio report: {len(cases)} case(s)")
     figs = [build.case_figures(c, max_views) for c in cases]
-    sections = [page.case_section(i, c, _images(f)) for i, (c, f) in enumerate(zip(cases, figs))]
+    sections = [page.case_section(i, c, html_figures(f)) for i, (c, f) in enumerate(zip(cases, figs))]
     atomic.write_text(out, page.document(title, cases, sections, problems))
     if pdf:
         from ovgrasp_studio.report.pdf import pdf_bytes
