@@ -196,6 +196,26 @@ def cmd_datagen(args) -> None:
     _emit(args, payload, text)
 
 
+def cmd_train(args) -> None:
+    if args.model == "scorer":
+        from ovgrasp_studio.grounding.scorer.train import WEIGHTS_DIR, train_scorer
+
+        out = args.out or WEIGHTS_DIR
+        record = train_scorer(out, steps=args.steps, seed=args.seed, progress=not args.json)
+        payload = json.loads(json.dumps(record, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
+        _emit(args, payload, f"scorer: {args.steps} steps -> {out}")
+        return
+    from ovgrasp_studio.training import train
+
+    record = train(args.model, args.data, out=args.out, steps=args.steps, views_per_instance=args.views,
+                   seed=args.seed, progress=not args.json)
+    text = (f"{args.model}: {record['steps']} steps in {record['seconds']:.0f} s, final loss {record['final_loss']:.4f}"
+            f" -> {record['weights']} ({record['weights_bytes'] / 1e6:.1f} MB), loss curve {record['loss_plot']}")
+    if isinstance(record.get("held_out"), dict) and record["held_out"].get("accuracy") is not None:
+        text += f"\nheld-out accuracy {record['held_out']['accuracy']:.3f} on {record['held_out']['n']} grasps"
+    _emit(args, record, text)
+
+
 # --- parser -----------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ovgrasp-studio", description=__doc__.splitlines()[0])
@@ -262,6 +282,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--test-instances", type=int, default=5)
     p.add_argument("--grasps", type=int, default=100, help="verified positives sought per instance")
     p.add_argument("--workers", type=int, help="processes (default: every core)")
+    p.add_argument("--seed", type=int, default=0)
+
+    p = command("train", cmd_train, "train the generator, Q_geo (discriminator) or the offline scorer")
+    p.add_argument("model", choices=["generator", "discriminator", "scorer"])
+    p.add_argument("--data", default="data/grasps", help="datagen output (generator, discriminator)")
+    p.add_argument("--out", help="weights path (default the shipped location under ovgrasp_studio/assets)")
+    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--views", type=int, default=4, help="rendered views per training instance")
     p.add_argument("--seed", type=int, default=0)
 
     p = command("record", cmd_record, "(re)write a session's Rerun recording from its stage files")
