@@ -18,8 +18,10 @@ from ovgrasp_studio.ranking import RankingParams
 
 def random_params(rng, levels) -> RankingParams:
     taus = np.concatenate([levels, levels - 1e-3, [levels.min() - 0.1, levels.max() + 0.1]])
+    r_grip = float(rng.uniform(0.005, 0.1))
+    r_grip = round(r_grip, 3) if rng.random() < 0.7 else r_grip           # mostly on the slider's 1 mm grid
     return RankingParams(tau_s=float(rng.choice(taus)), delta=float(rng.uniform(0.001, 0.08)),
-                         r_grip=float(rng.uniform(0.005, 0.1)), w_sem=float(rng.choice([0.0, 1.0, rng.uniform()])))
+                         r_grip=r_grip, w_sem=float(rng.choice([0.0, 1.0, rng.uniform()])))
 
 
 def test_batch_engine_picks_the_same_grasp_and_metrics_as_live_ranking(studio_store):
@@ -45,6 +47,18 @@ def test_the_curve_over_w_sem_is_batch_whatif_at_each_w_sem(studio_store):
     for point in result.curve:
         metrics, _ = batch_whatif(lives, tau_s=0.25, delta=0.01, r_grip=0.03, w_sem=point.w_sem)
         assert (point.gsr, point.sar, point.hmean) == pytest.approx((metrics.gsr, metrics.sar, metrics.hmean))
+
+
+def test_the_grid_contact_set_is_the_exact_one(studio_store):
+    from ovgrasp_studio.notebook.whatif import grid_index
+
+    root, ids = studio_store
+    engine = SessionEngine(LiveSession.load(ids["success"], root))
+    d = engine.cache.contact_dist
+    for r in (0.005, 0.02, 0.05, 0.073, 0.1):
+        i = grid_index(r)
+        assert i is not None and ((engine.grid_levels <= i) == (d < r)).all()
+    assert grid_index(0.0505) is None and grid_index(np.float64(0.05)) is None
 
 
 def test_metrics_follow_the_papers_definitions():

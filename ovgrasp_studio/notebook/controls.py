@@ -53,8 +53,10 @@ class RankingSliders:
 
     @property
     def params(self) -> RankingParams:
-        return RankingParams(tau_s=float(self.tau_s.value), delta=float(self.delta.value),
-                             r_grip=float(self.r_grip.value), w_sem=float(self.w_sem.value))
+        # A browser sends min + k·step in floating point (0.030000000000000002): metres are
+        # rounded back to the µm so r_grip lands on the engine's 1 mm grid (notebook.whatif).
+        return RankingParams(tau_s=float(self.tau_s.value), delta=round(float(self.delta.value), 6),
+                             r_grip=round(float(self.r_grip.value), 6), w_sem=float(self.w_sem.value))
 
     def set(self, params: RankingParams) -> None:
         """Move every slider at once (fires one change per slider that moves)."""

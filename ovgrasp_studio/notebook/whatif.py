@@ -2,15 +2,20 @@
 
 LiveSession.rank (pipeline.live) re-ranks one session in ~1 ms, but a panel over 100 sessions
 that also draws a GSR–SAR curve over w_sem would need 100 × (1 + curve points) rankings per
-slider move. Two observations keep a move under 100 ms:
+slider move. Three observations keep a move under 100 ms:
 
-- the contact set C(g) of Eq. (5) depends on r_grip alone, so its (K, N) indicator is kept
-  between moves and rebuilt only when r_grip changes;
+- the contact set C(g) of Eq. (5) depends on r_grip alone, so it is kept between moves as
+  packed bits (K × N/8 bytes: it stays in cache) and rebuilt only when r_grip changes; for
+  r_grip on the slider's 1 mm grid it is rebuilt from a uint8 copy of the distances (the grid
+  steps below each distance), and |C(g)| is a lookup: a batch is memory-bound;
+- Score_sem's numerator |C(g) ∩ {p : dist(p, P_target) < delta}| is then a popcount of
+  two bit rows, so a delta or tau_s move reads 50 KB per session instead of 1.6 MB;
 - for fixed (tau_s, delta, r_grip), Score_sem and Score_geo are fixed, and every w_sem on the
   curve is one argmax of Eq. (8) over the same Eq. (9) feasible set: a (W, K) product.
 
-The arithmetic is the same as ranking.rank's, operation for operation, so g* agrees exactly
-(tests/test_notebook_whatif.py checks it against LiveSession.rank and batch_whatif).
+The counts are exact integers and Score_sem is the same float64 division ranking.rank does,
+so scores and g* agree exactly (tests/test_notebook_whatif.py checks it against
+LiveSession.rank and batch_whatif).
 """
 
 from __future__ import annotations
@@ -22,9 +27,31 @@ import numpy as np
 from ovgrasp_studio.pipeline import evaluation
 from ovgrasp_studio.pipeline.geometric import load_kept
 from ovgrasp_studio.pipeline.live import BatchMetrics, LiveSession
-from ovgrasp_studio.ranking import RankingParams
+from ovgrasp_studio.ranking import R_GRIP_MAX, RankingParams
 
 CURVE_W_SEM = tuple(np.round(np.linspace(0.0, 1.0, 21), 2))   # the GSR–SAR curve's w_sem samples
+R_GRID_STEP = 0.001                                              # m: the r_grip slider's step
+R_GRID32 = np.round(np.arange(0, round(R_GRIP_MAX / R_GRID_STEP) + 1) * R_GRID_STEP, 6).astype(np.float32)
+
+
+def grid_index(r_grip) -> int | None:
+    """i with float32(r_grip) == R_GRID32[i] for a Python float on the grid, else None.
+
+    ranking.rank compares float32 distances with a Python float in float32 (NEP 50), so
+    d < r_grip ⟺ d < R_GRID32[i] ⟺ (number of grid values ≤ d) ≤ i, exactly."""
+    if type(r_grip) is not float:
+        return None
+    i = int(round(r_grip / R_GRID_STEP))
+    return i if 0 <= i < len(R_GRID32) and np.float32(r_grip) == R_GRID32[i] else None
+
+
+def pack_rows(mask: np.ndarray) -> np.ndarray:
+    """(R, N) bool → (R, ceil(N / 64)) uint64 bit rows (zero-padded), for popcount counting."""
+    packed = np.packbits(mask, axis=1)
+    pad = (-packed.shape[1]) % 8
+    if pad:
+        packed = np.pad(packed, ((0, 0), (0, pad)))
+    return np.ascontiguousarray(packed).view(np.uint64)
 
 
 class SessionEngine:
@@ -42,8 +69,16 @@ class SessionEngine:
         self.success = np.array([bool(o["success"]) for o in outcomes]) if self.judged else np.zeros(k, bool)
         self.semantic = (np.array([evaluation.semantic_ok(o, self.target_part) for o in outcomes])
                          if self.judged else np.zeros(k, bool))
+        # grid steps at or below each distance (≤ 101 fits uint8): C(g) = {levels ≤ i} on the grid
+        self.grid_levels = np.searchsorted(R_GRID32, self.cache.contact_dist.ravel(), side="right").astype(
+            np.uint8).reshape(self.cache.contact_dist.shape)
+        g = len(R_GRID32) + 1
+        rows = (np.arange(k, dtype=np.int64) * g)[:, None]
+        per_level = np.bincount((self.grid_levels + rows).ravel(), minlength=k * g).reshape(k, g)
+        self.grid_counts = np.cumsum(per_level, axis=1)          # |C(g)| at R_GRID32[i] = grid_counts[:, i]
         self._r_grip: float | None = None
-        self._contact = self._count = None
+        self._bits = self._count = None
+        self._near_key: tuple | None = None          # (P_target level, delta) of the packed near bits
         for tau in self.level_taus():          # warm LiveSession's per-P_target grounding memo
             live.grounding(tau)
 
@@ -64,20 +99,31 @@ class SessionEngine:
         return [float(levels[0]) - 1.0] + [float(x) for x in levels]
 
     def _contacts(self, r_grip: float) -> tuple[np.ndarray, np.ndarray]:
+        """C(g) (Eq. 5) as packed bits (K, W) uint64 and |C(g)| (K,), rebuilt when r_grip changes."""
         if r_grip != self._r_grip:
-            inside = self.cache.contact_dist < r_grip                       # Eq. (5)
-            self._contact, self._count = inside.astype(np.float32), np.count_nonzero(inside, axis=1)
+            i = grid_index(r_grip)
+            if i is not None:
+                inside, count = self.grid_levels <= i, self.grid_counts[:, i]
+            else:
+                inside = self.cache.contact_dist < r_grip
+                count = np.count_nonzero(inside, axis=1)
+            self._bits, self._count = pack_rows(inside), count.astype(np.int64)
             self._r_grip = r_grip
-        return self._contact, self._count
+        return self._bits, self._count
 
     def score_sem(self, tau_s: float, delta: float, r_grip: float) -> np.ndarray:
-        """Eq. (6) for every candidate (zeros when P_target is empty)."""
-        contact, count = self._contacts(r_grip)
+        """Eq. (6) for every candidate (zeros when P_target is empty): |C(g) ∩ near| / |C(g)|,
+        with near = {p : dist(p, P_target) < delta}, counted as popcounts of packed bits."""
+        bits, count = self._contacts(r_grip)
         target_dist = self.cache.target_distance(tau_s)
         if target_dist is None:
             return np.zeros(self.cache.num_candidates)
-        near = (target_dist < delta).astype(np.float32)
-        return np.divide(contact @ near, count, out=np.zeros(self.cache.num_candidates), where=count > 0)
+        level = int(np.searchsorted(self.cache.levels, tau_s, side="right"))
+        if (level, delta) != self._near_key:
+            self._near = pack_rows((target_dist < delta)[None])[0]
+            self._near_key = (level, delta)
+        hits = np.bitwise_count(bits & self._near).sum(axis=1, dtype=np.int64)
+        return np.divide(hits, count, out=np.zeros(self.cache.num_candidates), where=count > 0)
 
     def choose(self, sem: np.ndarray, w_sems) -> np.ndarray:
         """g* of Eq. (9) for each w_sem: (W,) candidate index, −1 where no candidate is feasible."""
