@@ -92,30 +92,39 @@ def target_points_image(view, points: np.ndarray, point_scores: np.ndarray, tau_
     return splat_points(view, points, target_colors(point_scores, tau_s), radius=1)
 
 
-def rollout_plot(rollout: dict, title: str = "") -> np.ndarray:
-    """Heights of the object and the hand and the finger opening against sim time."""
-    import matplotlib
+ROLLOUT_SERIES = (("object Δz (cm)", (207, 34, 46)), ("hand Δz (cm)", (9, 105, 218)), ("opening (cm)", (87, 96, 106)))
 
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
+
+def rollout_plot(rollout: dict, title: str = "", size: tuple[int, int] = (360, 216)) -> np.ndarray:
+    """Heights of the object and the hand and the finger opening against sim time, drawn with
+    PIL (a matplotlib figure costs ~0.5 s; a report draws three per case)."""
+    from PIL import Image, ImageDraw
 
     t = np.asarray(rollout["times"], np.float64)
     obj_z = np.asarray(rollout["object_poses"], np.float64)[:, 2, 3]
     hand_z = np.asarray(rollout["hand_poses"], np.float64)[:, 2, 3]
-    width = np.asarray(rollout["width"], np.float64)
-    fig = Figure(figsize=(4.0, 2.4), dpi=90)
-    ax = fig.add_subplot(1, 1, 1)
-    ax.plot(t, (obj_z - obj_z[0]) * 100, label="object Δz (cm)", color="#cf222e")
-    ax.plot(t, (hand_z - hand_z[0]) * 100, label="hand Δz (cm)", color="#0969da", linestyle="--")
-    ax.plot(t, width * 100, label="opening (cm)", color="#57606a", linestyle=":")
-    ax.set_xlabel("sim time (s)")
-    ax.legend(fontsize=7, loc="upper left")
-    ax.grid(alpha=0.3)
+    series = [(obj_z - obj_z[0]) * 100, (hand_z - hand_z[0]) * 100, np.asarray(rollout["width"], np.float64) * 100]
+    w, h = size
+    left, right, top, bottom = 34, 8, 18 if title else 8, 22
+    lo = min(0.0, min(float(s.min()) for s in series))
+    hi = max(1.0, max(float(s.max()) for s in series))
+    t0, t1 = float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0
+    sx = lambda x: left + (x - t0) / (t1 - t0) * (w - left - right)          # noqa: E731
+    sy = lambda y: h - bottom - (y - lo) / (hi - lo) * (h - top - bottom)    # noqa: E731
+    image = Image.new("RGB", size, "white")
+    draw = ImageDraw.Draw(image)
+    for y in np.linspace(lo, hi, 5):
+        draw.line([(left, sy(y)), (w - right, sy(y))], fill=(230, 230, 230))
+        draw.text((2, sy(y) - 5), f"{y:.0f}", fill=(87, 96, 106))
+    for x in np.linspace(t0, t1, 5):
+        draw.text((sx(x) - 8, h - bottom + 4), f"{x:.1f}", fill=(87, 96, 106))
+    draw.text((w // 2 - 30, h - 11), "sim time (s)", fill=(87, 96, 106))
+    draw.rectangle([left, top, w - right, h - bottom], outline=(180, 180, 180))
+    for (label, color), values in zip(ROLLOUT_SERIES, series):
+        draw.line([(sx(a), sy(b)) for a, b in zip(t, values)], fill=color, width=2)
+    for i, (label, color) in enumerate(ROLLOUT_SERIES):
+        draw.line([(left + 6, top + 8 + 11 * i), (left + 20, top + 8 + 11 * i)], fill=color, width=2)
+        draw.text((left + 24, top + 3 + 11 * i), label.replace("Δ", "d"), fill=(31, 35, 40))
     if title:
-        ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    from PIL import Image
-
-    return np.asarray(Image.open(io.BytesIO(buf.getvalue())).convert("RGB"))
+        draw.text((left, 3), title, fill=(31, 35, 40))
+    return np.asarray(image)
