@@ -126,11 +126,14 @@ def render_views(points: np.ndarray, colors: np.ndarray, n_views: int = 6, image
     fill in (0, 1]: zoom and re-centre each camera (focal length and principal point) so the
     cloud's projection spans this fraction of the image's width or height, whichever binds
     first; a tall bottle then fills the frame instead of a strip of it. fill=0 keeps the
-    bounding-sphere framing. shading in [0, 1] darkens each point by ``1 - shading × (1 - |n·d|)`` (d: direction to the
-    camera, n: PCA normal) so SAM sees the surface's shape and not only flat color regions.
+    bounding-sphere framing. shading in [0, 1] darkens each point by ``1 - shading × (1 - |n·d|)``
+    (d: direction to the camera, n: PCA normal) so SAM sees the surface's shape and not only
+    flat color regions.
     """
     points, colors = _check_cloud(points, colors)
     width, height = (image_size, image_size) if np.isscalar(image_size) else image_size
+    if not 0.0 <= fill <= 1.0:
+        raise InvalidInputError(f"fill must lie in [0, 1], got {fill}", hint="0.9 leaves a small margin; 0 disables zoom")
     if n_views < 1 or min(width, height) < 8:
         raise InvalidInputError(f"need n_views >= 1 and an image of at least 8 px, got {n_views} views of {width}x{height}",
                                 hint="use e.g. n_views=6, image_size=256")
