@@ -113,7 +113,7 @@ def _write(rows, args, argv) -> dict:
     summary = {
         "objects_done": len(rows),
         "speedup_total_time": round(total("grid", "seconds") / total("fast", "seconds"), 2),
-        "speedup_median_per_object": float(np.median([r["speedup"] for r in rows])),
+        "speedup_median_per_object": round(float(np.median([r["speedup"] for r in rows])), 2),
         "recall_grid": round(total("grid", "hits") / max(total("grid", "pairs"), 1), 4),
         "recall_fast": round(total("fast", "hits") / max(total("fast", "pairs"), 1), 4),
         "decoder_runs_grid": total("grid", "decoder_runs"), "decoder_runs_fast": total("fast", "decoder_runs"),
