@@ -96,6 +96,7 @@ def test_segment_everything_finds_both_blobs(sam):
     assert (found.predicted_iou > PRED_IOU_THRESH).all() and (found.stability >= STABILITY_THRESH).all()
 
 
+@pytest.mark.slow
 def test_fast_mode_on_views_of_a_mug_finds_body_and_handle(sam):
     import trimesh
     from ovgrasp_studio.grounding.views import render_views

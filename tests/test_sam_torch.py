@@ -36,6 +36,7 @@ def tiny():
     return backend
 
 
+@pytest.mark.slow
 def test_torch_backend_api(tiny):
     assert isinstance(tiny, SamBackend) and tiny.image_hw == (60, 80)
     low, iou = tiny.predict_low_res(np.array([[[10, 20]], [[30, 40]]], np.float32), np.ones((2, 1)))
