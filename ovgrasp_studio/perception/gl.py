@@ -45,3 +45,18 @@ def active_backend() -> str:
 
 
 ensure_backend()
+
+
+def preload_llvm_users() -> None:
+    """Import triton before the first EGL context exists.
+
+    Mesa's EGL driver loads its own LLVM; importing triton (which torchvision, hence
+    segment_anything and open_clip, pull in) after that segfaults the process. Loaded
+    first, both coexist. Call this right before creating a MuJoCo renderer.
+    """
+    if "triton" in sys.modules:
+        return
+    try:
+        import triton  # noqa: F401
+    except ImportError:   # no triton: nothing to clash with
+        pass

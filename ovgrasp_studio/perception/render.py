@@ -43,6 +43,7 @@ class SceneRenderer:
         model.vis.global_.offheight = max(model.vis.global_.offheight, height)
         self._data = mujoco.MjData(model)
         try:
+            gl.preload_llvm_users()
             self._renderer = mujoco.Renderer(model, height=height, width=width)
         except Exception as e:  # EGL/OSMesa failures surface as several exception types
             raise OvgraspError(

@@ -95,6 +95,7 @@ def render_grasps(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: 
         centre = 0.7 * centre + 0.3 * poses[0, :3, 3]
         extent = max(extent, float(np.linalg.norm(poses[0, :3, 3] - centre)) * 1.6)
     try:
+        gl.preload_llvm_users()
         renderer = mujoco.Renderer(model, height=int(size[1]), width=int(size[0]))
     except Exception as exc:
         raise OvgraspError(f"no OpenGL context for MuJoCo ({exc})", hint=gl.context_hint()) from None
