@@ -33,7 +33,7 @@ class PipelineParams:
     sampler: str = "ddpm"
     collision_filter: bool = True   # Sec. III-A: "lightweight collision-aware filtering"
     # ranking (post-hoc, Eq. 4-9)
-    tau_s: float = RankingParams.tau_s
+    tau_s: float | None = None      # None: the scorer's own default (its cosine range differs)
     delta: float = RankingParams.delta
     r_grip: float = RankingParams.r_grip
     w_sem: float = RankingParams.w_sem
@@ -51,11 +51,18 @@ class PipelineParams:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
                 raise InvalidInputError(f"{name}={value!r} must be an integer in {lo}..{hi}")
-        self.ranking  # validates tau_s, delta, r_grip, w_sem
+        RankingParams(tau_s=0.0 if self.tau_s is None else self.tau_s, delta=self.delta, r_grip=self.r_grip,
+                      w_sem=self.w_sem)  # validates the ranking knobs
 
     @property
     def ranking(self) -> RankingParams:
+        if self.tau_s is None:
+            raise InvalidInputError("tau_s is not resolved yet", hint="PipelineParams.resolved(scorer) sets it")
         return RankingParams(tau_s=self.tau_s, delta=self.delta, r_grip=self.r_grip, w_sem=self.w_sem)
+
+    def resolved(self, scorer) -> "PipelineParams":
+        """tau_s from the scorer's calibrated default when the user gave none."""
+        return self if self.tau_s is not None else replace(self, tau_s=float(scorer.default_tau_s))
 
     def to_dict(self) -> dict:
         return asdict(self)

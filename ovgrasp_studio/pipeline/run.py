@@ -32,6 +32,7 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
     """A new session from ``source`` and ``instruction``, every stage run and stored."""
     models = models or default_models()
     models.parser().parse(instruction)          # an unreadable instruction fails before a session exists
+    params = params.resolved(models.scorer(params))
     store = SessionStore(store_root)
     inputs = source.inputs | {"instruction": instruction, "seed": params.seed}
     if source.kind == "object":

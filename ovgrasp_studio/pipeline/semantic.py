@@ -7,13 +7,12 @@ Files (``stages/<stage>/``):
   score    scores.parquet         one row per (view, mask): s_{v,k} of Eq. (2)
   fuse     point_scores.npy       S(p) of Eq. (4), −inf where no view's best mask covers p
            point_view.npy         the view whose s_v* gave S(p) (−1 for none)
-           best_masks.json        per view: m_v*, s_v*
+           best_masks.json        {"views": [{view, mask (m_v*, None, −2 = by hand), score (s_v*), status,
+                                  corrected}], tau_s, lift, status, reason, corrections}
 tau_s is applied at ranking time, so sliding it never re-runs SAM or the scorer.
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 
@@ -93,18 +92,20 @@ def load_masks(ctx: RunContext) -> list:
 
 
 def run_score(ctx: RunContext) -> dict:
+    from ovgrasp_studio.grounding.instruction import TargetPhrase
+    from ovgrasp_studio.grounding.scorer import score_views
+
     scorer = ctx.models.scorer(ctx.params)
-    text = scorer.encode_text([load_target(ctx)["prompt"]])
-    views, masks = load_views(ctx), load_masks(ctx)
+    target = TargetPhrase.from_dict(load_target(ctx))
+    per_view = score_views(scorer, target, load_views(ctx), load_masks(ctx))   # Eq. (2), prompt ensemble
     rows = {"view": [], "mask": [], "score": []}
-    for v, (view, view_masks) in enumerate(zip(views, masks)):
-        if len(view_masks) == 0:
-            continue
-        scores = scorer.score(text, scorer.encode_masks(view.rgb, view_masks.masks))[:, 0]
+    for v, scores in enumerate(per_view):
         rows["view"] += [v] * len(scores)
         rows["mask"] += list(range(len(scores)))
-        rows["score"] += [float(s) for s in scores]
-    ctx.session.save_table("score", "scores", {k: np.asarray(v) for k, v in rows.items()})
+        rows["score"] += [float(x) for x in scores]
+    ctx.session.save_table("score", "scores", {"view": np.asarray(rows["view"], np.int32),
+                                               "mask": np.asarray(rows["mask"], np.int32),
+                                               "score": np.asarray(rows["score"], np.float32)})
     ctx.memo["scores"] = rows
     return {"scored_masks": len(rows["score"]), "max_score": max(rows["score"], default=None)}
 
@@ -124,24 +125,35 @@ def mask_scores_by_view(ctx: RunContext) -> list[np.ndarray]:
 
 
 def fuse_from(ctx: RunContext, masks_override: dict | None = None):
-    """Eq. (3)–(4) from the stored views, masks and scores (masks_override: view → mask)."""
-    from ovgrasp_studio.grounding.fusion import fuse
+    """Eq. (3)–(4) from the stored views, masks and scores; masks_override: {view: (H,W) bool}
+    replaces that view's chosen mask (a hand correction, trusted at fusion.CORRECTED_SCORE)."""
+    from ovgrasp_studio.grounding.fusion import CORRECTED_SCORE, FusionInputs, ViewCorrection, fuse
 
     views, masks = load_views(ctx), load_masks(ctx)
-    return fuse(views, [m.masks for m in masks], mask_scores_by_view(ctx), num_points=len(cloud(ctx).points),
-                overrides=masks_override)
+    fixes = tuple(ViewCorrection(view=int(v), kind="mask", mask=np.asarray(m, bool), score=CORRECTED_SCORE)
+                  for v, m in sorted((masks_override or {}).items()))
+    inputs = FusionInputs(points=cloud(ctx).points, views=tuple(views), masks=tuple(m.masks for m in masks),
+                          scores=tuple(mask_scores_by_view(ctx)), corrections=fixes)
+    return fuse(inputs, tau_s=ctx.params.tau_s)
+
+
+def best_masks_record(result) -> dict:
+    """fuse/best_masks.json: per view m_v* (None, or −2 for a hand-made mask) and s_v*."""
+    views = [{"view": v, "mask": int(c) if c >= 0 else None, "score": None if not np.isfinite(s) else float(s),
+              "status": status, "corrected": bool(fixed)}
+             for v, (c, s, status, fixed) in enumerate(zip(result.chosen, result.view_scores, result.view_status,
+                                                           result.corrected))]
+    return {"views": views, "tau_s": result.tau_s, "lift": result.lift, "status": result.status,
+            "reason": result.reason, "corrections": result.corrections}
 
 
 def run_fuse(ctx: RunContext) -> dict:
-    started = time.perf_counter()
     result = fuse_from(ctx, corrections(ctx))
-    ctx.session.save_array("fuse", "point_scores", result.point_scores.astype(np.float32))
-    ctx.session.save_array("fuse", "point_view", result.point_view.astype(np.int32))
-    ctx.session.save_json("fuse", "best_masks", result.best_masks_record())
-    ctx.time("fuse", started)
-    finite = np.isfinite(result.point_scores)
-    return {"covered_points": int(finite.sum()),
-            "view_scores": [b["score"] for b in result.best_masks_record()["views"]]}
+    ctx.session.save_array("fuse", "point_scores", result.point_score.astype(np.float32))
+    ctx.session.save_array("fuse", "point_view", result.source_view.astype(np.int32))
+    ctx.session.save_json("fuse", "best_masks", best_masks_record(result))
+    return {"covered_points": int(np.isfinite(result.point_score).sum()), "target_points": result.n_target,
+            "status": result.status, "reason": result.reason}
 
 
 def corrections(ctx: RunContext) -> dict | None:
