@@ -350,3 +350,19 @@ def remove_corrections(base, view: int | None = None) -> FusionResult:
         raise InvalidInputError("remove_corrections takes a FusionResult")
     keep = tuple(c for c in base.inputs.corrections if view is not None and c.view != view)
     return fuse(replace(base.inputs, corrections=keep, cache=base.inputs.cache), base.tau_s, base.lift)
+
+
+def ground_views(points: np.ndarray, views: Sequence, view_masks: Sequence, target, scorer, tau_s: float | None = None,
+                 lift: str = DEFAULT_LIFT) -> FusionResult:
+    """Eq. (2)–(4) in one call: score every view's masks against ``target`` with ``scorer``, then fuse.
+
+    ``target``: a TargetPhrase (its prompt ensemble), a phrase, or a (D,) text embedding;
+    ``view_masks``: per view (M,H,W) bool or grounding.sam.ViewMasks; tau_s defaults to
+    ``scorer.default_tau_s``.
+    """
+    from ovgrasp_studio.grounding.scorer.base import score_views
+
+    masks = tuple(np.asarray(getattr(m, "masks", m)) for m in view_masks)
+    scores = score_views(scorer, target, views, masks)
+    tau = scorer.default_tau_s if tau_s is None else float(tau_s)
+    return fuse(FusionInputs(points=points, views=tuple(views), masks=masks, scores=tuple(scores)), tau, lift)

@@ -240,7 +240,7 @@ def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch
     ``threads``: torch threads while training (1 measured 3-5× faster than 2 on the shared 2 cores).
     Returns the history: per-step loss parts, validation metrics, timings, tau_s.
     """
-    from ovgrasp_studio.grounding.scorer.text_encoder import shared_minilm
+    from ovgrasp_studio.grounding.scorer.text_encoder import PROMPT_CACHE, shared_minilm, write_prompt_cache
 
     if steps < 1 or batch_size < 8:
         raise InvalidInputError(f"need steps >= 1 and batch_size >= 8, got {steps} and {batch_size}",
@@ -275,6 +275,7 @@ def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch
             "final_temperature": history["temperature"][-1]}
     final = DualEncoderConfig.from_dict({**config.to_dict(), "tau_s": round(tau, 4), "meta": meta})
     save_dual_encoder(model, final, out)
+    write_prompt_cache(encoder, [p for c in classes() for p in inference_phrases(*c)], out / PROMPT_CACHE.name)
     history["meta"] = meta
     history["tau_s"] = tau
     _save_history(out, history)
