@@ -6,7 +6,8 @@ import torch
 from scipy import stats
 
 from ovgrasp_studio.generation.dataset import GraspSample, InMemoryGraspDataset
-from ovgrasp_studio.generation.diffusion import add_noise, diffusion_loss, eps_from_score, score_from_eps, table_for
+from ovgrasp_studio.generation.diffusion import add_noise, diffusion_loss, eps_from_score, score_from_eps
+from ovgrasp_studio.generation.schedule import table_for
 from ovgrasp_studio.generation.model import GraspDiffusionModel, tiny_generator_config
 from ovgrasp_studio.generation.schedule import NoiseSchedule, ScheduleConfig
 from ovgrasp_studio.generation.train import TrainConfig, generator_batch, train_generator
@@ -121,13 +122,15 @@ def _eval_loss(model, sample, draws=256):
         return float(diffusion_loss(model, clouds, poses.expand(-1, draws, -1, -1), torch.Generator().manual_seed(9))[0])
 
 
+@pytest.mark.slow   # ~2 s on an idle 2-core machine, 10 s under load
 def test_loss_decreases_when_overfitting_one_example():
     sample = _toy_sample()
     torch.manual_seed(0)
     model = GraspDiffusionModel(tiny_generator_config())
     before = _eval_loss(model, sample)
-    result = train_generator(InMemoryGraspDataset([sample]), model=model, steps=60, progress=False,
+    result = train_generator(InMemoryGraspDataset([sample]), model=model, steps=100, progress=False,
                              train=TrainConfig(lr=3e-3, batch_size=1, grasps_per_cloud=32, augment_yaw=False))
     after = _eval_loss(result.model, sample)
-    assert after < 0.75 * before, (before, after)
+    assert before == pytest.approx(6.0, rel=0.1)        # zero-initialised head: eps_hat = 0, E|eps|^2 = 3 + 3
+    assert after < 0.7 * before, (before, after)
     assert result.history["loss"][-10:].mean() < result.history["loss"][:10].mean()

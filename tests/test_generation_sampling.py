@@ -5,7 +5,8 @@ import pytest
 import torch
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.generation.diffusion import eps_from_score, table_for
+from ovgrasp_studio.generation.diffusion import eps_from_score
+from ovgrasp_studio.generation.schedule import table_for
 from ovgrasp_studio.generation.model import GraspDiffusionModel, tiny_generator_config
 from ovgrasp_studio.generation.sampling import sample_grasps
 from ovgrasp_studio.generation.schedule import NoiseSchedule

@@ -6,6 +6,7 @@ import torch
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation.dataset import GraspSample, InMemoryGraspDataset
+from ovgrasp_studio.generation.frames import NormalisedFrame
 from ovgrasp_studio.generation.model import tiny_generator_config
 from ovgrasp_studio.generation.train import TrainConfig, _yaw, generator_batch, train_generator
 from ovgrasp_studio.gripper import TCP_Z, pose_from_tcp
@@ -75,9 +76,11 @@ def test_batches_put_cloud_and_grasp_in_the_same_frame():
     clouds, poses = generator_batch([s], cfg, np.random.default_rng(0), augment_yaw=False)
     assert clouds.shape == (1, cfg.num_points, 3) and poses.shape == (1, 1, 4, 4)
     centre = s.cloud.mean(0)
+    frame = NormalisedFrame.from_cloud(s.cloud, cfg.scale_m, cfg.canonical_yaw)
     tcp = s.grasp[:3, 3] + TCP_Z * s.grasp[:3, 2]
-    assert np.allclose(poses[0, 0, :3, 3].numpy(), (tcp - centre) / cfg.scale_m, atol=1e-5)
-    assert np.allclose(poses[0, 0, :3, :3].numpy(), s.grasp[:3, :3])
+    q = frame.rotation
+    assert np.allclose(poses[0, 0, :3, 3].numpy(), q.T @ (tcp - centre) / cfg.scale_m, atol=1e-5)
+    assert np.allclose(poses[0, 0, :3, :3].numpy(), q.T @ s.grasp[:3, :3], atol=1e-6)
     # Yaw augmentation turns cloud and grasp together about the vertical through the centroid.
     cloud, grasp = _yaw(s.cloud, s.grasp[None], np.pi / 2)
     grasp = grasp[0]
@@ -100,9 +103,9 @@ def test_multi_grasp_samples_feed_positives_to_the_generator_and_all_to_qgeo():
     cfg = tiny_generator_config()
     _, poses = generator_batch([s], cfg, np.random.default_rng(0), augment_yaw=False, grasps_per_cloud=6)
     assert poses.shape == (1, 6, 4, 4)
-    centre = base.cloud.mean(0)
-    used = set(np.round(poses[0, :, 0, 3].numpy() * cfg.scale_m + centre[0], 4))
-    positives = set(np.round(grasps[labels == 1, 0, 3], 4))   # TCP x = hand x for this top-down grasp
+    frame = NormalisedFrame.from_cloud(base.cloud, cfg.scale_m, cfg.canonical_yaw)
+    used = {round(float(x), 4) for x in frame.points_to_world(poses[0, :, :3, 3].double().numpy())[:, 0]}
+    positives = {round(float(x), 4) for x in grasps[labels == 1, 0, 3]}   # TCP x = hand x (top-down grasp)
     assert used == positives
     points, feats, lab = qgeo_batch([s], QGeoConfig(num_local_points=16), torch.Generator().manual_seed(0))
     assert points.shape == (5, 16, 3) and lab.tolist() == labels.tolist()

@@ -1,7 +1,8 @@
 """The denoiser eps_theta(G_s, s, c): noisy normalised TCP pose + diffusion time + cloud -> [eps_t, eps_R].
 
 Each of the K candidate poses is a query token. It is conditioned on the global context c
-(added, then FiLM-modulating every MLP) and cross-attends to the encoder's local tokens, with
+(added, then FiLM-modulating every MLP), starts with a PointNet over the nearby cloud
+expressed in its own hand frame (``HandFrameGeometry``), and cross-attends to the local tokens, with
 a learned per-head distance bias ``-w_h * |t - centre|^2`` so some heads look only near the
 grasp's TCP: whether a pose is a good grasp depends on the geometry between the fingers.
 The candidates never attend to each other, so K is free and each is denoised independently.
@@ -29,6 +30,11 @@ class DenoiserConfig:
     heads: int = 4
     mlp_ratio: int = 4
     fourier_bands: int = 6     # sin/cos of t * 2^k, k < bands: resolves mm-scale positions
+    hand_frame_points: int = 32  # first-level centres seen from each hand frame (0: path off)
+    hand_frame_width: int = 64
+    rotation_bands: int = 6     # sin/cos of R_ij * 2^k pi, k < bands, next to R's raw entries
+    precondition_rotation: bool = True   # eps_R = c_out(sigma) * output (schedule.rotation_output_scale)
+    hand_frame_bands: int = 4
 
 
 def sinusoidal_embedding(s: torch.Tensor, dim: int, max_period: float = 10_000.0) -> torch.Tensor:
@@ -51,6 +57,7 @@ class PreparedContext:
     """Per-cloud tensors shared by every step and every candidate."""
 
     cond: torch.Tensor                 # (B, W) projected global context
+    points: torch.Tensor               # (B, P, 3) first-level centres, for HandFrameGeometry
     token_xyz: torch.Tensor            # (B, M, 3)
     keys: list[torch.Tensor]           # per block (B, H, M, W/H)
     values: list[torch.Tensor]
@@ -89,6 +96,34 @@ class CrossAttentionBlock(nn.Module):
         return h + self.mlp(self.norm_mlp(h) * (1 + scale) + shift)
 
 
+class HandFrameGeometry(nn.Module):
+    """The cloud as seen from each candidate's hand: a PointNet over the ``num_points`` first-level
+    centres nearest to its TCP, in its own frame, ``max_n MLP(R^T (p_n - t))``.
+
+    Only relative geometry goes in (no world-frame features), so this path is unchanged when the
+    world turns about the vertical with cloud and grasp; its output feeds the body-frame eps_R.
+    Read from world-frame coordinates instead, "are the object's edges parallel to my fingers"
+    needs products of R's entries with the cloud's orientation, which a toy run never learned.
+    """
+
+    def __init__(self, num_points: int, width: int, bands: int, out: int):
+        super().__init__()
+        self.num_points, self.bands = num_points, bands
+        self.mlp = nn.Sequential(nn.Linear(3 + 6 * bands, width), nn.ReLU(inplace=True),
+                                 nn.Linear(width, width), nn.ReLU(inplace=True))
+        self.out = nn.Linear(width, out)
+
+    def forward(self, rot, t, points):
+        """rot (B, K, 3, 3), t (B, K, 3), points (B, P, 3) -> (B, K, out)."""
+        b, k, _ = t.shape
+        n = min(self.num_points, points.shape[1])
+        near = torch.cdist(t, points).topk(n, dim=-1, largest=False).indices          # (B, K, n)
+        picked = torch.gather(points, 1, near.reshape(b, k * n, 1).expand(-1, -1, 3)).view(b, k, n, 3)
+        rel = (picked - t[:, :, None]) @ rot                                           # R^T (p - t)
+        # ReLU, not GELU: on K x n pairs erf-GELU was the dearest op of a step.
+        return self.out(self.mlp(fourier_features(rel, self.bands)).amax(dim=2))
+
+
 class Denoiser(nn.Module):
     """eps_theta: (B, K, 4, 4) normalised TCP poses, (B, K) times, PreparedContext -> (B, K, 6)."""
 
@@ -96,31 +131,41 @@ class Denoiser(nn.Module):
         super().__init__()
         self.config = config
         w = config.width
-        pose_in = 3 + 6 * config.fourier_bands + 9
+        pose_in = 3 + 6 * config.fourier_bands + 9 * (1 + 2 * config.rotation_bands)
         self.pose_embed = nn.Sequential(nn.Linear(pose_in, w), nn.GELU(), nn.Linear(w, w))
         self.time_embed = nn.Sequential(nn.Linear(w, w), nn.GELU(), nn.Linear(w, w))
         self.context_proj = nn.Linear(context_dim, w)
         self.token_proj = nn.Linear(token_dim, w)
         self.token_pos = nn.Sequential(nn.Linear(3 + 6 * config.fourier_bands, w), nn.GELU(), nn.Linear(w, w))
+        self.hand_frame = (HandFrameGeometry(config.hand_frame_points, config.hand_frame_width,
+                                             config.hand_frame_bands, w) if config.hand_frame_points else None)
         self.blocks = nn.ModuleList(CrossAttentionBlock(w, config.heads, config.mlp_ratio) for _ in range(config.depth))
         self.head_norm = nn.LayerNorm(w)
         self.head = nn.Linear(w, 6)
+        nn.init.zeros_(self.head.weight)   # start from eps_hat = 0 (DiT): no huge first losses under c_out
+        nn.init.zeros_(self.head.bias)
 
     def prepare(self, encoding: CloudEncoding) -> PreparedContext:
         xyz = encoding.token_xyz
         tokens = self.token_proj(encoding.token_features) + self.token_pos(fourier_features(xyz, self.config.fourier_bands))
         kv = [blk.keys_values(tokens) for blk in self.blocks]
-        return PreparedContext(cond=self.context_proj(encoding.context), token_xyz=xyz,
+        return PreparedContext(cond=self.context_proj(encoding.context), points=encoding.points, token_xyz=xyz,
                                keys=[k for k, _ in kv], values=[v for _, v in kv])
 
     def forward(self, poses: torch.Tensor, s: torch.Tensor, ctx: PreparedContext) -> torch.Tensor:
         t = poses[..., :3, 3]
         rot = poses[..., :3, :3].flatten(-2)
+        if self.config.rotation_bands:
+            scales = (2.0 ** torch.arange(self.config.rotation_bands, dtype=rot.dtype, device=rot.device)) * math.pi
+            angles = (rot[..., None] * scales).flatten(-2)
+            rot = torch.cat([rot, angles.sin(), angles.cos()], -1)
         feats = torch.cat([fourier_features(t, self.config.fourier_bands), rot], -1)
         if s.ndim < 2:  # one time per cloud (B,) or for everything ()
             s = s.reshape(-1, 1).expand(poses.shape[:2])
         cond = self.time_embed(sinusoidal_embedding(s, self.config.width)) + ctx.cond[:, None, :]
         h = self.pose_embed(feats) + cond
+        if self.hand_frame is not None:
+            h = h + self.hand_frame(poses[..., :3, :3], t, ctx.points)
         for blk, k, v in zip(self.blocks, ctx.keys, ctx.values):
             h = blk(h, t, cond, k, v, ctx.token_xyz)
         return self.head(self.head_norm(h))

@@ -25,34 +25,14 @@ The samplers turn the prediction back into a score with ``score_from_eps``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
-import numpy as np
 import torch
 
 from ovgrasp_studio.generation.model import GraspDiffusionModel
-from ovgrasp_studio.generation.schedule import NoiseSchedule, ScheduleConfig
+from ovgrasp_studio.generation.schedule import NoiseSchedule, score_scale, table_for
 from ovgrasp_studio.lie import IGSO3Table
 from ovgrasp_studio.lie.se3_torch import from_rt
 from ovgrasp_studio.lie.so3_torch import retract_right
-
-IGSO3_LEVELS = 256   # sigma grid of the table; sampling interpolates between levels
-
-
-@lru_cache(maxsize=8)
-def igso3_table(sigma_min: float, sigma_max: float) -> IGSO3Table:
-    """One table per schedule (~0.2 s to build), shared by training and every sampler."""
-    return IGSO3Table(np.geomspace(sigma_min, sigma_max, IGSO3_LEVELS))
-
-
-def table_for(config: ScheduleConfig) -> IGSO3Table:
-    return igso3_table(config.sigma_r_min, config.sigma_r_max)
-
-
-def score_scale(table: IGSO3Table, sigma_r: torch.Tensor) -> torch.Tensor:
-    """kappa(sigma) = sqrt(E|score|^2 / 3), same dtype as sigma_r."""
-    return (table.score_norm_torch(sigma_r) / 3).sqrt().to(sigma_r.dtype)
-
 
 def eps_from_score(table: IGSO3Table, score: torch.Tensor, sigma_r: torch.Tensor) -> torch.Tensor:
     return -score / score_scale(table, sigma_r)[..., None]

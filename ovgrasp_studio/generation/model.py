@@ -18,6 +18,7 @@ class GeneratorConfig:
 
     num_points: int = 4096          # the cloud is resampled to this many points (the paper's 4096)
     scale_m: float = 0.1            # metres per normalised unit (frames.py)
+    canonical_yaw: bool = True      # turn the cloud's principal horizontal axis onto +x (frames.py)
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
     denoiser: DenoiserConfig = field(default_factory=DenoiserConfig)
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
@@ -38,8 +39,13 @@ class GraspDiffusionModel(nn.Module):
         return self.denoiser.prepare(self.encoder(cloud_norm))
 
     def denoise(self, poses_norm: torch.Tensor, s: torch.Tensor, ctx: PreparedContext) -> torch.Tensor:
-        """(B, K, 4, 4) noisy normalised TCP poses at times s -> (B, K, 6) = [eps_t, eps_R]."""
-        return self.denoiser(poses_norm, s, ctx)
+        """(B, K, 4, 4) noisy normalised TCP poses at times s (), (B,) or (B, K) -> (B, K, 6) = [eps_t, eps_R]."""
+        raw = self.denoiser(poses_norm, s, ctx)
+        if not self.config.denoiser.precondition_rotation:
+            return raw
+        c_out = self.schedule.rotation_output_scale(s)
+        c_out = c_out[..., None] if c_out.ndim == 2 else c_out.reshape(-1, 1, 1)   # (B, K, 1) or (B|1, 1, 1)
+        return torch.cat([raw[..., :3], raw[..., 3:] * c_out], -1)
 
     def forward(self, cloud_norm: torch.Tensor, poses_norm: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
         return self.denoise(poses_norm, s, self.encode(cloud_norm))

@@ -136,11 +136,12 @@ class EncoderConfig:
 
 @dataclass
 class CloudEncoding:
-    """What the encoder gives the denoiser: c (B, C) and local tokens (B, M, 3) + (B, M, D)."""
+    """What the encoder gives the denoiser: c (B, C), local tokens (B, M, 3) + (B, M, D), thinned cloud."""
 
     context: torch.Tensor
     token_xyz: torch.Tensor
     token_features: torch.Tensor
+    points: torch.Tensor           # (B, S1, 3) first-level centres: the cloud, evenly thinned
 
 
 class PointNet2Encoder(nn.Module):
@@ -161,4 +162,4 @@ class PointNet2Encoder(nn.Module):
                                     "stack clouds of equal size into one (B, N, 3) tensor")
         xyz1, f1 = self.sa1(xyz, None)
         xyz2, f2 = self.sa2(xyz1, f1)
-        return CloudEncoding(context=self.sa3(xyz2, f2), token_xyz=xyz2, token_features=f2)
+        return CloudEncoding(context=self.sa3(xyz2, f2), token_xyz=xyz2, token_features=f2, points=xyz1)

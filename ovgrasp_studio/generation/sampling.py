@@ -49,6 +49,7 @@ class SampleResult:
     seed: int
     frame_centre: np.ndarray
     frame_scale: float
+    frame_rotation: np.ndarray
     timings_s: dict = field(default_factory=dict)
 
     @property
@@ -96,7 +97,7 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
     scheduler.set_timesteps(num_steps)
     cloud_w = validate_cloud(cloud)
     cfg = model.config
-    frame = NormalisedFrame.from_cloud(cloud_w, cfg.scale_m)
+    frame = NormalisedFrame.from_cloud(cloud_w, cfg.scale_m, cfg.canonical_yaw)
     rng = np.random.default_rng(seed)
     generator = torch.Generator().manual_seed(int(seed))
     cloud_n = torch.from_numpy(frame.points_to_normalised(resample_cloud(cloud_w, cfg.num_points, rng)))
@@ -134,6 +135,7 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
         eps_t_norm=norms[0], eps_r_norm=norms[1], score_r_norm=norms[2], kept=kept, penetration=penetration,
         sampler=sampler, num_steps=scheduler.num_steps, seed=int(seed),
         frame_centre=frame.centre.astype(np.float32), frame_scale=frame.scale,
+        frame_rotation=frame.rotation.astype(np.float32),
         timings_s={"encode": t_encoded - clock, "denoise": t_denoised - t_encoded, "filter": done - t_denoised,
                    "total": done - clock},
     )

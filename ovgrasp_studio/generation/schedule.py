@@ -18,10 +18,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
+import numpy as np
 import torch
 
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.lie import IGSO3Table
+
+IGSO3_LEVELS = 256   # sigma grid of the IGSO(3) table; sampling interpolates between levels
 
 
 @dataclass(frozen=True)
@@ -35,6 +40,21 @@ class ScheduleConfig:
         if not (0 < self.abar_min < 1 and 0 < self.sigma_r_min < self.sigma_r_max):
             raise InvalidInputError(f"invalid noise schedule {self}",
                                     "need 0 < abar_min < 1 and 0 < sigma_r_min < sigma_r_max")
+
+
+@lru_cache(maxsize=8)
+def igso3_table(sigma_min: float, sigma_max: float) -> IGSO3Table:
+    """One table per schedule (~0.2 s to build), shared by training and every sampler."""
+    return IGSO3Table(np.geomspace(sigma_min, sigma_max, IGSO3_LEVELS))
+
+
+def table_for(config: ScheduleConfig) -> IGSO3Table:
+    return igso3_table(config.sigma_r_min, config.sigma_r_max)
+
+
+def score_scale(table: IGSO3Table, sigma_r: torch.Tensor) -> torch.Tensor:
+    """kappa(sigma) = sqrt(E|score|^2 / 3), the RMS score component (~1/sigma for small sigma)."""
+    return (table.score_norm_torch(sigma_r) / 3).sqrt().to(sigma_r.dtype)
 
 
 class NoiseSchedule:
@@ -57,3 +77,18 @@ class NoiseSchedule:
     def sigma_r(self, s: torch.Tensor) -> torch.Tensor:
         lo, hi = math.log(self.config.sigma_r_min), math.log(self.config.sigma_r_max)
         return torch.exp(lo + s * (hi - lo))
+
+    @property
+    def table(self) -> IGSO3Table:
+        return table_for(self.config)
+
+    def rotation_output_scale(self, s: torch.Tensor) -> torch.Tensor:
+        """c_out(s) = max(kappa(sigma_R(s)), 1): eps_R_hat = c_out * network output.
+
+        Preconditioning in the spirit of EDM (Karras et al. 2022): for small sigma the target
+        eps_R ~ log(R_0^T R_s) / sigma changes by O(1) when R_s moves by O(sigma), a gain of
+        1/sigma = 50 that a network reading R's entries learns only very slowly (in a toy run it
+        never learned the grasp yaw). Scaled by c_out ~ 1/sigma, the network outputs the
+        rotation offset itself (radians), with unit gain; above sigma ~ 1 it outputs eps_R.
+        """
+        return score_scale(self.table, self.sigma_r(s)).clamp_min(1.0)

@@ -31,8 +31,8 @@ from __future__ import annotations
 import torch
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.generation.diffusion import score_from_eps, table_for
-from ovgrasp_studio.generation.schedule import NoiseSchedule
+from ovgrasp_studio.generation.diffusion import score_from_eps
+from ovgrasp_studio.generation.schedule import NoiseSchedule, table_for
 from ovgrasp_studio.lie.se3_torch import from_rt
 from ovgrasp_studio.lie.so3_torch import random_rotations, retract_right
 

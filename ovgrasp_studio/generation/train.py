@@ -120,7 +120,7 @@ def generator_batch(samples: list[GraspSample], config: GeneratorConfig, rng: np
         cloud = np.asarray(sample.cloud, np.float32)
         if augment_yaw:
             cloud, grasps = _yaw(cloud, grasps, rng.uniform(0, 2 * math.pi))
-        frame = NormalisedFrame.from_cloud(cloud, config.scale_m)
+        frame = NormalisedFrame.from_cloud(cloud, config.scale_m, config.canonical_yaw)
         clouds.append(frame.points_to_normalised(resample_cloud(cloud, config.num_points, rng)))
         poses.append(frame.poses_to_normalised(torch.from_numpy(grasps)))
     return torch.from_numpy(np.stack(clouds)).float(), torch.stack(poses).float()
