@@ -72,8 +72,9 @@ def cmd_sessions_list(args) -> None:
 def cmd_demo(args) -> None:
     from ovgrasp_studio.pipeline.demo import run_demo
 
-    result = run_demo(store_root=args.store)
-    _emit(args, result, result.pop("_text", ""))
+    result = run_demo(store_root=args.store, progress=not args.json)
+    text = result.pop("_text", None)
+    _emit(args, result, text or format_result(result))
 
 
 # --- run / rerank ------------------------------------------------------------------------
@@ -166,11 +167,11 @@ def cmd_record(args) -> None:
 
     notes: list = []
     path = write_recording(args.session, store_root=args.store, notes=notes)
-    payload = {"session": args.session, "recording": str(path), "bytes": path.stat().st_size,
-               "notes": [list(n) if isinstance(n, tuple) else n for n in notes]}
+    lines = [f"{getattr(n, 'level', 'NOTE')}: {getattr(n, 'text', n)}" for n in notes]
+    payload = {"session": args.session, "recording": str(path), "bytes": path.stat().st_size, "notes": lines}
     text = f"recording {path} ({path.stat().st_size / 1e6:.1f} MB)"
-    if notes:
-        text += "\n" + "\n".join(f"  {n}" for n in notes)
+    if lines:
+        text += "\n" + "\n".join(f"  {line}" for line in lines)
     _emit(args, payload, text)
 
 

@@ -28,8 +28,12 @@ def _context(session: Session, params: PipelineParams, source: Source, progress:
 
 
 def run_pipeline(source: Source, instruction: str, params: PipelineParams = PipelineParams(), *,
-                 store_root=None, progress: bool = True, models=None) -> dict:
-    """A new session from ``source`` and ``instruction``, every stage run and stored."""
+                 store_root=None, progress: bool = True, models=None, stop_after: str | None = None) -> dict:
+    """A new session from ``source`` and ``instruction``, every stage run and stored.
+
+    ``stop_after`` runs the graph up to and including that stage and leaves the session
+    "partial": `run --resume` continues it later (e.g. once the generator is trained).
+    """
     models = models or default_models()
     models.parser().parse(instruction)          # an unreadable instruction fails before a session exists
     params = params.resolved(models.scorer(params))
@@ -41,33 +45,47 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
     try:
         source.copy_into(session)
         session.save_manifest()
-        return _execute(session, params, source, progress, models)
+        return _execute(session, params, source, progress, models, stop_after)
     finally:
         session.close()
 
 
-def resume(session_id: str, *, store_root=None, progress: bool = True, models=None) -> dict:
+def resume(session_id: str, *, store_root=None, progress: bool = True, models=None,
+           stop_after: str | None = None) -> dict:
     """Continue an interrupted (or re-run a changed) session from its last current stage."""
     session = SessionStore(store_root).open(session_id, write=True)
     try:
         params = PipelineParams.from_dict(session.manifest["params"])
-        return _execute(session, params, Source.from_inputs(session.manifest["inputs"]), progress, models)
+        return _execute(session, params, Source.from_inputs(session.manifest["inputs"]), progress, models,
+                        stop_after)
     finally:
         session.close()
 
 
-def _execute(session: Session, params: PipelineParams, source: Source, progress: bool, models) -> dict:
+def _execute(session: Session, params: PipelineParams, source: Source, progress: bool, models,
+             stop_after: str | None = None) -> dict:
     ctx = _context(session, params, source, progress, models)
     session.manifest["status"] = "running"
     session.save_manifest()
+    stages = STAGES
+    if stop_after is not None:
+        names = [s.name for s in STAGES]
+        if stop_after not in names:
+            raise OvgraspError(f"unknown stage {stop_after!r}", hint=f"stages: {', '.join(names)}")
+        stages = STAGES[:names.index(stop_after) + 1]
     started = time.perf_counter()
     try:
-        ran = run_stages(ctx, STAGES, has_ground_truth=source.has_ground_truth,
+        ran = run_stages(ctx, stages, has_ground_truth=source.has_ground_truth,
                          progress=(lambda name: _say(progress, f"[{session.id}] {name} ...")) if progress else None)
     except BaseException:
         session.finish("failed")
         raise
     ctx.timings_ms["total"] = round((time.perf_counter() - started) * 1e3, 3)
+    if stop_after is not None and stages is not STAGES:
+        session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms, "stopped_after": stop_after}
+        session.finish("partial")
+        write_recording_quietly(session, progress)
+        return partial_record(session, ctx)
     session.manifest["index_candidates"] = "stages/judge/index_rows.json" if source.has_ground_truth else None
     if "index_rows" in ctx.memo:
         session.save_json("judge", "index_rows", ctx.memo["index_rows"])
@@ -89,7 +107,21 @@ def write_recording_quietly(session: Session, progress: bool) -> None:
         _say(True, f"warning: recording not written ({type(exc).__name__}: {exc}); "
                    f"retry with `ovgrasp-studio record {session.id}`")
     for note in notes:
-        _say(progress, f"recording: {note}")
+        _say(progress, f"recording: {getattr(note, 'level', 'NOTE')}: {getattr(note, 'text', note)}")
+
+
+def partial_record(session: Session, ctx: RunContext) -> dict:
+    """What a partial run (observe … fuse) found: the grounding, judged against the ground truth."""
+    target = session.load_json("parse", "target")
+    best = session.load_json("fuse", "best_masks") if session.has("fuse", "best_masks.json") else None
+    grounding = evaluation.grounding_check(ctx, ctx.params.tau_s) if best and ctx.source.has_ground_truth else None
+    rrd = session.path / "recording.rrd"
+    return {"session": session.id, "path": str(session.path), "recording": str(rrd) if rrd.exists() else None,
+            "status": "partial", "stopped_after": session.manifest["last_run"]["stopped_after"],
+            "instruction": session.manifest["inputs"]["instruction"],
+            "target": {"object": target["object"], "part": target["part"], "prompt": target["prompt"]},
+            "params": {"tau_s": ctx.params.tau_s}, "fusion": best, "grounding": grounding,
+            "timings_ms": _timings(session, ctx)}
 
 
 def _timings(session: Session, ctx: RunContext | None) -> dict:

@@ -3,7 +3,7 @@
 Schema (version 1)::
 
     {"schema_version": 1, "id": ..., "kind": "observation" | "pipeline" | ...,
-     "created": iso8601, "updated": iso8601, "status": "running" | "complete" | "failed",
+     "created": iso8601, "updated": iso8601, "status": "running" | "complete" | "partial" | "failed",
      "inputs": {...}, "params": {...}, "software": {...}, "models": {...},
      "stages": {name: {"status": "running" | "complete" | "failed" | "skipped", "started", "finished",
                        "duration_ms", "input_hash", "params", "outputs": [relative paths],
