@@ -80,6 +80,8 @@ def test_missing_and_mismatched_weights(tmp_path, random_scorer):
         make_scorer("offline", directory=bad)
     with pytest.raises(InvalidInputError, match="unknown scorer"):
         make_scorer("siglip")
+    again = make_scorer("offline", checkpoint=folder / WEIGHTS_NAME)      # the CLI's --scorer-checkpoint form
+    assert again.default_tau_s == pytest.approx(0.37)
 
 
 def test_bad_masks_are_rejected(random_scorer):

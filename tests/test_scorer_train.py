@@ -54,6 +54,25 @@ def test_contrastive_loss_prefers_aligned_embeddings():
     assert np.isfinite(float(good))
 
 
+def test_null_option_penalises_a_confident_mask_where_the_part_is_absent():
+    """A view without the part: the loss is lower when every mask scores under the null cosine."""
+    import torch
+
+    txt = torch.tensor([[1.0, 0.0], [0.0, 1.0]])                   # class 0 present, class 1 absent in the view
+    rel = torch.tensor([[1.0, 0.0], [0.0, 0.0]])
+    groups = torch.zeros(2, dtype=torch.long)
+    applicable = torch.ones(2, 2, dtype=torch.bool)
+    scale = torch.tensor(np.log(10.0))
+    quiet = torch.nn.functional.normalize(torch.tensor([[1.0, 0.1], [0.3, -1.0]]), dim=1)   # mask 1 low for class 1
+    loud = torch.nn.functional.normalize(torch.tensor([[1.0, 0.1], [0.3, 1.0]]), dim=1)     # mask 1 high for class 1
+    lq, pq = contrastive_loss(quiet, txt, scale, rel, groups, applicable, null_score=0.5)
+    ll, pl = contrastive_loss(loud, txt, scale, rel, groups, applicable, null_score=0.5)
+    assert pq["view"] < pl["view"]
+    _, p0 = contrastive_loss(loud, txt, scale, rel, groups)         # without the null option the absent class is ignored
+    _, p1 = contrastive_loss(quiet, txt, scale, rel, groups)
+    assert p0["view"] == pytest.approx(p1["view"], rel=0.2)
+
+
 def test_calibrated_threshold_separates_right_from_wrong():
     scores = np.r_[np.linspace(0.6, 0.9, 20), np.linspace(0.1, 0.4, 20)]
     right = np.r_[np.ones(20, bool), np.zeros(20, bool)]

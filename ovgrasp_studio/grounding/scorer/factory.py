@@ -8,14 +8,25 @@ from ovgrasp_studio.grounding.scorer.base import Scorer
 SCORER_NAMES = ("offline", "clip")
 
 
-def make_scorer(name: str = "offline", **kwargs) -> Scorer:
-    """offline: the bundled dual encoder (kwargs: directory=folder with its weights);
-    clip: open_clip CLIP (kwargs: model_name="ViT-B-32", pretrained=file | "local-dir:..." | hub tag, device, tau_s)."""
+def make_scorer(name: str = "offline", checkpoint=None, **kwargs) -> Scorer:
+    """offline: the bundled dual encoder (directory= its folder, default assets/scorer);
+    clip: open_clip CLIP (model_name="ViT-B-32", pretrained=file | "local-dir:..." | hub tag, device, tau_s).
+
+    ``checkpoint`` is one name for both: the offline scorer's folder (or its .safetensors file,
+    with the .json beside it) or CLIP's ``pretrained``.
+    """
     if name == "offline":
+        from pathlib import Path
+
         from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderScorer
+        if checkpoint is not None:
+            path = Path(checkpoint)
+            kwargs["directory"] = path.parent if path.suffix == ".safetensors" else path
         return DualEncoderScorer.load(**kwargs)
     if name == "clip":
         from ovgrasp_studio.grounding.scorer.clip_backend import ClipScorer
+        if checkpoint is not None:
+            kwargs["pretrained"] = checkpoint
         return ClipScorer(**kwargs)
     raise InvalidInputError(f"unknown scorer {name!r}", hint=f"choose one of: {', '.join(SCORER_NAMES)}")
 

@@ -10,7 +10,9 @@ ground-truth region, a target weight ∝ exp(r / 0.1) for r ≥ 0.5 and 0 below)
 - image → text over all 32 classes (22 parts + 10 whole objects), one random phrasing each;
 - text → image over every mask in the batch;
 - text → image within each view (the ranking Eq. 2–3 actually needs: the right part's mask
-  above a half mask, the whole object or another part).
+  above a half mask, the whole object or another part), with a "none of these" option at a
+  fixed cosine of 0.5 that is the target when the part is not in the view, so that s_v*
+  clears tau_s ≈ 0.5 only where the part shows (Eq. 4's decision).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases, 
 
 TARGET_TEMPERATURE = 0.1       # softness of the IoU → target weight map
 MIN_IOU = 0.5                  # a mask "is" a class's region at IoU ≥ 0.5
+NULL_SCORE = 0.5               # cosine of the within-view "none of these masks" option (see contrastive_loss)
 
 
 @dataclass(frozen=True)
@@ -82,26 +85,51 @@ def _targets(rel, dim: int):
     return w / total.clamp(min=1e-12), (total > 0).squeeze(dim)
 
 
-def contrastive_loss(img, txt, logit_scale, rel, groups) -> tuple:
-    """(loss, parts dict) for image embeddings (B,D), class text embeddings (C,D), relevance (B,C)."""
+def class_applicable(ds: CropDataset, idx: np.ndarray) -> np.ndarray:
+    """(B, C) bool: class c names the category of crop j's object (a question one may ask of its view)."""
+    cls = classes()
+    cat_of_class = np.array([ds.categories.index(c) for c, _ in cls])
+    return ds.category[idx][:, None] == cat_of_class[None, :]
+
+
+def contrastive_loss(img, txt, logit_scale, rel, groups, applicable=None, null_score: float | None = None) -> tuple:
+    """(loss, parts dict) for image embeddings (B,D), class text embeddings (C,D), relevance (B,C).
+
+    With ``null_score`` (and ``applicable``, (B,C) bool), each view's softmax also holds a
+    "none of these masks" option with the fixed cosine ``null_score``: it is the target when
+    the class's region is not among the view's masks (the handle hidden behind the mug), and a
+    competitor the right mask must beat when it is. That is the decision Eq. 4 makes with
+    tau_s, so the scores learn to sit above null_score exactly when the part is there.
+    """
     import torch
     import torch.nn.functional as F
 
-    logits = logit_scale.exp().clamp(max=100.0) * img @ txt.T                  # (B, C)
+    scale = logit_scale.exp().clamp(max=100.0)
+    logits = scale * img @ txt.T                                               # (B, C)
     t_i2t, has_i = _targets(rel, 1)
     i2t = -(t_i2t[has_i] * F.log_softmax(logits[has_i], dim=1)).sum(1).mean()
     t_t2i, has_t = _targets(rel, 0)
     t2i = -(t_t2i[:, has_t] * F.log_softmax(logits[:, has_t], dim=0)).sum(0).mean()
-    # within each view: softmax over that view's masks only
+    # within each view: softmax over that view's masks only (plus the null option)
     uniq, gid = torch.unique(groups, return_inverse=True)
     member = gid[None, :] == torch.arange(len(uniq))[:, None]                   # (G, B)
     masked = logits[None].masked_fill(~member[:, :, None], float("-inf"))     # (G, B, C)
     w = torch.where(rel >= MIN_IOU, torch.exp((rel - 1) / TARGET_TEMPERATURE), torch.zeros_like(rel))
     wg = w[None] * member[:, :, None]                                          # (G, B, C)
     tot = wg.sum(1)                                                            # (G, C)
-    ok = tot > 0
-    logp = F.log_softmax(masked, dim=1).masked_fill(~member[:, :, None], 0.0)
-    view = -((wg / tot.clamp(min=1e-12)[:, None]) * logp).sum(1)[ok].mean()
+    present = tot > 0
+    if null_score is None or applicable is None:
+        lse = torch.logsumexp(masked, dim=1)
+        absent = torch.zeros_like(present)
+        null_logp = torch.zeros_like(lse)
+    else:
+        null = (scale * null_score).expand(masked.shape[0], 1, masked.shape[2])
+        lse = torch.logsumexp(torch.cat([masked, null], dim=1), dim=1)         # (G, C)
+        absent = (member[:, :, None] & applicable[None]).any(1) & ~present
+        null_logp = null[:, 0] - lse
+    logp = (masked - lse[:, None]).masked_fill(~member[:, :, None], 0.0)
+    nll_present = -((wg / tot.clamp(min=1e-12)[:, None]) * logp).sum(1)
+    view = torch.cat([nll_present[present], -null_logp[absent]]).mean()
     loss = 0.5 * (i2t + t2i) + view
     return loss, {"i2t": float(i2t.detach()), "t2i": float(t2i.detach()), "view": float(view.detach())}
 
@@ -185,7 +213,7 @@ def calibrate_tau_s(best_scores: np.ndarray, best_right: np.ndarray) -> float:
 
 def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int = 160, lr: float = 2e-3,
         seed: int = 0, val: CropDataset | None = None, text_encoder=None, eval_every: int = 250,
-        progress: bool = False) -> dict:
+        progress: bool = False, null_score: float | None = NULL_SCORE) -> dict:
     """The training loop (AdamW, warm-up + cosine schedule) on a crop set; returns the history."""
     import torch
 
@@ -208,13 +236,14 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
         rel = torch.from_numpy(class_relevance(ds, idx))
         txt = model.text(torch.from_numpy(bank.sample(rng)))
         img = model.image(augment_inputs(ds.x[idx], rng))
-        loss, parts = contrastive_loss(img, txt, model.logit_scale, rel, torch.from_numpy(ds.group[idx]))
+        loss, parts = contrastive_loss(img, txt, model.logit_scale, rel, torch.from_numpy(ds.group[idx]),
+                                       torch.from_numpy(class_applicable(ds, idx)), null_score)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
         sched.step()
         history["step"].append(step)
-        history["loss"].append(float(loss))
+        history["loss"].append(float(loss.detach()))
         for k, v in parts.items():
             history[k].append(v)
         history["temperature"].append(float(1.0 / model.logit_scale.detach().exp().clamp(max=100.0)))
@@ -222,7 +251,7 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
             model.eval()
             ev = evaluate(model, val, text_encoder)
             history["val"].append({"step": step + 1, "top1": ev["top1"], "chosen_iou": ev["chosen_iou"]})
-            bar.set_postfix(loss=f"{float(loss):.3f}", val_top1=f"{ev['top1']:.3f}")
+            bar.set_postfix(loss=f"{float(loss.detach()):.3f}", val_top1=f"{ev['top1']:.3f}")
         bar.update(1)
     bar.close()
     return history
@@ -232,7 +261,7 @@ def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch
                  progress: bool = True, observations: int = 1, sam_fraction: float = 0.0, workers: int = 2,
                  lr: float = 2e-3, train_indices=range(0, 36), val_indices=range(36, 40),
                  config: DualEncoderConfig = DualEncoderConfig(), eval_every: int = 250,
-                 threads: int | None = 1) -> dict:
+                 threads: int | None = 1, null_score: float | None = NULL_SCORE) -> dict:
     """Render (once, cached) the crop set, train, calibrate tau_s, save weights + config + loss curve.
 
     ``out_path`` is the folder for dual_encoder.safetensors/.json, loss_curve.png and
@@ -260,12 +289,13 @@ def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch
     t1 = time.time()
     with torch_threads(threads):
         history = fit(model, ds, bank, steps=steps, batch_size=batch_size, lr=lr, seed=seed, val=val,
-                      text_encoder=encoder, eval_every=eval_every, progress=progress)
+                      text_encoder=encoder, eval_every=eval_every, progress=progress, null_score=null_score)
         t_train = time.time() - t1
         model.eval()
         ev = evaluate(model, val, encoder)
     tau = calibrate_tau_s(ev["best_scores"], ev["best_right"])
     meta = {"steps": steps, "batch_size": batch_size, "seed": seed, "lr": lr, "observations": observations,
+            "null_score": null_score,
             "sam_fraction": sam_fraction, "train_crops": len(ds), "train_views": int(len(np.unique(ds.group))),
             "val_crops": len(val), "val_top1": ev["top1"], "val_chosen_iou": ev["chosen_iou"],
             "train_instances": f"{train_indices.start:03d}-{train_indices.stop - 1:03d}",
