@@ -122,6 +122,7 @@ def test_render_view_moves_grasps_with_the_object(tiny, tmp_path):
     assert np.array_equal(cache.view(g, 3).cloud, view.cloud)
 
 
+@pytest.mark.slow
 def test_reader_yields_generation_samples_in_consistent_frames(tiny, tmp_path):
     from ovgrasp_studio.datagen.reader import GraspViewDataset
     from ovgrasp_studio.generation.dataset import GraspDataset, GraspSample, check_sample

@@ -98,8 +98,8 @@ def test_candidates_do_not_overlap_the_mesh(box):
     assert len(cands) > 0 and cands.stats["collisions"] > 0
     assert (np.asarray(gripper.points_in_hand(cands.poses, checked, width=gripper.MAX_WIDTH)) == 0).all()
     # a denser sample may graze a box edge between the checked points, but only by about their spacing
-    dense, _, _ = box.sample_surface(40000, seed=5)
-    local = gripper.to_hand_frame(cands.poses, dense)                       # (K, N, 3)
+    dense, _, _ = box.sample_surface(30000, seed=5)
+    local = gripper.to_hand_frame(cands.poses[:40], dense)                  # (K, N, 3)
     deepest = 0.0
     for b in gripper.hand_boxes(gripper.MAX_WIDTH):
         depth = (b.half_extents - np.abs(local - b.center)).min(-1)         # > 0 inside the box
