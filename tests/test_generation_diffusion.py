@@ -134,3 +134,22 @@ def test_loss_decreases_when_overfitting_one_example():
     assert before == pytest.approx(6.0, rel=0.1)        # zero-initialised head: eps_hat = 0, E|eps|^2 = 3 + 3
     assert after < 0.7 * before, (before, after)
     assert result.history["loss"][-10:].mean() < result.history["loss"][:10].mean()
+
+
+def test_output_weighting_rescales_only_the_rotation_term():
+    torch.manual_seed(0)
+    model = GraspDiffusionModel(tiny_generator_config())
+    with torch.no_grad():
+        model.denoiser.head.weight.normal_()          # non-zero predictions
+    cloud = torch.randn(1, 256, 3) * 0.3
+    poses0 = clean_poses(4).view(1, 4, 4, 4)
+    s = torch.full((1, 4), 0.1)                      # sigma_R ~ 0.03: c_out ~ 34
+    eps, parts = diffusion_loss(model, cloud, poses0, torch.Generator().manual_seed(0), s=s)
+    out, parts_out = diffusion_loss(model, cloud, poses0, torch.Generator().manual_seed(0), s=s,
+                                    rotation_weighting="output")
+    assert torch.equal(parts["loss_r"], parts_out["loss_r"])       # parts are reported unweighted
+    c_out = float(model.schedule.rotation_output_scale(torch.tensor(0.1)))
+    expect = parts["loss_t"] + parts["loss_r"] / c_out**2
+    assert float(out.detach()) == pytest.approx(float(expect), rel=1e-4)
+    with pytest.raises(InvalidInputError):
+        diffusion_loss(model, cloud, poses0, rotation_weighting="x0")

@@ -89,3 +89,24 @@ def test_encoder_outputs_context_and_local_tokens():
     assert not torch.allclose(out.context[0], out.context[1])
     with pytest.raises(InvalidInputError):
         enc(torch.randn(256, 3))
+
+
+def test_hand_frame_path_sees_only_relative_geometry():
+    """HandFrameGeometry's output is unchanged when cloud and poses turn and move together."""
+    from ovgrasp_studio.generation.denoiser import HandFrameGeometry
+    from ovgrasp_studio.lie.so3_torch import random_rotations
+
+    torch.manual_seed(0)
+    path = HandFrameGeometry(num_points=8, width=16, bands=2, out=12)
+    g = torch.Generator().manual_seed(0)
+    points = torch.randn(2, 40, 3, generator=g)
+    rot = random_rotations(10, g).view(2, 5, 3, 3)
+    t = torch.randn(2, 5, 3, generator=g)
+    out = path(rot, t, points)
+    assert out.shape == (2, 5, 12)
+    turn = random_rotations(1, g)[0]
+    shift = torch.tensor([0.3, -1.0, 2.0])
+    moved = path(turn @ rot, t @ turn.T + shift, points @ turn.T + shift)
+    assert torch.allclose(out, moved, atol=1e-4)
+    # and it does depend on the pose relative to the cloud
+    assert not torch.allclose(out, path(rot, t + 0.5, points), atol=1e-3)

@@ -25,10 +25,10 @@ def l_shape(n=400, seed=0):
 def test_canonical_yaw_undoes_a_rotation_about_the_vertical():
     cloud = l_shape()
     centre = cloud.mean(0)
-    ref = NormalisedFrame.from_cloud(cloud, 0.1).points_to_normalised(cloud)
+    ref = NormalisedFrame.from_cloud(cloud, 0.1, canonical_yaw=True).points_to_normalised(cloud)
     for angle in (0.3, 1.9, -2.7):
         turned = (cloud - centre) @ yaw(angle).T + centre + [0.2, -0.1, 0.0]
-        frame = NormalisedFrame.from_cloud(turned, 0.1)
+        frame = NormalisedFrame.from_cloud(turned, 0.1, canonical_yaw=True)
         assert np.allclose(frame.points_to_normalised(turned), ref, atol=1e-9)
         q = frame.rotation
         assert np.allclose(q.T @ q, np.eye(3)) and np.isclose(np.linalg.det(q), 1) and np.allclose(q[:, 2], [0, 0, 1])
@@ -36,7 +36,7 @@ def test_canonical_yaw_undoes_a_rotation_about_the_vertical():
 
 def test_principal_axis_points_along_x_with_positive_third_moment():
     cloud = l_shape()
-    norm = NormalisedFrame.from_cloud(cloud, 0.1).points_to_normalised(cloud)
+    norm = NormalisedFrame.from_cloud(cloud, 0.1, canonical_yaw=True).points_to_normalised(cloud)
     assert np.var(norm[:, 0]) > np.var(norm[:, 1])
     assert np.mean(norm[:, 0] ** 3) > 0
     assert np.allclose(canonical_yaw_rotation(np.zeros((5, 3))), np.eye(3))   # degenerate: deterministic
@@ -61,3 +61,24 @@ def test_pose_round_trip_and_tcp_convention(canonical):
     assert np.allclose(frame.points_to_world(frame.points_to_normalised(cloud)), cloud)
     # numpy and torch give the same points
     assert np.allclose(frame.points_to_normalised(torch.from_numpy(cloud)).numpy(), frame.points_to_normalised(cloud))
+
+
+def test_sample_grasps_with_canonical_yaw_is_equivariant_to_turning_the_scene():
+    """With canonical_yaw, turning cloud about the vertical turns every sampled grasp with it."""
+    import dataclasses
+
+    from ovgrasp_studio.generation.model import GraspDiffusionModel, tiny_generator_config
+    from ovgrasp_studio.generation.sampling import sample_grasps
+
+    torch.manual_seed(0)
+    model = GraspDiffusionModel(dataclasses.replace(tiny_generator_config(), canonical_yaw=True)).eval()
+    cloud = l_shape(200).astype(np.float32)
+    centre = cloud.mean(0)
+    q = yaw(1.1)
+    turned = ((cloud - centre) @ q.T + centre).astype(np.float32)
+    a = sample_grasps(model, cloud, num_candidates=6, num_steps=3, seed=2)
+    b = sample_grasps(model, turned, num_candidates=6, num_steps=3, seed=2)
+    expect_rot = q @ a.poses[:, :3, :3]
+    expect_t = (a.poses[:, :3, 3] - centre) @ q.T + centre
+    assert np.allclose(b.poses[:, :3, :3], expect_rot, atol=2e-4)
+    assert np.allclose(b.poses[:, :3, 3], expect_t, atol=2e-4)

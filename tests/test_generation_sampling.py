@@ -182,3 +182,13 @@ def test_bad_sampling_arguments_are_rejected(model):
             sample_grasps(model, cloud, num_candidates=bad)
     with pytest.raises(InvalidInputError):
         sample_grasps(model, cloud, seed=-1)
+
+
+def test_optional_hand_frame_path_runs_end_to_end():
+    import dataclasses
+
+    cfg = tiny_generator_config()
+    cfg = dataclasses.replace(cfg, denoiser=dataclasses.replace(cfg.denoiser, hand_frame_points=8))
+    torch.manual_seed(0)
+    res = sample_grasps(GraspDiffusionModel(cfg).eval(), box_cloud(), num_candidates=5, num_steps=3, sampler="ddim")
+    assert res.trajectory.shape == (4, 5, 4, 4) and np.isfinite(res.trajectory).all()

@@ -30,7 +30,7 @@ class DenoiserConfig:
     heads: int = 4
     mlp_ratio: int = 4
     fourier_bands: int = 6     # sin/cos of t * 2^k, k < bands: resolves mm-scale positions
-    hand_frame_points: int = 32  # first-level centres seen from each hand frame (0: path off)
+    hand_frame_points: int = 0   # first-level centres seen from each hand frame (0: path off; see docs)
     hand_frame_width: int = 64
     rotation_bands: int = 6     # sin/cos of R_ij * 2^k pi, k < bands, next to R's raw entries
     precondition_rotation: bool = True   # eps_R = c_out(sigma) * output (schedule.rotation_output_scale)

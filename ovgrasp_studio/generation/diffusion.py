@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation.model import GraspDiffusionModel
 from ovgrasp_studio.generation.schedule import NoiseSchedule, score_scale, table_for
 from ovgrasp_studio.lie import IGSO3Table
@@ -74,18 +75,31 @@ def add_noise(poses0: torch.Tensor, s: torch.Tensor, schedule: NoiseSchedule,
                        sigma_t=(1 - abar).sqrt(), sigma_r=sigma_r)
 
 
+ROTATION_WEIGHTINGS = ("eps", "output")
+
+
 def diffusion_loss(model: GraspDiffusionModel, cloud_norm: torch.Tensor, poses0: torch.Tensor,
-                   generator: torch.Generator | None = None, s: torch.Tensor | None = None):
+                   generator: torch.Generator | None = None, s: torch.Tensor | None = None,
+                   rotation_weighting: str = "eps"):
     """Eq. (1): E |eps - eps_theta(G_s, s, c)|^2 = L_t + L_R, averaged over B clouds x K poses.
 
     cloud_norm (B, N, 3); poses0 (B, K, 4, 4) clean normalised TCP poses (K noise draws per
-    cloud share one encoding); s (B, K) or drawn uniformly. Returns (loss, {"loss_t", "loss_r"}).
+    cloud share one encoding); s (B, K) or drawn uniformly. ``rotation_weighting`` "eps" is
+    Eq. (1) as written; "output" divides each rotation term by c_out(sigma)^2, i.e. measures
+    it in the network's output units (EDM's loss weight). Returns (loss, {"loss_t", "loss_r"}),
+    the parts always unweighted so runs stay comparable.
     """
+    if rotation_weighting not in ROTATION_WEIGHTINGS:
+        raise InvalidInputError(f"unknown rotation_weighting {rotation_weighting!r}", f"use one of {ROTATION_WEIGHTINGS}")
     if s is None:
         device = generator.device if generator is not None else poses0.device
         s = torch.rand(poses0.shape[:2], generator=generator, dtype=poses0.dtype, device=device).to(poses0.device)
     noised = add_noise(poses0, s, model.schedule, generator)
     pred = model(cloud_norm, noised.poses, s)
-    loss_t = (pred[..., :3] - noised.eps_t).square().sum(-1).mean()
-    loss_r = (pred[..., 3:] - noised.eps_r).square().sum(-1).mean()
-    return loss_t + loss_r, {"loss_t": loss_t.detach(), "loss_r": loss_r.detach()}
+    err_t = (pred[..., :3] - noised.eps_t).square().sum(-1)
+    err_r = (pred[..., 3:] - noised.eps_r).square().sum(-1)
+    weight_r = 1.0
+    if rotation_weighting == "output" and model.config.denoiser.precondition_rotation:
+        weight_r = model.schedule.rotation_output_scale(s.expand(err_r.shape)).square().reciprocal()
+    loss = err_t.mean() + (weight_r * err_r).mean()
+    return loss, {"loss_t": err_t.mean().detach(), "loss_r": err_r.mean().detach()}

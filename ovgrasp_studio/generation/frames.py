@@ -6,14 +6,14 @@ World -> normalised: ``x_n = Q^T (x_w - centre) / scale``.
 - ``scale``: a fixed length (``scale_m``, 0.1 m by default), not the cloud radius, so absolute
   size stays visible to the network: the Panda hand opens 8 cm whatever the object, and a
   5 cm mug and a 30 cm box need different grasps.
-- ``Q``: a rotation about the world vertical (z stays up, gravity matters for grasps) that
-  turns the cloud's principal horizontal axis onto +x, its sign chosen so that the third
-  moment along it is positive (``canonical_yaw``). Objects rest on a table at any yaw; without
-  this the network has to read the yaw off the cloud and carry it into the grasp rotation,
-  which a toy run did not learn in 5000 steps while the same data at one fixed yaw was learned
-  in 1500. For clouds with no dominant horizontal axis (cylinders, square boxes) Q is
-  arbitrary but still deterministic, and their grasps are close to yaw-symmetric anyway.
-  ``Q = I`` when ``canonical_yaw`` is off.
+- ``Q``: with ``canonical_yaw`` (off by default), a rotation about the world vertical (z stays
+  up: gravity matters for grasps) that turns the cloud's principal horizontal axis onto +x,
+  its sign chosen so that the third moment along it is positive; ``Q = I`` otherwise. Meant
+  to spare the network reading an object's yaw off the cloud. In the toy check of
+  docs/generation.md it did not help: PCA axes of sampled box clouds are off by 3 degrees
+  (median) to 15 (90th percentile), and that spread alone stopped the yaw from being learned,
+  while the same clouds at exact multiples of 90 degrees were learned. For clouds with no
+  dominant horizontal axis Q is arbitrary but deterministic (exactly isotropic: Q = I).
 
 The diffused pose ``G = (t, R)``: ``R`` is the hand orientation (z = approach, y = finger
 motion; ``gripper.py``) in the frame's axes, ``R_n = Q^T R_w``, and ``t`` is the **TCP**
@@ -59,7 +59,7 @@ class NormalisedFrame:
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))   # Q: frame axes in world coordinates
 
     @classmethod
-    def from_cloud(cls, cloud_world: np.ndarray, scale_m: float, canonical_yaw: bool = True) -> "NormalisedFrame":
+    def from_cloud(cls, cloud_world: np.ndarray, scale_m: float, canonical_yaw: bool = False) -> "NormalisedFrame":
         cloud = np.asarray(cloud_world, np.float64)
         rotation = canonical_yaw_rotation(cloud) if canonical_yaw else np.eye(3)
         return cls(centre=cloud.mean(0), scale=float(scale_m), rotation=rotation)

@@ -35,6 +35,7 @@ class TrainConfig:
     min_lr_ratio: float = 0.0     # cosine decays lr to lr * min_lr_ratio
     grad_clip: float = 1.0
     augment_yaw: bool = True      # generator: rotate cloud + grasp about the vertical through the centroid
+    rotation_weighting: str = "eps"   # generator: "eps" = Eq. (1); "output" = EDM weight 1/c_out^2 (diffusion.py)
     seed: int = 0
     device: str = "cpu"
 
@@ -174,7 +175,8 @@ def train_generator(dataset: GraspDataset, config: GeneratorConfig | None = None
 
     def loss_fn(samples, rng, generator):
         clouds, poses = generator_batch(samples, model.config, rng, train.augment_yaw, train.grasps_per_cloud)
-        return diffusion_loss(model, clouds.to(device), poses.to(device), generator)
+        return diffusion_loss(model, clouds.to(device), poses.to(device), generator,
+                              rotation_weighting=train.rotation_weighting)
 
     return _run(model, loss_fn, dataset, idx, train, total, progress, "train generator")
 
