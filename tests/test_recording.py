@@ -322,10 +322,10 @@ def test_the_recording_never_feeds_back_into_the_session(root, sid, rrd):
 
 @pytest.mark.slow
 def test_the_headless_viewer_draws_the_scene(rrd, tmp_path_factory):
-    from test_recording_session import assert_scene_drawn, headless_screenshot
+    from test_recording_session import assert_screenshot_shows_scene
 
     out = tmp_path_factory.mktemp("screenshots") / "recording.png"
-    assert_scene_drawn(headless_screenshot(str(rrd), out))
+    assert_screenshot_shows_scene(str(rrd), out)
 
 
 def test_one_recording_per_session_nothing_shared_between_writes(tmp_path, root, sid, rrd):

@@ -218,6 +218,18 @@ def headless_screenshot(source: str, out, size: str = "1280x800", timeout: float
     return np.asarray(Image.open(out).convert("RGB"))
 
 
+def assert_screenshot_shows_scene(source: str, out, attempts: int = 3) -> None:
+    """The headless viewer can save its screenshot before the stream has arrived on a loaded
+    machine (seen under load 10 on 2 cores): take it again, up to ``attempts`` times."""
+    for attempt in range(attempts):
+        try:
+            assert_scene_drawn(headless_screenshot(source, out))
+            return
+        except AssertionError:
+            if attempt == attempts - 1:
+                raise
+
+
 def assert_scene_drawn(image: np.ndarray) -> None:
     """The 3D scene view (top left of the layout) shows the cloud, P_target and C(g*)."""
     from ovgrasp_studio.recording import colors

@@ -106,9 +106,9 @@ def test_ctrl_c_stops_the_viewer(rrd):
 @pytest.mark.slow
 def test_the_served_stream_renders_in_a_headless_viewer(root, tmp_path_factory):
     """What a browser would get: connect a headless native viewer to the served gRPC stream."""
-    from test_recording_session import assert_scene_drawn, headless_screenshot
+    from test_recording_session import assert_screenshot_shows_scene
 
     full = build_session(root, variant=False)
     with start_viewer(full, store_root=root) as server:
         out = tmp_path_factory.mktemp("screenshots") / "served.png"
-        assert_scene_drawn(headless_screenshot(f"rerun+http://127.0.0.1:{server.grpc_port}/proxy", out))
+        assert_screenshot_shows_scene(f"rerun+http://127.0.0.1:{server.grpc_port}/proxy", out)
