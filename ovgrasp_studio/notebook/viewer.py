@@ -6,7 +6,12 @@ shows. On top, the panel draws its current g* at ``/world/studio/chosen`` (insid
 view) and moves the ``denoise_step`` timeline; nothing is written to the session.
 
 rerun-notebook must not fetch its JavaScript from the internet: ``RERUN_NOTEBOOK_ASSET`` is
-set to ``inline`` before it is imported (facts.md) unless the user chose ``serve-local``.
+set to ``inline`` before it is imported (facts.md) unless the user chose ``serve-local``;
+``load_assets`` imports it ahead of the first viewer.
+
+Known issue (rerun-notebook 0.41, JupyterLab, software WebGL): a viewer sometimes starts at
+its minimum size on Rerun's welcome screen and never picks up its data; re-running the cell
+that made it gives a working one (tests/test_browser_studio.py retries once for that).
 """
 
 from __future__ import annotations
@@ -37,6 +42,14 @@ def _import_notebook_viewer():
     return rrn
 
 
+def load_assets() -> str:
+    """Import rerun-notebook now (it reads RERUN_NOTEBOOK_ASSET and, for ``inline``, packs its
+    67 MB of JavaScript + wasm: ~13 s on 2 cores), so the first panel's cell does not wait
+    for it; returns the asset mode. The notebooks call it in their first cell."""
+    _import_notebook_viewer()
+    return os.environ["RERUN_NOTEBOOK_ASSET"]
+
+
 def ranked_order(session) -> list[int] | None:
     """The session's ranked candidates, best first (what the recording's rollout tabs follow)."""
     if session.stage_status("rank") != "complete" or not session.has("rank", "ranking.parquet"):
@@ -50,7 +63,7 @@ def ranked_order(session) -> list[int] | None:
 class StudioViewer:
     """An embedded viewer of one session; ``widget`` is what the panels place in their layout."""
 
-    def __init__(self, session, *, width: int | str = "auto", height: int = 560):
+    def __init__(self, session, *, width: int | str = 1000, height: int = 620):
         import rerun as rr
 
         from ovgrasp_studio.recording.blueprint import build_blueprint, plan_layout
@@ -69,11 +82,10 @@ class StudioViewer:
         log_session(self.rec, data, order)
         self.notes = [n.text for n in data.notes]
         self._shown: tuple | None = None
+        import ipywidgets as W
 
-    @property
-    def widget(self):
-        """The ipywidget (the rerun-notebook anywidget) to put in a layout."""
-        return self.viewer._viewer
+        self.widget = W.VBox([self.viewer._viewer])      # what the panels place in their layout
+        self.widget.add_class("ovgrasp-viewer")
 
     def show_choice(self, pose: np.ndarray | None, label: str = "") -> bool:
         """Draw the panel's g* (a 4×4 hand pose), or clear it when there is none.
