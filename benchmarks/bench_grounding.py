@@ -75,8 +75,10 @@ def main(argv=None) -> int:
 
     import torch
 
-    import ovgrasp_studio.grounding.scorer.triton_guard  # noqa: F401  (see its docstring)
-    import torch._dynamo  # noqa: F401  imported before the first MuJoCo render: triton cannot crash us then
+    from ovgrasp_studio.grounding.scorer.triton_guard import block_triton_after_mujoco
+
+    block_triton_after_mujoco()         # see its docstring: triton after a MuJoCo EGL render segfaults
+    import torch._dynamo  # noqa: F401  before the first render, so SAM's torchvision imports are safe
     from ovgrasp_studio.grounding.fusion import DEFAULT_LIFT, LIFT_MODES, FusionInputs, fuse
     from ovgrasp_studio.grounding.instruction import TargetPhrase, part_prompt
     from ovgrasp_studio.grounding.sam import make_sam, segment_views_everything, segment_views_fast
@@ -225,8 +227,9 @@ def summarise(rows, args, argv, scorer, tau, lift, taus) -> dict:
         "fast_vs_full_speedup": sam_summary and sam_summary.get("speedup_total_time"),
         "sam_modes_source": "benchmarks/results/sam_modes.json (benchmarks/bench_sam_modes.py)" if sam_summary else None,
         "failures": [{"object": r["object"], "part": r["part"], "reason": r["reason"]} for r in rows if r["status"] != "ok"],
-        "targets": [{k: r[k] for k in ("object", "part", "part_iou", "oracle_iou", "mask_right", "mask_shown",
-                                       "status", "n_target", "n_truth")} for r in rows],
+        "targets": [{**{k: r[k] for k in ("object", "part", "part_iou", "oracle_iou", "mask_right", "mask_shown",
+                                          "status", "n_target", "n_truth")},
+                     "tau_curve": np.round(r["tau_curve"], 4).tolist()} for r in rows],
     }
 
 
@@ -237,8 +240,9 @@ def markdown(rec) -> str:
              f"Scorer **{s['scorer']}** (tau_s = {s['tau_s']:.3f}, lift = {s['lift']}), SAM {s['sam']}, "
              f"{s['views']} views of {s['image_size']}², {len(s['objects'])} test-split objects, every part a target.",
              "Part IoU: P_target against the cloud points of the part. Mask correct: chosen mask has IoU ≥ 0.5 with "
-             f"the part, over views showing ≥ {s['min_part_px']} px of it. Oracle: the best SAM mask per view (the "
-             "ceiling of the mask pool).", "",
+             f"the part, over views showing ≥ {s['min_part_px']} px of it. Oracle: per view the SAM mask closest to "
+             "the part if its IoU is ≥ 0.5 (else no mask), fused the same way: what a perfect choice from this mask "
+             "pool gives (not a strict bound: a scorer that skips a half-right view can beat it).", "",
              "| category | part IoU | mask correct | oracle IoU | failed | per part |", "|---|---:|---:|---:|---:|---|"]
     for c, v in rec["per_category"].items():
         lines.append(f"| {c} | {v['part_iou']:.3f} | {v['mask_correct']:.3f} | {v['oracle_iou']:.3f} | "

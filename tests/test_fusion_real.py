@@ -23,7 +23,10 @@ pytestmark = [pytest.mark.slow,
 
 @pytest.fixture(scope="module")
 def hammer():
-    import torch._dynamo  # noqa: F401  before the first MuJoCo render (see scorer/triton_guard.py)
+    from ovgrasp_studio.grounding.scorer.triton_guard import block_triton_after_mujoco
+
+    block_triton_after_mujoco()   # a MuJoCo render earlier in the session + triton = segfault (see there)
+    import torch._dynamo  # noqa: F401  SAM's filters pull it in; safe now either way
 
     from ovgrasp_studio.grounding.views import render_views
     from ovgrasp_studio.objects import load_object

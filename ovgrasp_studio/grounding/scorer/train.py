@@ -257,7 +257,7 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
     return history
 
 
-def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1500, batch_size: int = 160, seed: int = 0,
+def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1800, batch_size: int = 160, seed: int = 0,
                  progress: bool = True, observations: int = 1, sam_fraction: float = 0.0, workers: int = 2,
                  lr: float = 2e-3, train_indices=range(0, 36), val_indices=range(36, 40),
                  config: DualEncoderConfig = DualEncoderConfig(), eval_every: int = 250,
