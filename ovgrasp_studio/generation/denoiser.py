@@ -1,11 +1,13 @@
 """The denoiser eps_theta(G_s, s, c): noisy normalised TCP pose + diffusion time + cloud -> [eps_t, eps_R].
 
-Each of the K candidate poses is a query token. It is conditioned on the global context c
-(added, then FiLM-modulating every MLP), starts with a PointNet over the nearby cloud
-expressed in its own hand frame (``HandFrameGeometry``), and cross-attends to the local tokens, with
-a learned per-head distance bias ``-w_h * |t - centre|^2`` so some heads look only near the
-grasp's TCP: whether a pose is a good grasp depends on the geometry between the fingers.
-The candidates never attend to each other, so K is free and each is denoised independently.
+Each of the K candidate poses is a query token built from Fourier features of its TCP position
+and of its rotation matrix's entries (high frequencies give the network the gain to resolve
+the small offsets that matter at low noise). It is conditioned on the global context c (added,
+then FiLM-modulating every MLP) and cross-attends to the encoder's local tokens, with a learned
+per-head distance bias ``-w_h * |t - centre|^2`` so some heads look only near the grasp's TCP:
+whether a pose is a good grasp depends on the geometry between the fingers. Optionally a
+PointNet over the nearby cloud in the candidate's own hand frame (``HandFrameGeometry``) is
+added. The candidates never attend to each other, so K is free and each is denoised on its own.
 
 Keys and values depend on the cloud only: ``prepare`` computes them once per cloud and every
 denoising step reuses them.
@@ -29,11 +31,11 @@ class DenoiserConfig:
     depth: int = 3
     heads: int = 4
     mlp_ratio: int = 4
-    fourier_bands: int = 6     # sin/cos of t * 2^k, k < bands: resolves mm-scale positions
-    hand_frame_points: int = 0   # first-level centres seen from each hand frame (0: path off; see docs)
+    fourier_bands: int = 6              # sin/cos of t * 2^k pi, k < bands: resolves mm-scale positions
+    rotation_bands: int = 6             # sin/cos of R_ij * 2^k pi, k < bands, next to R's raw entries
+    precondition_rotation: bool = True  # eps_R = c_out(sigma) * output (schedule.rotation_output_scale)
+    hand_frame_points: int = 0          # nearest first-level centres seen from each hand frame (0: off)
     hand_frame_width: int = 64
-    rotation_bands: int = 6     # sin/cos of R_ij * 2^k pi, k < bands, next to R's raw entries
-    precondition_rotation: bool = True   # eps_R = c_out(sigma) * output (schedule.rotation_output_scale)
     hand_frame_bands: int = 4
 
 
@@ -46,7 +48,7 @@ def sinusoidal_embedding(s: torch.Tensor, dim: int, max_period: float = 10_000.0
 
 
 def fourier_features(x: torch.Tensor, bands: int) -> torch.Tensor:
-    """(..., 3) -> (..., 3 + 6 * bands): x, sin(2^k pi x), cos(2^k pi x)."""
+    """(..., D) -> (..., D * (1 + 2 * bands)): x, sin(2^k pi x), cos(2^k pi x)."""
     scales = (2.0 ** torch.arange(bands, dtype=x.dtype, device=x.device)) * math.pi
     angles = (x[..., None] * scales).flatten(-2)
     return torch.cat([x, angles.sin(), angles.cos()], -1)
@@ -154,11 +156,7 @@ class Denoiser(nn.Module):
 
     def forward(self, poses: torch.Tensor, s: torch.Tensor, ctx: PreparedContext) -> torch.Tensor:
         t = poses[..., :3, 3]
-        rot = poses[..., :3, :3].flatten(-2)
-        if self.config.rotation_bands:
-            scales = (2.0 ** torch.arange(self.config.rotation_bands, dtype=rot.dtype, device=rot.device)) * math.pi
-            angles = (rot[..., None] * scales).flatten(-2)
-            rot = torch.cat([rot, angles.sin(), angles.cos()], -1)
+        rot = fourier_features(poses[..., :3, :3].flatten(-2), self.config.rotation_bands)
         feats = torch.cat([fourier_features(t, self.config.fourier_bands), rot], -1)
         if s.ndim < 2:  # one time per cloud (B,) or for everything ()
             s = s.reshape(-1, 1).expand(poses.shape[:2])
