@@ -182,11 +182,11 @@ class MaskEditor:
     def _open_viewer(self) -> None:
         if not self._viewer_enabled:
             return
-        from ovgrasp_studio.notebook.tuning import _make_viewer
+        from ovgrasp_studio.notebook.tuning import make_viewer
 
         if self.viewer is not None:
             self.viewer.close()
-        self.viewer, note = _make_viewer(self.live.session, True)
+        self.viewer, note = make_viewer(self.live.session, True)
         if note:
             self.message.value = note
         self.viewer_box.children = [self.viewer.widget] if self.viewer is not None else []

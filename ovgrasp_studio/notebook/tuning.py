@@ -33,7 +33,7 @@ def _error_panel(exc: OvgraspError) -> W.HTML:
     return W.HTML(H.message("error", exc.message, exc.hint))
 
 
-def _make_viewer(session, enabled: bool):
+def make_viewer(session, enabled: bool):
     """(viewer or None, a message when it could not be made)."""
     if not enabled:
         return None, None
@@ -106,7 +106,7 @@ class SessionPanel:
         self.ranking: Ranking | None = None
         self.verdict: dict | None = None
         self.sliders = RankingSliders(live.params.ranking, [evaluation.ranking_inputs(live.ctx)[0].levels])
-        self.viewer, note = _make_viewer(live.session, viewer)
+        self.viewer, note = make_viewer(live.session, viewer)
         if note:
             self.message.value = note
         traj = live.session.load_npz("generate", "trajectory") if live.session.has("generate", "trajectory.npz") else None
@@ -271,7 +271,7 @@ class BatchPanel:
             return
         if self.viewer is not None:
             self.viewer.close()
-        self.viewer, note = _make_viewer(self.sessions[session_id].session, True)
+        self.viewer, note = make_viewer(self.sessions[session_id].session, True)
         if note:
             self.message.value = note
         self.viewer_box.children = [self.viewer.widget] if self.viewer is not None else []
