@@ -18,7 +18,7 @@ class GeneratorConfig:
 
     num_points: int = 4096          # the cloud is resampled to this many points (the paper's 4096)
     scale_m: float = 0.1            # metres per normalised unit (frames.py)
-    canonical_yaw: bool = False     # turn the cloud's principal horizontal axis onto +x (frames.py)
+    canonical_yaw: bool = True      # turn the cloud's principal horizontal axis onto +x (frames.py)
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
     denoiser: DenoiserConfig = field(default_factory=DenoiserConfig)
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
