@@ -202,13 +202,16 @@ def cmd_train(args) -> None:
         from ovgrasp_studio.grounding.scorer.train import WEIGHTS_DIR, train_scorer
 
         out = args.out or WEIGHTS_DIR
-        record = train_scorer(out, steps=args.steps, seed=args.seed, progress=not args.json)
+        kwargs = {} if args.steps is None else {"steps": args.steps}
+        record = train_scorer(out, seed=args.seed, progress=not args.json, **kwargs)
         payload = json.loads(json.dumps(record, default=lambda v: v.tolist() if hasattr(v, "tolist") else str(v)))
-        _emit(args, payload, f"scorer: {args.steps} steps -> {out}")
+        _emit(args, payload, f"scorer: {record.get('steps', args.steps)} steps -> {out}")
         return
     from ovgrasp_studio.training import train
 
     record = train(args.model, args.data, out=args.out, steps=args.steps, views_per_instance=args.views,
+                   batch_size=args.batch_size, grasps_per_cloud=args.grasps_per_cloud, lr=args.lr,
+                   warmup_steps=args.warmup,
                    seed=args.seed, progress=not args.json)
     text = (f"{args.model}: {record['steps']} steps in {record['seconds']:.0f} s, final loss {record['final_loss']:.4f}"
             f" -> {record['weights']} ({record['weights_bytes'] / 1e6:.1f} MB), loss curve {record['loss_plot']}")
@@ -289,8 +292,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", choices=["generator", "discriminator", "scorer"])
     p.add_argument("--data", default="data/grasps", help="datagen output (generator, discriminator)")
     p.add_argument("--out", help="weights path (default the shipped location under ovgrasp_studio/assets)")
-    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--steps", type=int, help="optimiser steps (default: generator 3000, discriminator 2000, scorer 1800)")
     p.add_argument("--views", type=int, default=4, help="rendered views per training instance")
+    p.add_argument("--batch-size", type=int, help="clouds per step (default 16)")
+    p.add_argument("--grasps-per-cloud", type=int, help="grasps drawn per cloud and step (default 8)")
+    p.add_argument("--lr", type=float, help="peak AdamW learning rate (default the paper's 1e-4)")
+    p.add_argument("--warmup", type=int, help="linear warm-up steps before the cosine decay (default 0)")
     p.add_argument("--seed", type=int, default=0)
 
     p = command("record", cmd_record, "(re)write a session's Rerun recording from its stage files")

@@ -13,14 +13,19 @@ from pathlib import Path
 import numpy as np
 
 from ovgrasp_studio.atomic import write_json
+from ovgrasp_studio.errors import InvalidInputError
 
 KINDS = {"generator": "generator", "discriminator": "qgeo"}
+DEFAULT_STEPS = {"generator": 3000, "discriminator": 2000}
 
 
 def _datasets(data_dir, split_views: int, seed: int, positives_only: bool):
     from ovgrasp_studio.datagen.reader import load_split
 
-    return load_split(data_dir, "train", views_per_instance=split_views, positives_only=positives_only, seed=seed)
+    # One sample per rendered view holding all its grasps: each step draws grasps_per_cloud of
+    # them per cloud, so one encoding serves several modes (generator) or labels (Q_geo).
+    return load_split(data_dir, "train", views_per_instance=split_views, positives_only=positives_only, seed=seed,
+                      per_view=True)
 
 
 def qgeo_accuracy(model, data_dir, *, views_per_instance: int = 1, seed: int = 0, limit: int | None = 4000) -> dict:
@@ -55,31 +60,50 @@ def qgeo_accuracy(model, data_dir, *, views_per_instance: int = 1, seed: int = 0
             "true_negative_rate": true_neg / negatives if negatives else None}
 
 
-def train(kind: str, data_dir="data/grasps", *, out=None, steps: int = 2000, batch_size: int | None = None,
-          views_per_instance: int = 4, seed: int = 0, progress: bool = True) -> dict:
+def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = None, batch_size: int | None = None,
+          grasps_per_cloud: int | None = None, lr: float | None = None, warmup_steps: int | None = None,
+          views_per_instance: int = 4,
+          seed: int = 0, checkpoint_every: int = 250, progress: bool = True) -> dict:
+    """Train ``kind`` ("generator" or "discriminator") and write weights, loss plot and record.
+
+    Every ``checkpoint_every`` steps the weights so far are written too (record ``"partial"``),
+    so an interrupted run leaves the last checkpoint instead of nothing.
+    """
     from ovgrasp_studio.datagen.config import DATASET_VERSION
     from ovgrasp_studio.generation.checkpoint import default_checkpoint, save_checkpoint
     from ovgrasp_studio.generation.plots import save_loss_curve
     from ovgrasp_studio.generation.train import TrainConfig, train_discriminator, train_generator
 
+    if kind not in KINDS:
+        raise InvalidInputError(f"unknown model kind {kind!r}", f"choose one of {', '.join(KINDS)}")
     model_kind = KINDS[kind]
-    config = TrainConfig(seed=seed) if batch_size is None else TrainConfig(seed=seed, batch_size=batch_size)
+    steps = DEFAULT_STEPS[kind] if steps is None else int(steps)
+    overrides = {k: v for k, v in {"batch_size": batch_size, "grasps_per_cloud": grasps_per_cloud, "lr": lr,
+                                   "warmup_steps": warmup_steps}.items() if v is not None}
+    config = TrainConfig(seed=seed, checkpoint_every=checkpoint_every, **overrides)
     dataset = _datasets(data_dir, views_per_instance, seed, positives_only=kind == "generator")
     dataset.prerender(progress=progress)
-    fit = train_generator if kind == "generator" else train_discriminator
-    result = fit(dataset, train=config, steps=steps, progress=progress)
     out = Path(out) if out else default_checkpoint(model_kind)
-    record = {"steps": result.steps, "seconds": round(result.seconds, 1), "seed": seed,
-              "batch_size": config.batch_size, "lr": config.lr, "views_per_instance": views_per_instance,
-              "train_instances": len(dataset.instances), "samples": len(dataset),
-              "final_loss": float(np.mean(result.history["loss"][-100:]))}
-    if kind == "discriminator":
-        try:
-            record["held_out"] = qgeo_accuracy(result.model, data_dir, seed=seed)
-        except Exception as exc:  # no test split yet: say so in the record, keep the weights
-            record["held_out"] = {"error": f"{type(exc).__name__}: {exc}"}
-    weights = save_checkpoint(out, result.model, data_version=DATASET_VERSION, training=record)
-    plot = save_loss_curve(result.history, out.with_name(f"{model_kind}_loss.png"), title=f"{kind} training loss")
-    record |= {"weights": str(weights), "weights_bytes": weights.stat().st_size, "loss_plot": str(plot)}
-    write_json(out.with_name(f"{model_kind}_training.json"), record)
-    return record
+    base = {"seed": seed, "batch_size": config.batch_size, "grasps_per_cloud": config.grasps_per_cloud,
+            "lr": config.lr, "warmup_steps": config.warmup_steps, "views_per_instance": views_per_instance, "train_instances": len(dataset.instances),
+            "samples": len(dataset), "steps_planned": steps}
+
+    def save(result, final: bool) -> dict:
+        record = base | {"steps": result.steps, "seconds": round(result.seconds, 1),
+                         "final_loss": float(np.mean(result.history["loss"][-100:]))}
+        if not final:
+            record["partial"] = f"checkpoint after {result.steps} of {steps} steps (the run did not finish yet)"
+        elif kind == "discriminator":
+            try:
+                record["held_out"] = qgeo_accuracy(result.model, data_dir, seed=seed)
+            except Exception as exc:  # no test split yet: say so in the record, keep the weights
+                record["held_out"] = {"error": f"{type(exc).__name__}: {exc}"}
+        weights = save_checkpoint(out, result.model, data_version=DATASET_VERSION, training=record)
+        plot = save_loss_curve(result.history, out.with_name(f"{model_kind}_loss.png"), title=f"{kind} training loss")
+        record |= {"weights": str(weights), "weights_bytes": weights.stat().st_size, "loss_plot": str(plot)}
+        write_json(out.with_name(f"{model_kind}_training.json"), record)
+        return record
+
+    fit = train_generator if kind == "generator" else train_discriminator
+    result = fit(dataset, train=config, steps=steps, progress=progress, on_checkpoint=lambda r: save(r, final=False))
+    return save(result, final=True)

@@ -152,6 +152,30 @@ def test_reader_yields_generation_samples_in_consistent_frames(tiny, tmp_path):
     assert json.loads((root / "manifest.json").read_text())["dataset_version"] == DATASET_VERSION
 
 
+@pytest.mark.slow
+def test_per_view_samples_hold_every_grasp_and_epochs_redraw_the_augmentation(tiny, tmp_path):
+    from ovgrasp_studio.datagen.reader import GraspViewDataset
+
+    root, _ = tiny
+    cache = ViewCache(tmp_path / "views")
+    g = read_instance(root, "train", "box/000")
+    ds = GraspViewDataset(root, "train", views_per_instance=2, cache=cache, per_view=True, positives_only=True)
+    assert len(ds) == 2 and (ds.labels == 1).all()
+    s = ds[1]
+    assert s.grasp.shape == (g.n_positive, 4, 4) and (s.label == 1).all()
+    plain = GraspViewDataset(root, "train", views_per_instance=2, cache=cache, per_view=True, augment=None)
+    view = plain.view(0, 1)
+    assert np.allclose(plain[1].grasp, view.grasps, atol=1e-6) and np.array_equal(plain[1].label, view.labels)
+    # all grasps of a view move with its cloud by one rigid transform
+    T = s.grasp[0] @ np.linalg.inv(view.grasps[g.label == 1][0])
+    assert np.allclose(T @ view.grasps[g.label == 1], s.grasp, atol=1e-4)
+    before = ds[1].cloud.copy()
+    ds.set_epoch(1)
+    assert not np.allclose(ds[1].cloud, before)
+    ds.set_epoch(0)
+    assert np.array_equal(ds[1].cloud, before)
+
+
 def test_reader_refuses_a_missing_split(tiny):
     from ovgrasp_studio.datagen.reader import GraspViewDataset
 

@@ -124,3 +124,16 @@ def test_loss_curve_plot_is_written(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(InvalidInputError):
         save_loss_curve({"lr": np.ones(3)}, tmp_path / "x.png")
+
+
+def test_warmup_ramps_the_lr_and_checkpoints_arrive_on_schedule():
+    data = InMemoryGraspDataset(samples())
+    seen = []
+    cfg = TrainConfig(batch_size=2, grasps_per_cloud=2, warmup_steps=3, checkpoint_every=2)
+    result = train_generator(data, tiny_generator_config(), cfg, steps=5, progress=False,
+                             on_checkpoint=lambda partial: seen.append((partial.steps, len(partial.history["loss"]),
+                                                                        partial.model.training)))
+    lr = result.history["lr"]
+    assert lr[0] == pytest.approx(1e-4 / 3, rel=1e-5) and lr[1] == pytest.approx(2e-4 / 3 * 0.5 * (1 + np.cos(np.pi / 5)), rel=1e-5)
+    assert seen == [(2, 2, False), (4, 4, False)]     # not at the end: the caller saves the final model itself
+    assert not result.model.training

@@ -2,7 +2,9 @@
 
 ``GraspViewDataset`` is a ``generation.dataset.GraspDataset``: sample ``i`` is one grasp of one
 instance seen in one of ``views_per_instance`` rendered views (instance-major, then view,
-then grasp). Clouds come from the ViewCache (rendered on first use); each sample then gets
+then grasp). With ``per_view=True`` sample ``i`` is one view with all its grasps (G, 4, 4) and
+labels (G,) instead: the training loops then draw several grasps of one cloud per step, so a
+step sees several modes of the object for one encoding. Clouds come from the ViewCache (rendered on first use); each sample then gets
 its own online augmentation from perception.augment (yaw + small tilt, dropout, a planar
 crop, noise), seeded by (seed, index, epoch), and the grasp is moved by the same rigid
 transform. Clouds are resampled back to ``n_points`` so every sample has the same shape.
@@ -42,7 +44,8 @@ class GraspViewDataset:
 
     def __init__(self, root, split: str = "train", *, views_per_instance: int = 4, positives_only: bool = False,
                  augment: AugmentConfig | None = ONLINE_AUGMENT, categories=None, seed: int = 0,
-                 n_points: int = N_POINTS, cache: ViewCache | None = None, memory_views: int = 4096):
+                 n_points: int = N_POINTS, cache: ViewCache | None = None, memory_views: int = 4096,
+                 per_view: bool = False):
         check_split(split)
         if views_per_instance < 1 or n_points < 1:
             raise InvalidInputError("views_per_instance and n_points must be positive")
@@ -61,10 +64,22 @@ class GraspViewDataset:
         self.cache = cache or ViewCache()
         self.instances: list[InstanceGrasps] = [read_instance(root, split, n) for n in names]
         self._rows = [np.flatnonzero(g.label == 1) if positives_only else np.arange(len(g)) for g in self.instances]
-        per_instance = np.array([len(r) * self.views_per_instance for r in self._rows])
+        if positives_only and not all(len(r) for r in self._rows):
+            empty = [g.name for g, r in zip(self.instances, self._rows) if not len(r)]
+            self.instances = [g for g, r in zip(self.instances, self._rows) if len(r)]
+            self._rows = [r for r in self._rows if len(r)]
+            if not self.instances:
+                raise NotFoundError(f"no {split} instance has a positive grasp ({', '.join(empty[:5])} ...)",
+                                    hint="run `ovgrasp-studio datagen` again; every instance should have verified grasps")
+        self.per_view = bool(per_view)
+        per_instance = np.array([(1 if self.per_view else len(r)) * self.views_per_instance for r in self._rows])
         self._offsets = np.concatenate([[0], np.cumsum(per_instance)])
-        self.labels = np.concatenate([np.tile(g.label[r], self.views_per_instance).astype(np.float32)
-                                      for g, r in zip(self.instances, self._rows)])
+        if self.per_view:   # 1 if the view has any positive
+            self.labels = np.repeat([float((g.label[r] == 1).any()) for g, r in zip(self.instances, self._rows)],
+                                    self.views_per_instance).astype(np.float32)
+        else:
+            self.labels = np.concatenate([np.tile(g.label[r], self.views_per_instance).astype(np.float32)
+                                          for g, r in zip(self.instances, self._rows)])
         self._views: OrderedDict = OrderedDict()
         self._memory_views = int(memory_views)
 
@@ -76,12 +91,15 @@ class GraspViewDataset:
         self.epoch = int(epoch)
 
     def locate(self, index: int) -> tuple[int, int, int]:
-        """(instance number, view number, row in the instance file) of sample ``index``."""
+        """(instance number, view number, row in the instance file) of sample ``index``
+        (row -1 with ``per_view``: the sample holds all rows)."""
         if not -len(self) <= index < len(self):
             raise IndexError(f"sample {index} is out of range for {len(self)} samples")
         index = int(index) % len(self)
         inst = int(np.searchsorted(self._offsets, index, side="right") - 1)
         local = index - int(self._offsets[inst])
+        if self.per_view:
+            return inst, local, -1
         rows = self._rows[inst]
         return inst, local // len(rows), int(rows[local % len(rows)])
 
@@ -101,13 +119,15 @@ class GraspViewDataset:
     def __getitem__(self, index: int) -> GraspSample:
         inst, v, row = self.locate(index)
         view = self.view(inst, v)
-        cloud, grasp = view.cloud, view.grasps[row].astype(np.float64)
+        rows = self._rows[inst] if self.per_view else row
+        cloud, grasp = view.cloud, view.grasps[rows].astype(np.float64)
         rng = np.random.default_rng([self.seed, int(index) % len(self), self.epoch])
         if self.augment is not None:
             moved, T = augment_cloud(PointCloud(points=cloud), self.augment, rng)
             cloud, grasp = moved.points, T @ grasp
         cloud = resample_points(np.asarray(cloud, np.float32), self.n_points, rng)
-        return GraspSample(cloud=cloud, grasp=grasp.astype(np.float32), label=float(view.labels[row]))
+        labels = view.labels[rows].astype(np.float32) if self.per_view else float(view.labels[row])
+        return GraspSample(cloud=cloud, grasp=grasp.astype(np.float32), label=labels)
 
     def prerender(self, workers: int | None = None, progress: bool = True) -> int:
         """Render every view of this split into the disk cache now, on ``workers`` processes

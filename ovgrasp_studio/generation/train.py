@@ -33,11 +33,13 @@ class TrainConfig:
     grasps_per_cloud: int = 8     # grasps drawn per cloud and step (repeats when a sample has fewer);
                                   # they share one encoding, each gets its own noise
     min_lr_ratio: float = 0.0     # cosine decays lr to lr * min_lr_ratio
+    warmup_steps: int = 0         # linear warm-up before the cosine (useful above the paper's lr)
     grad_clip: float = 1.0
     augment_yaw: bool = True      # generator: rotate cloud + grasp about the vertical through the centroid
     rotation_weighting: str = "eps"   # generator: "eps" = Eq. (1); "output" = EDM weight 1/c_out^2 (diffusion.py)
     seed: int = 0
     device: str = "cpu"
+    checkpoint_every: int = 0     # call on_checkpoint every this many steps (0: only at the end)
 
 
 @dataclass
@@ -75,20 +77,26 @@ def _total_steps(n: int, batch_size: int, steps: int | None, epochs: float | Non
     return total
 
 
-def _batches(idx: np.ndarray, batch_size: int, rng: np.random.Generator):
-    """Endless shuffled batches; each epoch is one permutation."""
+def _batches(idx: np.ndarray, batch_size: int, rng: np.random.Generator, dataset: GraspDataset):
+    """Endless shuffled batches; each epoch is one permutation and, for datasets with online
+    augmentation (``set_epoch``), a new augmentation draw of every sample."""
+    epoch = 0
     while True:
+        if hasattr(dataset, "set_epoch"):
+            dataset.set_epoch(epoch)
         perm = rng.permutation(idx)
         for i in range(0, len(perm), batch_size):
             yield perm[i : i + batch_size]
+        epoch += 1
 
 
 def _optimiser(model: nn.Module, cfg: TrainConfig, total: int):
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True)
-    floor = cfg.min_lr_ratio
+    floor, warm = cfg.min_lr_ratio, max(int(cfg.warmup_steps), 0)
 
     def cosine(step: int) -> float:
-        return floor + (1 - floor) * 0.5 * (1 + math.cos(math.pi * min(step, total) / total))
+        ramp = min(1.0, (step + 1) / warm) if warm else 1.0
+        return ramp * (floor + (1 - floor) * 0.5 * (1 + math.cos(math.pi * min(step, total) / total)))
 
     return opt, torch.optim.lr_scheduler.LambdaLR(opt, cosine)
 
@@ -127,17 +135,21 @@ def generator_batch(samples: list[GraspSample], config: GeneratorConfig, rng: np
     return torch.from_numpy(np.stack(clouds)).float(), torch.stack(poses).float()
 
 
+def _history_arrays(history: dict[str, list[float]]) -> dict[str, np.ndarray]:
+    return {k: np.asarray(v, np.float32) for k, v in history.items()}
+
+
 def _run(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg: TrainConfig, total: int,
-         progress: bool, desc: str) -> TrainResult:
+         progress: bool, desc: str, on_checkpoint=None) -> TrainResult:
     rng = np.random.default_rng(cfg.seed)
     generator = torch.Generator().manual_seed(cfg.seed)
     model.to(cfg.device).train()
     opt, sched = _optimiser(model, cfg, total)
     history: dict[str, list[float]] = {"loss": [], "lr": []}
     start = time.perf_counter()
-    batches = _batches(idx, cfg.batch_size, rng)
+    batches = _batches(idx, cfg.batch_size, rng, dataset)
     bar = tqdm(range(total), desc=desc, disable=not progress, dynamic_ncols=True)
-    for _ in bar:
+    for step in bar:
         batch_idx = next(batches)
         samples = [dataset[int(i)] for i in batch_idx]
         for i, s in zip(batch_idx, samples):
@@ -154,18 +166,26 @@ def _run(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg:
         for k, v in parts.items():
             history.setdefault(k, []).append(float(v))
         bar.set_postfix(loss=f"{history['loss'][-1]:.4f}", refresh=False)
+        done = step + 1
+        if on_checkpoint is not None and cfg.checkpoint_every and done % cfg.checkpoint_every == 0 and done < total:
+            model.eval()   # an interrupted run still leaves usable weights behind
+            on_checkpoint(TrainResult(model=model, history=_history_arrays(history), steps=done,
+                                      seconds=time.perf_counter() - start, config=cfg))
+            model.train()
     model.eval()
-    return TrainResult(model=model, history={k: np.asarray(v, np.float32) for k, v in history.items()},
+    return TrainResult(model=model, history=_history_arrays(history),
                        steps=total, seconds=time.perf_counter() - start, config=cfg)
 
 
 def train_generator(dataset: GraspDataset, config: GeneratorConfig | None = None, train: TrainConfig = TrainConfig(),
                     *, steps: int | None = None, epochs: float | None = None,
-                    model: GraspDiffusionModel | None = None, progress: bool = True) -> TrainResult:
+                    model: GraspDiffusionModel | None = None, progress: bool = True,
+                    on_checkpoint=None) -> TrainResult:
     """Fit the SE(3) diffusion generator with Eq. (1) on the dataset's positive grasps.
 
     ``model`` continues training an existing generator (its config wins); otherwise a new one
     is built from ``config`` (default architecture) with torch seeded by ``train.seed``.
+    ``on_checkpoint(partial_result)`` runs every ``train.checkpoint_every`` steps.
     """
     torch.manual_seed(train.seed)
     model = model if model is not None else GraspDiffusionModel(config or GeneratorConfig())
@@ -178,7 +198,7 @@ def train_generator(dataset: GraspDataset, config: GeneratorConfig | None = None
         return diffusion_loss(model, clouds.to(device), poses.to(device), generator,
                               rotation_weighting=train.rotation_weighting)
 
-    return _run(model, loss_fn, dataset, idx, train, total, progress, "train generator")
+    return _run(model, loss_fn, dataset, idx, train, total, progress, "train generator", on_checkpoint)
 
 
 def qgeo_batch(samples: list[GraspSample], config: QGeoConfig, generator: torch.Generator,
@@ -199,7 +219,7 @@ def qgeo_batch(samples: list[GraspSample], config: QGeoConfig, generator: torch.
 
 def train_discriminator(dataset: GraspDataset, config: QGeoConfig | None = None, train: TrainConfig = TrainConfig(),
                         *, steps: int | None = None, epochs: float | None = None,
-                        model: QGeo | None = None, progress: bool = True) -> TrainResult:
+                        model: QGeo | None = None, progress: bool = True, on_checkpoint=None) -> TrainResult:
     """Fit Q_geo with BCE on verified positives (label 1) and negatives (label 0)."""
     torch.manual_seed(train.seed)
     model = model if model is not None else QGeo(config or QGeoConfig())
@@ -214,7 +234,7 @@ def train_discriminator(dataset: GraspDataset, config: QGeoConfig | None = None,
         accuracy = ((logits > 0).float() == labels).float().mean()
         return qgeo_loss(logits, labels), {"accuracy": accuracy.detach()}
 
-    return _run(model, loss_fn, dataset, idx, train, total, progress, "train discriminator")
+    return _run(model, loss_fn, dataset, idx, train, total, progress, "train discriminator", on_checkpoint)
 
 
 @torch.inference_mode()
