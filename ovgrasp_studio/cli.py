@@ -175,6 +175,20 @@ def cmd_record(args) -> None:
     _emit(args, payload, text)
 
 
+def cmd_report(args) -> None:
+    from ovgrasp_studio.report import write_report
+
+    pdf = args.pdf if args.pdf else False
+    path = write_report(args.target if len(args.target) == 1 else list(args.target), args.output,
+                        store_root=args.store, failures_only=args.failures, pdf=pdf)
+    payload = {"report": str(path.resolve()), "bytes": path.stat().st_size}
+    pdf_path = path.with_suffix(".pdf") if pdf is True else (Path(pdf) if pdf else None)
+    if pdf_path is not None:
+        payload["pdf"] = str(pdf_path.resolve())
+    _emit(args, payload, f"report {payload['report']} ({path.stat().st_size / 1e6:.1f} MB)"
+                         + (f"\npdf    {payload['pdf']}" if pdf_path is not None else ""))
+
+
 def cmd_view(args) -> None:
     from ovgrasp_studio.recording import serve_viewer
 
@@ -299,6 +313,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=float, help="peak AdamW learning rate (default the paper's 1e-4)")
     p.add_argument("--warmup", type=int, help="linear warm-up steps before the cosine decay (default 0)")
     p.add_argument("--seed", type=int, default=0)
+
+    p = command("report", cmd_report, "write a self-contained HTML (and PDF) report of sessions or a run")
+    p.add_argument("target", nargs="+", help="session id(s), or a run folder / run.json with a 'sessions' list")
+    p.add_argument("-o", "--output", help="report.html path (default <session>/reports/ or <store>/reports/)")
+    p.add_argument("--failures", action="store_true", help="only the cases whose chosen grasp failed")
+    p.add_argument("--pdf", nargs="?", const=True, help="also write a PDF (beside the HTML, or at this path)")
+    p.add_argument("--store")
 
     p = command("record", cmd_record, "(re)write a session's Rerun recording from its stage files")
     p.add_argument("session")

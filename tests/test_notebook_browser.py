@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import ipywidgets as W
 
-from test_notebook_helpers import copy_session, studio_store  # noqa: F401  (fixture)
 
 from ovgrasp_studio.notebook.browser import (ALL, AS_RUN, FAILURES, LEVELS, Entry, FailureBrowser,
                                              filter_entries)
@@ -67,7 +66,7 @@ def test_browser_report_button_writes_the_listed_cases(studio_store, tmp_path):
     browser = FailureBrowser.open(list(ids.values()), root)
     out = browser.write_report(tmp_path / "failures.html")
     text = out.read_text()
-    assert ids["geometric"] in text and ids["semantic"] in text and f"<h2 id=\"case-2\"" not in text
+    assert ids["geometric"] in text and ids["semantic"] in text and "<h2 id=\"case-2\"" not in text
     assert "report of 2 session(s) written" in browser.message.value
 
 

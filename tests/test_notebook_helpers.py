@@ -14,9 +14,8 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-from test_recording_session import PARAMS, SYNTHETIC_STAGES, build_session
+from test_recording_session import SYNTHETIC_STAGES
 
 from ovgrasp_studio.pipeline.graph import RunContext, run_stages
 from ovgrasp_studio.pipeline.models import ModelRegistry
@@ -89,26 +88,6 @@ def hold_by_wrong_part(path: Path) -> None:
     outcomes = json.loads(outcomes_path.read_text())
     outcomes[best] |= {"success": True, "reason": "success", "finger_parts": ["body", "body"]}
     outcomes_path.write_text(json.dumps(outcomes))
-
-
-_BUILT: dict = {}
-
-
-@pytest.fixture(scope="session")
-def studio_store(tmp_path_factory):
-    """One small synthetic session (K = 8, 2 views) and copies with failures of each kind.
-
-    Built once per test process (every studio test module imports this fixture); tests that
-    write to a session make their own copy first."""
-    if "store" not in _BUILT:
-        root = tmp_path_factory.mktemp("studio-sessions")
-        base = build_session(root, params=PARAMS)
-        ids = {"success": base,
-               "geometric": copy_session(root, base, base + "-geo", fail_best_grasp),
-               "semantic": copy_session(root, base, base + "-sem", hold_by_wrong_part)}
-        SessionStore(root).rebuild_index()
-        _BUILT["store"] = (root, ids)
-    return _BUILT["store"]
 
 
 def test_copies_carry_the_failures_they_were_given(studio_store):

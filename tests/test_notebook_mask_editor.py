@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from test_notebook_helpers import copy_session, studio_store, synthetic_resume  # noqa: F401  (fixture)
+from test_notebook_helpers import copy_session, synthetic_resume
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.notebook import corrections, rle

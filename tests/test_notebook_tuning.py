@@ -8,7 +8,7 @@ import re
 import ipywidgets as W
 import pytest
 
-from test_notebook_helpers import copy_session, studio_store  # noqa: F401  (fixture)
+from test_notebook_helpers import copy_session
 
 from ovgrasp_studio.notebook import BatchPanel, SessionPanel, tuning_panel
 from ovgrasp_studio.pipeline.live import LiveSession

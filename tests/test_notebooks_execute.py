@@ -16,7 +16,7 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-from test_notebook_helpers import copy_session, studio_store  # noqa: F401  (fixture)
+from test_notebook_helpers import copy_session
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 TESTS = Path(__file__).resolve().parent

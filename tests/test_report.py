@@ -6,12 +6,13 @@ import base64
 import io
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from test_notebook_helpers import copy_session, studio_store  # noqa: F401  (fixture)
+from test_notebook_helpers import copy_session
 
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 from ovgrasp_studio.report import collect_cases, write_report
@@ -103,3 +104,22 @@ def test_grasp_render_shows_the_hands_and_the_target_part(studio_store):
     assert np.abs(hands[0].astype(int) - bare[0].astype(int)).max(axis=-1).mean() > 3      # the hands show
     orange = (np.abs(bare[0].astype(int) - np.array(colors.TARGET_PART)).max(axis=-1) < 60).sum()
     assert orange > 20, "the asked-for part is not tinted"
+
+
+def test_report_command_writes_html_and_pdf_for_failures(studio_store, tmp_path):
+    import subprocess
+    import sys
+
+    root, ids = studio_store
+    out = tmp_path / "cli" / "failures.html"
+    proc = subprocess.run([sys.executable, "-m", "ovgrasp_studio.cli", "report", *ids.values(), "--failures",
+                           "--pdf", "-o", str(out), "--store", str(root), "--json"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    payload = json.loads(proc.stdout)
+    assert payload["report"] == str(out.resolve()) and out.read_text().count('<h2 id="case-') == 2
+    assert Path(payload["pdf"]).read_bytes()[:5] == b"%PDF-"
+    bad = subprocess.run([sys.executable, "-m", "ovgrasp_studio.cli", "report", "no-such-session", "-o",
+                          str(tmp_path / "x.html"), "--store", str(root)], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "error:" in bad.stderr and "hint:" in bad.stderr
+    assert not (tmp_path / "x.html").exists()

@@ -15,7 +15,6 @@ from __future__ import annotations
 import time
 
 import ipywidgets as W
-import numpy as np
 
 from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.notebook import html as H

@@ -147,7 +147,6 @@ def save_dual_encoder(model, config: DualEncoderConfig, directory: str | os.Path
 
 def load_dual_encoder(directory: str | os.PathLike | None = None):
     """(model in eval mode, config) from a folder holding dual_encoder.safetensors + .json."""
-    import torch
     from safetensors.torch import load_file
 
     directory = Path(directory) if directory is not None else WEIGHTS_DIR

@@ -17,7 +17,6 @@ ground-truth region, a target weight ∝ exp(r / 0.1) for r ≥ 0.5 and 0 below)
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.grounding.scorer.data import MAX_PARTS, WHOLE, CropDataset, CropDatasetSpec, build_crop_dataset, train_instances
+from ovgrasp_studio.grounding.scorer.data import WHOLE, CropDataset, CropDatasetSpec, build_crop_dataset, train_instances
 from ovgrasp_studio.grounding.scorer.dual_encoder import (WEIGHTS_DIR, DualEncoderConfig, build_model, save_dual_encoder,
                                                           torch_threads)
 from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases, phrasings
