@@ -4,8 +4,9 @@
 #   libegl1 libgl1-mesa-dri  MuJoCo offscreen rendering with MUJOCO_GL=egl (the default here)
 #   libosmesa6          MUJOCO_GL=osmesa fallback
 #   mesa-vulkan-drivers the headless Rerun viewer (screenshots in tests) renders through lavapipe
+#   chromium            the JupyterLab browser test (Playwright drives Debian's build; never `playwright install`)
 set -euo pipefail
-pkgs=(libusb-1.0-0 libegl1 libgl1-mesa-dri libosmesa6 mesa-vulkan-drivers)
+pkgs=(libusb-1.0-0 libegl1 libgl1-mesa-dri libosmesa6 mesa-vulkan-drivers chromium)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

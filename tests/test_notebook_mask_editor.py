@@ -12,6 +12,7 @@ from PIL import Image
 from test_notebook_helpers import copy_session, synthetic_resume
 
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.pipeline import semantic
 from ovgrasp_studio.notebook import corrections, rle
 from ovgrasp_studio.notebook.editing import EditableMask, stroke_mask
 from ovgrasp_studio.notebook.mask_editor import MaskEditor
@@ -122,7 +123,11 @@ def test_apply_records_the_correction_and_reruns_fuse_rank_judge(editable):
         notes = s.annotations("mask_correction")
         assert [n["file"] for n in notes] == ["0001-mask_correction.json", "0002-mask_correction.json"]
         assert notes[1]["data"]["revert_of"] == "0001-mask_correction.json"
-    assert LiveSession.load(sid, root).rank().target_size < after.target_size
+        assert notes[1]["data"]["revert"] is True and "mask_file" not in notes[1]["data"]
+    # back to m_v* with its own score s_v*, not a correction with the corrected score of 1
+    reverted = LiveSession.load(sid, root)
+    assert semantic.corrections(reverted.ctx) is None
+    assert reverted.rank().target_size < after.target_size
 
 
 def test_an_empty_mask_or_a_busy_session_records_nothing(editable):

@@ -5,6 +5,7 @@
                                            "mask_correction" annotation, then run.resume re-runs
                                            fuse → rank → judge (the fuse hash covers corrections)
     revert_last(session_id, view)        → a new annotation restoring the view's previous mask
+                                           (an earlier correction, or back to m_v* and s_v*)
     export_png(...), export_coco(...)    → corrected masks as PNGs and as COCO RLE
 
 Annotations are never rewritten or deleted: a revert is one more annotation. A correction is
@@ -130,7 +131,8 @@ def check_mask(mask, shape: tuple[int, int]) -> np.ndarray:
     return mask
 
 
-def _record(session_id: str, view: int, mask: np.ndarray, reason: str, details: dict, store_root) -> dict:
+def _record(session_id: str, view: int, mask: np.ndarray | None, reason: str, details: dict, store_root) -> dict:
+    """Append the annotation (and the mask file); ``mask=None`` records a revert to m_v*."""
     store = SessionStore(store_root)
     session = store.open(session_id, write=True)        # SessionBusyError while a run writes it
     try:
@@ -141,11 +143,15 @@ def _record(session_id: str, view: int, mask: np.ndarray, reason: str, details: 
         n_views = len(views["index"])
         if not isinstance(view, (int, np.integer)) or not 0 <= view < n_views:
             raise InvalidInputError(f"view {view!r} out of range: the session has {n_views} views")
-        mask = check_mask(mask, views["index"].shape[1:])
-        name = f"view{int(view)}-{len(session.annotations()) + 1:04d}-{time.strftime('%Y%m%d%H%M%S', time.gmtime())}"
-        session.save_array(CORRECTIONS_STAGE, name, mask)
-        note = session.add_annotation(KIND, {"view": int(view), "mask_file": name, "mask_pixels": int(mask.sum()),
-                                             **details}, reason=reason)
+        if mask is None:
+            name = None
+            note = session.add_annotation(KIND, {"view": int(view), "revert": True, **details}, reason=reason)
+        else:
+            mask = check_mask(mask, views["index"].shape[1:])
+            name = f"view{int(view)}-{len(session.annotations()) + 1:04d}-{time.strftime('%Y%m%d%H%M%S', time.gmtime())}"
+            session.save_array(CORRECTIONS_STAGE, name, mask)
+            note = session.add_annotation(KIND, {"view": int(view), "mask_file": name, "mask_pixels": int(mask.sum()),
+                                                 **details}, reason=reason)
     finally:
         session.close()
     return {"annotation": note.name, "mask_file": name}
@@ -156,9 +162,15 @@ def apply_mask(session_id: str, view: int, mask: np.ndarray, *, reason: str = ""
     """Record the correction, then re-run the pipeline from fuse (``rerun``: run.resume by default).
 
     If the re-run fails, the correction stays recorded and the error says how to retry."""
+    if mask is None:
+        raise InvalidInputError("no mask given", hint="pass a boolean mask of the view's size (revert_last undoes one)")
+    return _record_and_rerun(session_id, view, mask, reason, details or {}, store_root, rerun)
+
+
+def _record_and_rerun(session_id, view, mask, reason, details, store_root, rerun) -> dict:
     from ovgrasp_studio.pipeline.run import resume
 
-    record = _record(session_id, view, mask, reason, details or {}, store_root)
+    record = _record(session_id, view, mask, reason, details, store_root)
     try:
         record["result"] = (rerun or resume)(session_id, store_root=store_root, progress=False)
     except OvgraspError as exc:
@@ -177,24 +189,30 @@ def revert_last(session_id: str, view: int, *, reason: str = "revert", store_roo
     notes = view_corrections(live.session, view)
     if not notes:
         raise InvalidInputError(f"view {view} of {session_id} has no correction to revert")
-    last = notes[-1]
-    earlier = notes[:-1]
-    if earlier:
-        previous = live.session.load_array(CORRECTIONS_STAGE, earlier[-1]["data"]["mask_file"])
-    else:
-        previous = original_mask(live.ctx, view)
-    return apply_mask(session_id, view, previous, reason=reason, details={"revert_of": last["file"]},
-                      store_root=store_root, rerun=rerun)
+    previous = _latest_mask_files(notes[:-1]).get(view)
+    mask = None if previous is None else live.session.load_array(CORRECTIONS_STAGE, previous)
+    return _record_and_rerun(session_id, view, mask, reason, {"revert_of": notes[-1]["file"]}, store_root, rerun)
+
+
+def _latest_mask_files(notes: list[dict]) -> dict[int, str]:
+    """{view: mask file} in force after ``notes`` (a revert annotation drops the view's entry)."""
+    out: dict[int, str] = {}
+    for note in notes:
+        data = note["data"]
+        if data.get("revert"):
+            out.pop(int(data["view"]), None)
+        else:
+            out[int(data["view"])] = data["mask_file"]
+    return out
 
 
 # --- exporting ------------------------------------------------------------------------
 def corrected_views(session) -> dict[int, tuple[np.ndarray, dict]]:
     """The latest correction of each corrected view: {view: (mask, annotation)}."""
-    out = {}
-    for note in view_corrections(session):
-        out[int(note["data"]["view"])] = (np.asarray(session.load_array(CORRECTIONS_STAGE, note["data"]["mask_file"]),
-                                                     bool), note)
-    return out
+    notes = view_corrections(session)
+    by_file = {n["data"].get("mask_file"): n for n in notes}
+    return {view: (np.asarray(session.load_array(CORRECTIONS_STAGE, name), bool), by_file[name])
+            for view, name in _latest_mask_files(notes).items()}
 
 
 def _sessions(session_ids, store_root):

@@ -157,9 +157,13 @@ def run_fuse(ctx: RunContext) -> dict:
 
 
 def corrections(ctx: RunContext) -> dict | None:
-    """Mask corrections recorded as annotations: the latest one per view wins."""
+    """Mask corrections recorded as annotations: the latest one per view wins; a ``revert``
+    annotation (no mask) gives the view back its automatic mask m_v* and score s_v*."""
     latest: dict[int, np.ndarray] = {}
     for note in ctx.session.annotations("mask_correction"):
         data = note["data"]
-        latest[int(data["view"])] = ctx.session.load_array("corrections", data["mask_file"])
+        if data.get("revert"):
+            latest.pop(int(data["view"]), None)
+        else:
+            latest[int(data["view"])] = ctx.session.load_array("corrections", data["mask_file"])
     return latest or None
