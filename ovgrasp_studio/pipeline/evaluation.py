@@ -37,25 +37,15 @@ def _object_pose(ctx: RunContext) -> np.ndarray:
 
 
 def run_simulate(ctx: RunContext) -> dict:
-    from ovgrasp_studio.simulation import TrialOutcome, run_trials
-    from ovgrasp_studio.simulation.table import depth_below_table
+    from ovgrasp_studio.simulation.table import BELOW_TABLE, run_trials_on_table
 
-    poses = load_poses(ctx)
-    below = depth_below_table(poses) > 0.0
-    outcomes: list[dict | None] = [None] * len(poses)
-    for i in np.flatnonzero(below):
-        outcomes[i] = TrialOutcome(success=False, reason="collision_at_start", drift_m=0.0,
-                                   finger_parts=(None, None), detail="the hand reaches below the table top",
-                                   seed=ctx.params.seed).to_dict()
-    todo = np.flatnonzero(~below)
-    if len(todo):
-        results = run_trials(_object(ctx), poses[todo], object_pose=_object_pose(ctx),
-                             seeds=[ctx.params.seed] * len(todo), progress=ctx.progress)
-        for i, outcome in zip(todo, results):
-            outcomes[i] = outcome.to_dict()
+    results = run_trials_on_table(_object(ctx), load_poses(ctx), object_pose=_object_pose(ctx), seed=ctx.params.seed,
+                                  progress=ctx.progress)
+    outcomes = [o.to_dict() for o in results]
     ctx.session.save_json("simulate", "outcomes", outcomes)
     ctx.memo["outcomes"] = outcomes
-    return {"trials": len(todo), "below_table": int(below.sum()),
+    below = sum(o["detail"] == BELOW_TABLE for o in outcomes)
+    return {"trials": len(outcomes) - below, "below_table": below,
             "successes": int(sum(o["success"] for o in outcomes))}
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from ovgrasp_studio import gripper
 
 TABLE_TOP_Z = 0.0   # world z of the table top (perception.scene puts it there too)
+BELOW_TABLE = "the hand reaches below the table top"   # the detail of such a start collision
 
 
 def _box_corners() -> np.ndarray:
@@ -27,3 +28,22 @@ def depth_below_table(poses, table_z: float = TABLE_TOP_Z) -> np.ndarray:
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
     corners = np.einsum("kij,mj->kmi", poses[:, :3, :3], _box_corners()) + poses[:, None, :3, 3]
     return table_z - corners[..., 2].min(axis=1)
+
+
+def run_trials_on_table(obj, poses, *, object_pose, seed: int = 0, progress: bool = True) -> list:
+    """TrialOutcome of each grasp of an object standing on the table: a hand that reaches below
+    the table top is a start collision without simulating; the rest run in MuJoCo (all cores)."""
+    from ovgrasp_studio.simulation.batch import run_trials
+    from ovgrasp_studio.simulation.outcome import TrialOutcome
+
+    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+    below = depth_below_table(poses) > 0.0
+    outcomes: list = [TrialOutcome(success=False, reason="collision_at_start", drift_m=0.0, finger_parts=(None, None),
+                                   detail=BELOW_TABLE, seed=int(seed)) if b else None
+                      for b in below]
+    todo = np.flatnonzero(~below)
+    if len(todo):
+        results = run_trials(obj, poses[todo], object_pose=object_pose, seeds=[int(seed)] * len(todo), progress=progress)
+        for i, outcome in zip(todo, results):
+            outcomes[i] = outcome
+    return outcomes

@@ -1,0 +1,205 @@
+"""Quality and speed of the shipped generator and Q_geo on held-out instances (issue 3, item 7).
+
+    .venv/bin/python benchmarks/bench_generation.py [--objects 50] [--candidates 100]
+                                                    [--steps-grid 5,10,25,50] [--no-grid]
+
+For each held-out (test split) instance of data/grasps: one rendered partial view (the same
+cached views the training reader uses, view 0), K grasps sampled from it (DDPM, T = 25,
+the pipeline's defaults, collision filter on), every candidate judged in MuJoCo on the table
+(a hand below the table top is a start collision), Q_geo scores for all of them.
+
+    raw_success         share of all K samples that hold (the paper's raw generator)
+    top1_qgeo_success   share of objects whose best kept candidate by Q_geo holds
+    top10_qgeo_success  share of the top-10 kept candidates by Q_geo that hold
+    coverage            share of the instance's verified positive grasps that have a sample
+                        within 2 cm (TCP) and 15 deg (rotation; the two-finger hand is
+                        symmetric under a half turn about its approach axis), a mode-collapse check
+    by_steps            the raw success and sampling time for T in the grid, both samplers
+    generate_ms_k100_t25  K = 100, T = 25 on one cloud, encoder included, median of 7 after a warm-up
+
+Writes benchmarks/results/generation.json and generation.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+from common import RESULTS, command_line, machine_info  # noqa: E402
+
+from ovgrasp_studio import gripper  # noqa: E402
+from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
+from ovgrasp_studio.datagen.dataset import read_instance, read_manifest  # noqa: E402
+from ovgrasp_studio.datagen.views import ViewCache, view_seed  # noqa: E402
+from ovgrasp_studio.generation.checkpoint import load_generator, load_qgeo  # noqa: E402
+from ovgrasp_studio.generation.qgeo import score_grasps  # noqa: E402
+from ovgrasp_studio.generation.sampling import sample_grasps  # noqa: E402
+from ovgrasp_studio.objects.library import load_object  # noqa: E402
+from ovgrasp_studio.simulation.table import run_trials_on_table  # noqa: E402
+
+PAPER_MS = 678          # Sec. IV-G: diffusion sampling on an RTX 3090
+HALF_TURN = np.diag([-1.0, -1.0, 1.0])   # about the approach (z) axis: the same two-finger grasp
+
+
+def coverage(samples: np.ndarray, truth: np.ndarray, max_m: float = 0.02, max_deg: float = 15.0) -> float:
+    """Share of ``truth`` (M, 4, 4) grasps with a sample (K, 4, 4) within max_m (TCP) and max_deg."""
+    if not len(truth):
+        return float("nan")
+    tcp_s, tcp_t = gripper.tcp_positions(samples), gripper.tcp_positions(truth)
+    near = np.linalg.norm(tcp_t[:, None] - tcp_s[None], axis=-1) <= max_m          # (M, K)
+    cos_max = math.cos(math.radians(max_deg))
+    covered = np.zeros(len(truth), bool)
+    for flip in (np.eye(3), HALF_TURN):
+        rel = np.einsum("mji,kjl->mkil", truth[:, :3, :3], samples[:, :3, :3] @ flip)   # R_t^T R_s
+        cos = (np.trace(rel, axis1=-2, axis2=-1) - 1) / 2
+        covered |= (near & (cos >= cos_max)).any(axis=1)
+    return float(covered.mean())
+
+
+def held_out(data_dir: str, limit: int) -> list[str]:
+    names = [e["name"] for e in read_manifest(data_dir)["instances"] if e["split"] == "test"]
+    by_cat: dict[str, list[str]] = {}
+    for n in names:
+        by_cat.setdefault(n.split("/")[0], []).append(n)
+    ordered = [n for group in zip(*by_cat.values()) for n in group]     # round-robin over categories
+    ordered += [n for n in names if n not in ordered]
+    return ordered[:limit]
+
+
+def successes(outcomes) -> np.ndarray:
+    return np.array([o.success for o in outcomes], bool)
+
+
+def timing(model, cloud, k: int, steps: int, sampler: str, repeats: int = 7) -> float:
+    sample_grasps(model, cloud, num_candidates=k, num_steps=steps, sampler=sampler, collision_filter=True)
+    times = []
+    for r in range(repeats):
+        t = time.perf_counter()
+        sample_grasps(model, cloud, num_candidates=k, num_steps=steps, sampler=sampler, seed=r, collision_filter=True)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times) * 1e3
+
+
+def model_info(path, kind: str) -> dict:
+    from ovgrasp_studio.generation.checkpoint import default_checkpoint, read_checkpoint_info
+
+    info = read_checkpoint_info(path or default_checkpoint(kind), kind)
+    return {"path": str(path or default_checkpoint(kind)), "sha256": info.weights_sha256,
+            "training_steps": (info.training or {}).get("steps")}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--data", default="data/grasps")
+    ap.add_argument("--objects", type=int, default=50, help="held-out instances (round-robin over categories)")
+    ap.add_argument("--candidates", type=int, default=100)
+    ap.add_argument("--steps-grid", default="5,10,25,50")
+    ap.add_argument("--no-grid", action="store_true", help="skip the T x sampler grid")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--generator", help="weights (default the shipped ones)")
+    ap.add_argument("--qgeo", help="weights (default the shipped ones)")
+    ap.add_argument("--out", default=str(RESULTS / "generation"), help="results path without suffix")
+    args = ap.parse_args()
+
+    model, qgeo = load_generator(args.generator), load_qgeo(args.qgeo)
+    cache = ViewCache()
+    names = held_out(args.data, args.objects)
+    grid = [] if args.no_grid else [(s, int(t)) for s in ("ddpm", "ddim") for t in args.steps_grid.split(",")]
+    per_object, grid_success, grid_ms = [], {g: [] for g in grid}, {g: [] for g in grid}
+    for name in tqdm(names, desc="held-out objects", unit="object"):
+        inst = read_instance(args.data, "test", name)
+        view = cache.view(inst, view_seed(name, 0, args.seed))
+        obj = load_object(name)
+        result = sample_grasps(model, view.cloud, num_candidates=args.candidates, seed=args.seed, collision_filter=True)
+        ok = successes(run_trials_on_table(obj, result.poses, object_pose=view.object_pose, seed=args.seed,
+                                           progress=False))
+        q = score_grasps(qgeo, view.cloud, result.poses, seed=args.seed)
+        kept = np.flatnonzero(result.kept)
+        order = kept[np.argsort(-q[kept], kind="stable")] if len(kept) else np.argsort(-q, kind="stable")
+        truth = view.grasps[view.labels == 1]
+        per_object.append({"object": name, "raw_success": float(ok.mean()), "kept": int(len(kept)),
+                           "top1_success": bool(ok[order[0]]), "top10_success": float(ok[order[:10]].mean()),
+                           "coverage": coverage(result.poses.astype(np.float64), truth.astype(np.float64)),
+                           "verified_positives": int(len(truth)), "q_geo_mean": float(q.mean()),
+                           "q_geo_on_held": float(q[ok].mean()) if ok.any() else None,
+                           "q_geo_on_failed": float(q[~ok].mean()) if (~ok).any() else None})
+        for sampler, steps in grid:
+            t = time.perf_counter()
+            res = sample_grasps(model, view.cloud, num_candidates=args.candidates, num_steps=steps, sampler=sampler,
+                                seed=args.seed, collision_filter=True)
+            grid_ms[(sampler, steps)].append((time.perf_counter() - t) * 1e3)
+            grid_success[(sampler, steps)].append(successes(run_trials_on_table(
+                obj, res.poses, object_pose=view.object_pose, seed=args.seed, progress=False)).mean())
+
+    from ovgrasp_studio.training import qgeo_accuracy
+
+    accuracy = qgeo_accuracy(qgeo, args.data, seed=args.seed)
+    first = cache.view(read_instance(args.data, "test", names[0]), view_seed(names[0], 0, args.seed)).cloud
+    gen_ms = timing(model, first, 100, 25, "ddpm")
+    by_cat: dict[str, list[dict]] = {}
+    for row in per_object:
+        by_cat.setdefault(row["object"].split("/")[0], []).append(row)
+    mean = lambda rows, key: float(np.nanmean([r[key] for r in rows]))  # noqa: E731
+    results = {
+        "objects": len(per_object), "candidates": args.candidates, "sampler": "ddpm", "steps": 25,
+        "raw_success": mean(per_object, "raw_success"),
+        "top1_qgeo_success": mean(per_object, "top1_success"),
+        "top10_qgeo_success": mean(per_object, "top10_success"),
+        "coverage": mean(per_object, "coverage"),
+        "qgeo_accuracy": accuracy["accuracy"], "qgeo_held_out": accuracy,
+        "generate_ms_k100_t25": round(gen_ms, 1), "paper_generate_ms_rtx3090": PAPER_MS,
+        "by_steps": [{"sampler": s, "steps": t, "success": float(np.mean(grid_success[(s, t)])),
+                      "ms": round(float(np.median(grid_ms[(s, t)])), 1)} for s, t in grid],
+        "by_category": {c: {"raw_success": mean(rows, "raw_success"), "top1_qgeo_success": mean(rows, "top1_success"),
+                            "coverage": mean(rows, "coverage"), "objects": len(rows)} for c, rows in sorted(by_cat.items())},
+        "per_object": per_object,
+        "targets": {"top1_qgeo_success": 0.85, "raw_success": 0.60, "generate_ms_k100_t25": 300,
+                    "t5_within_points_of_t25": 5},
+        "weights": {"generator": model_info(args.generator, "generator"), "qgeo": model_info(args.qgeo, "qgeo")},
+        "command": command_line(), "machine": machine_info(),
+    }
+    write_json(f"{args.out}.json", results)
+    write_text(f"{args.out}.md", markdown(results))
+    print(markdown(results))
+
+
+def markdown(r: dict) -> str:
+    pct = lambda v: "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.1f} %"  # noqa: E731
+    lines = [
+        "# Generator and Q_geo on held-out instances",
+        "",
+        f"`{r['command']}` on {r['machine']['cpu']} ({r['machine']['cpu_count']} cores, load "
+        f"{r['machine']['load_average_1m']}), {r['machine']['date']}.",
+        f"{r['objects']} held-out objects, one partial view each, K = {r['candidates']}, DDPM, T = 25, collision filter on.",
+        "",
+        "| metric | ours | target |",
+        "|---|---|---|",
+        f"| raw sample success (MuJoCo) | {pct(r['raw_success'])} | ≥ 60 % |",
+        f"| top-1 by Q_geo success | {pct(r['top1_qgeo_success'])} | ≥ 85 % |",
+        f"| top-10 by Q_geo success | {pct(r['top10_qgeo_success'])} | |",
+        f"| coverage of verified grasps (2 cm, 15°) | {pct(r['coverage'])} | |",
+        f"| Q_geo accuracy, held-out grasps | {pct(r['qgeo_accuracy'])} | paper 83.56 % |",
+        f"| K = 100, T = 25 generation | {r['generate_ms_k100_t25']:.0f} ms (2-core CPU) | ≤ 300 ms; paper {PAPER_MS} ms (RTX 3090) |",
+        "",
+    ]
+    if r["by_steps"]:
+        lines += ["| sampler | T | raw success | ms (K = 100, incl. encoder and filter) |", "|---|---|---|---|"]
+        lines += [f"| {b['sampler']} | {b['steps']} | {pct(b['success'])} | {b['ms']:.0f} |" for b in r["by_steps"]]
+        lines.append("")
+    lines += ["| category | objects | raw success | top-1 by Q_geo | coverage |", "|---|---|---|---|---|"]
+    lines += [f"| {c} | {v['objects']} | {pct(v['raw_success'])} | {pct(v['top1_qgeo_success'])} | {pct(v['coverage'])} |"
+              for c, v in r["by_category"].items()]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    torch.set_num_threads(2)
+    main()
