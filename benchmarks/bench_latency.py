@@ -1,0 +1,162 @@
+"""Latency of one instruction, parse through rank, with models loaded (the paper's Sec. IV-G).
+
+    .venv/bin/python benchmarks/bench_latency.py [--repeats 3] [--threads 2]
+
+Runs the real pipeline (run_pipeline: every stage, MuJoCo included) on a few objects and
+instructions with one shared ModelRegistry, after a warm-up run that loads the models
+(loading is reported apart, as the paper does). ``total_ms`` is parse + render + segment +
+score + fuse + encode + generate + assess + contacts + rank, the scope of the paper's 1204 ms;
+simulation is evaluation and is reported apart as ``simulate_ms``. Re-ranking is measured on
+the finished sessions, side by side with the straightforward per-candidate loop
+(ranking.rank_naive), for a parameter change.
+
+Writes benchmarks/results/latency.json and latency.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import RESULTS, command_line, machine_info  # noqa: E402
+
+from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
+from ovgrasp_studio.pipeline import evaluation  # noqa: E402
+from ovgrasp_studio.pipeline.geometric import load_poses  # noqa: E402
+from ovgrasp_studio.pipeline.live import LiveSession  # noqa: E402
+from ovgrasp_studio.pipeline.models import ModelRegistry  # noqa: E402
+from ovgrasp_studio.pipeline.params import PipelineParams  # noqa: E402
+from ovgrasp_studio.pipeline.run import run_pipeline  # noqa: E402
+from ovgrasp_studio.pipeline.semantic import cloud  # noqa: E402
+from ovgrasp_studio.pipeline.source import Source  # noqa: E402
+from ovgrasp_studio.ranking import rank_naive  # noqa: E402
+
+CASES = [("mug/003", "grasp the mug by its handle"), ("hammer/041", "pick up the hammer by the handle"),
+         ("bottle/045", "hold the bottle by the neck"), ("pan/050", "grab the pan by its handle"),
+         ("knife/055", "take the knife by the handle")]
+SCOPE = ("parse", "render", "segment", "score", "fuse", "encode", "generate", "assess", "contacts", "rank")
+# The paper's Sec. IV-G (i9-12900K + RTX 3090, T = 25, K = 100), ms: its four-way breakdown and the total.
+PAPER = {"parse": 125.6, "grounding": 315.4, "generation": 678.5, "ranking": 84.5, "total": 1204}
+GROUPS = {"parse": ("parse",), "grounding": ("render", "segment", "score", "fuse"),
+          "generation": ("encode", "generate", "assess"), "ranking": ("contacts", "rank")}
+
+
+def stage_ms(session_path: Path) -> dict[str, float]:
+    import json
+
+    manifest = json.loads((session_path / "session.json").read_text())
+    timings = dict(manifest["last_run"]["timings_ms"])
+    out = {k: float(timings[k]) for k in SCOPE + ("simulate",) if k in timings and k not in ("encode", "generate")}
+    out["encode"], out["generate"] = float(timings["encode"]), float(timings["generate"])
+    out["render"] = float(timings.get("views", timings.get("render", 0.0)))
+    if "contacts" not in out:
+        out["contacts"] = float(manifest["stages"]["contacts"]["duration_ms"])
+    return out
+
+
+def rerank_pair(live: LiveSession, repeats: int) -> tuple[float, float]:
+    """Median ms of the cached re-rank and of the per-candidate loop, for the same new parameters."""
+    params = live.ranking_params(w_sem=0.7, delta=0.025)
+    live.rank(params)                                              # caches built, as in the studio
+    fast = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        live.rank(params)
+        fast.append((time.perf_counter() - t) * 1e3)
+    _, geo, scores = evaluation.ranking_inputs(live.ctx)
+    points, poses = cloud(live.ctx).points, load_poses(live.ctx)
+    naive = []
+    for _ in range(max(1, repeats // 20)):
+        t = time.perf_counter()
+        rank_naive(points, poses, scores, geo, params)
+        naive.append((time.perf_counter() - t) * 1e3)
+    return statistics.median(fast), statistics.median(naive)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs per case")
+    ap.add_argument("--cases", type=int, default=len(CASES))
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    models = ModelRegistry()
+    runs, rerank_fast, rerank_slow, outcomes = [], [], [], []
+    with tempfile.TemporaryDirectory(prefix="ovgrasp-latency-") as store:
+        started = time.perf_counter()
+        run_pipeline(Source.library(CASES[0][0]), CASES[0][1], PipelineParams(), store_root=store, progress=False,
+                     models=models)                                          # warm-up: loads every model
+        warmup_s = time.perf_counter() - started
+        for obj, instruction in CASES[: args.cases]:
+            for r in range(args.repeats):
+                result = run_pipeline(Source.library(obj), instruction, PipelineParams(seed=r), store_root=store,
+                                      progress=False, models=models)
+                ms = stage_ms(Path(result["path"]))
+                runs.append({"object": obj, "instruction": instruction, "seed": r, "stage_ms": ms,
+                             "total_ms": sum(ms[k] for k in SCOPE),
+                             "success": (result["best"] or {}).get("outcome", {}) and result["best"]["outcome"]["success"],
+                             "failure_type": result["failure_type"]})
+                print(f"{obj} seed {r}: {runs[-1]['total_ms']:.0f} ms parse..rank, simulate {ms['simulate']:.0f} ms, "
+                      f"{result['failure_type']}", flush=True)
+                if r == 0:
+                    fast, slow = rerank_pair(LiveSession.load(result["session"], store), repeats=200)
+                    rerank_fast.append(fast)
+                    rerank_slow.append(slow)
+        outcomes = [r["failure_type"] for r in runs]
+    med = {k: round(statistics.median(r["stage_ms"][k] for r in runs), 1) for k in SCOPE + ("simulate",)}
+    grouped = {g: round(sum(med[k] for k in keys), 1) for g, keys in GROUPS.items()}
+    results = {
+        "total_ms": round(statistics.median(r["total_ms"] for r in runs), 1),
+        "total_ms_p90": round(float(np.percentile([r["total_ms"] for r in runs], 90)), 1),
+        "stage_ms": med, "grouped_ms": grouped, "simulate_ms": med["simulate"],
+        "rerank_ms": round(statistics.median(rerank_fast), 3), "rerank_naive_ms": round(statistics.median(rerank_slow), 1),
+        "rerank_speedup": round(statistics.median(rerank_slow) / statistics.median(rerank_fast), 1),
+        "model_load_ms": dict(models.load_ms), "warmup_run_s": round(warmup_s, 1),
+        "runs": runs, "failure_types": {t: outcomes.count(t) for t in sorted(set(outcomes), key=str)},
+        "paper_ms_rtx3090": PAPER, "targets": {"total_ms": 3000, "rerank_ms": 10},
+        "params": PipelineParams().to_dict(), "command": command_line(), "machine": machine_info(),
+    }
+    write_json(RESULTS / "latency.json", results)
+    write_text(RESULTS / "latency.md", markdown(results))
+    print(markdown(results))
+
+
+def markdown(r: dict) -> str:
+    m = r["machine"]
+    lines = [
+        "# Latency: parse through rank, models loaded (Sec. IV-G)",
+        "",
+        f"`{r['command']}` on {m['cpu']} ({m['cpu_count']} cores, {m.get('torch_threads')} torch threads, load "
+        f"{m['load_average_1m']}), {m['date']}; median of {len(r['runs'])} runs over {len({x['object'] for x in r['runs']})} "
+        f"objects (K = {r['params']['candidates']}, T = {r['params']['steps']}, {r['params']['n_views']} views, SAM "
+        f"{r['params']['sam_mode']} mode).",
+        "",
+        "| step | ours, 2-core CPU (ms) | paper, RTX 3090 (ms) |",
+        "|---|---|---|",
+    ]
+    for g, keys in GROUPS.items():
+        parts = ", ".join(f"{k} {r['stage_ms'][k]:.0f}" for k in keys)
+        lines.append(f"| {g} ({parts}) | {r['grouped_ms'][g]:.0f} | {PAPER[g]} |")
+    lines += [
+        f"| **total, parse through rank** | **{r['total_ms']:.0f}** (p90 {r['total_ms_p90']:.0f}; target ≤ 3000) "
+        f"| **{PAPER['total']}** |",
+        "",
+        f"- MuJoCo judging of all K candidates (evaluation, not in the total): {r['simulate_ms']:.0f} ms.",
+        f"- Re-rank after a parameter change: {r['rerank_ms']:.2f} ms cached vs {r['rerank_naive_ms']:.0f} ms for the "
+        f"per-candidate loop ({r['rerank_speedup']:.0f}×; target ≤ 10 ms).",
+        "- Model loading (once per process, not in the total): "
+        + ", ".join(f"{k} {v:.0f} ms" for k, v in r["model_load_ms"].items()) + ".",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
