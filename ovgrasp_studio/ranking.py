@@ -142,11 +142,14 @@ class Ranking:
         return sorted(rows, key=lambda r: (r["rank"] is None, r["rank"] if r["rank"] is not None else -r["score_geo"]))
 
 
-def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=None, eligible=None) -> Ranking:
+def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=None, eligible=None, *,
+         require_semantic: bool = True) -> Ranking:
     """Eq. (5)–(9) from the cache: no nearest-neighbour search, no re-sampling, no simulation.
 
     ``eligible`` (K,) bool excludes candidates from selection (e.g. those the collision
-    filter dropped); their scores are still reported.
+    filter dropped); their scores are still reported. ``require_semantic=False`` drops
+    Eq. (9)'s Score_sem > 0 condition, so every eligible candidate is ranked by Eq. (8)
+    alone: with w_sem = 0 that is the geometry-only baseline (bench's "6-DoF GraspNet" row).
     """
     geo = np.asarray(score_geo, dtype=np.float64)
     if geo.shape != (cache.num_candidates,):
@@ -163,11 +166,15 @@ def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=Non
         sem = np.divide(hits, count, out=np.zeros(cache.num_candidates), where=count > 0)
         target_size = int(np.count_nonzero(point_scores > params.tau_s)) if point_scores is not None else -1
     final = params.w_sem * sem + params.w_geo * geo                  # Eq. (8)
-    allowed = sem > 0 if eligible is None else (sem > 0) & np.asarray(eligible, dtype=bool)
+    allowed = sem > 0 if require_semantic else np.ones(cache.num_candidates, dtype=bool)
+    if eligible is not None:
+        allowed = allowed & np.asarray(eligible, dtype=bool)
     feasible = np.flatnonzero(allowed)
     order = feasible[np.argsort(-final[feasible], kind="stable")]    # Eq. (9)
     failure = None
-    if target_dist is None:
+    if not require_semantic:
+        failure = None if len(order) else "no eligible candidate (the collision filter dropped every grasp)"
+    elif target_dist is None:
         failure = (f"grounding failure: P_target is empty at tau_s={params.tau_s:g} "
                    "(no point's fused score S(p) exceeds it); lower tau_s or correct a view's mask")
     elif not len(order):

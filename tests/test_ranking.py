@@ -98,3 +98,23 @@ def test_bad_inputs_are_refused():
         build_cache(points, poses, scores[:-1])
     with pytest.raises(InvalidInputError):
         rank(build_cache(points, poses, scores), geo[:-1], RankingParams())
+
+
+def test_rank_without_the_semantic_filter_is_argmax_q_geo_over_eligible():
+    """require_semantic=False (the geometry-only baseline) ranks every eligible candidate,
+    also those with Score_sem = 0 and when P_target is empty; the default keeps Eq. (9)."""
+    points, poses, scores, geo = scene(seed=5)
+    cache = build_cache(points, poses, scores)
+    eligible = np.ones(len(poses), bool)
+    eligible[int(np.argmax(geo))] = False                         # the best one was dropped by the filter
+    strict = RankingParams(tau_s=0.7, delta=0.002, r_grip=0.01, w_sem=0.0)   # some candidates get Score_sem = 0
+    plain = rank(cache, geo, strict, scores, eligible=eligible, require_semantic=False)
+    assert sorted(plain.order) == list(np.flatnonzero(eligible))
+    assert plain.best == int(np.flatnonzero(eligible)[np.argmax(geo[eligible])]) and plain.failure is None
+    default = rank(cache, geo, strict, scores, eligible=eligible)
+    assert all(default.score_sem[i] > 0 for i in default.order) and len(default.order) < len(plain.order)
+    empty = rank(cache, geo, RankingParams(w_sem=0.0, tau_s=0.95), scores, require_semantic=False)
+    assert empty.best == int(np.argmax(geo)) and empty.failure is None
+    none = rank(cache, geo, RankingParams(w_sem=0.0), scores, eligible=np.zeros(len(poses), bool),
+                require_semantic=False)
+    assert none.best is None and "no eligible candidate" in none.failure
