@@ -1,11 +1,22 @@
-"""Fixtures shared by the studio tests (notebook panels, browser, mask editor, reports)."""
+"""Fixtures shared by several test modules."""
 
 import pytest
+import torch
 
 from test_notebook_helpers import copy_session, fail_best_grasp, hold_by_wrong_part
 from test_recording_session import PARAMS, build_session
 
 from ovgrasp_studio.session import SessionStore
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """Torch on one thread in every test: its OpenMP workers spin-wait, and on a loaded 2-core
+    machine two threads collapse (docs/generation.md, Speed)."""
+    old = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(old)
 
 @pytest.fixture(scope="session")
 def studio_store(tmp_path_factory):

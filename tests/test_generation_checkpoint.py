@@ -20,14 +20,6 @@ from ovgrasp_studio.generation.model import GraspDiffusionModel, tiny_generator_
 from ovgrasp_studio.generation.qgeo import QGeo, QGeoConfig
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
-
-
 @pytest.fixture
 def generator_file(tmp_path):
     torch.manual_seed(0)

@@ -18,14 +18,6 @@ from ovgrasp_studio.lie.so3_torch import exp, random_rotations, rotation_angle
 from ovgrasp_studio.errors import InvalidInputError
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
-
-
 def clean_poses(n, seed=0):
     g = torch.Generator().manual_seed(seed)
     rot = random_rotations(1, g).expand(n, 3, 3)

@@ -14,14 +14,6 @@ from ovgrasp_studio.generation.pointnet2 import (
 )
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
-
-
 def reference_fps(points: np.ndarray, m: int) -> list[int]:
     chosen = [0]
     dist = np.full(len(points), np.inf)

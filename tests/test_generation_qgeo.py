@@ -14,14 +14,6 @@ from ovgrasp_studio.lie.so3 import random_rotations
 SMALL = QGeoConfig(num_local_points=64, point_mlp=(32, 64), head_mlp=(64,))
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
-
-
 def random_poses(k, seed=0, spread=0.05):
     rng = np.random.default_rng(seed)
     poses = np.tile(np.eye(4, dtype=np.float32), (k, 1, 1))

@@ -16,14 +16,6 @@ from ovgrasp_studio.lie import igso3_torch
 from ovgrasp_studio.lie.so3_torch import log, random_rotations, rotation_angle
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
-
-
 @pytest.fixture(scope="module")
 def model():
     torch.manual_seed(0)

@@ -12,14 +12,6 @@ from ovgrasp_studio.generation.train import TrainConfig, _yaw, generator_batch, 
 from ovgrasp_studio.gripper import TCP_Z, pose_from_tcp
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
-
-
 def samples(n=6, label=1.0, points=200):
     rng = np.random.default_rng(0)
     out = []
