@@ -225,7 +225,7 @@ def cmd_train(args) -> None:
 
     record = train(args.model, args.data, out=args.out, steps=args.steps, views_per_instance=args.views,
                    batch_size=args.batch_size, grasps_per_cloud=args.grasps_per_cloud, lr=args.lr,
-                   warmup_steps=args.warmup,
+                   warmup_steps=args.warmup, init=args.init,
                    seed=args.seed, progress=not args.json)
     text = (f"{args.model}: {record['steps']} steps in {record['seconds']:.0f} s, final loss {record['final_loss']:.4f}"
             f" -> {record['weights']} ({record['weights_bytes'] / 1e6:.1f} MB), loss curve {record['loss_plot']}")
@@ -312,6 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grasps-per-cloud", type=int, help="grasps drawn per cloud and step (default 8)")
     p.add_argument("--lr", type=float, help="peak AdamW learning rate (default the paper's 1e-4)")
     p.add_argument("--warmup", type=int, help="linear warm-up steps before the cosine decay (default 0)")
+    p.add_argument("--init", help="continue from these weights (generator, discriminator)")
     p.add_argument("--seed", type=int, default=0)
 
     p = command("report", cmd_report, "write a self-contained HTML (and PDF) report of sessions or a run")

@@ -62,12 +62,13 @@ def qgeo_accuracy(model, data_dir, *, views_per_instance: int = 1, seed: int = 0
 
 def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = None, batch_size: int | None = None,
           grasps_per_cloud: int | None = None, lr: float | None = None, warmup_steps: int | None = None,
-          views_per_instance: int = 4,
+          views_per_instance: int = 4, init=None,
           seed: int = 0, checkpoint_every: int = 250, progress: bool = True) -> dict:
     """Train ``kind`` ("generator" or "discriminator") and write weights, loss plot and record.
 
     Every ``checkpoint_every`` steps the weights so far are written too (record ``"partial"``),
-    so an interrupted run leaves the last checkpoint instead of nothing.
+    so an interrupted run leaves the last checkpoint instead of nothing. ``init`` continues
+    from saved weights (a new warm-up + cosine over ``steps``); the record keeps the history.
     """
     from ovgrasp_studio.datagen.config import DATASET_VERSION
     from ovgrasp_studio.generation.checkpoint import default_checkpoint, save_checkpoint
@@ -84,9 +85,17 @@ def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = No
     dataset = _datasets(data_dir, views_per_instance, seed, positives_only=kind == "generator")
     dataset.prerender(progress=progress)
     out = Path(out) if out else default_checkpoint(model_kind)
+    model, earlier = None, None
+    if init is not None:
+        from ovgrasp_studio.generation.checkpoint import load_checkpoint
+
+        model, info = load_checkpoint(init, model_kind)
+        earlier = {"from": str(init), "sha256": info.weights_sha256, "training": info.training}
     base = {"seed": seed, "batch_size": config.batch_size, "grasps_per_cloud": config.grasps_per_cloud,
             "lr": config.lr, "warmup_steps": config.warmup_steps, "views_per_instance": views_per_instance, "train_instances": len(dataset.instances),
             "samples": len(dataset), "steps_planned": steps}
+    if earlier is not None:
+        base["continued"] = earlier
 
     def save(result, final: bool) -> dict:
         record = base | {"steps": result.steps, "seconds": round(result.seconds, 1),
@@ -105,5 +114,6 @@ def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = No
         return record
 
     fit = train_generator if kind == "generator" else train_discriminator
-    result = fit(dataset, train=config, steps=steps, progress=progress, on_checkpoint=lambda r: save(r, final=False))
+    result = fit(dataset, train=config, steps=steps, progress=progress, model=model,
+                 on_checkpoint=lambda r: save(r, final=False))
     return save(result, final=True)
