@@ -1,0 +1,157 @@
+"""Executors run trial functions and yield their records as they finish (in any order).
+
+- ``serial``: in this process, one after another (tests, debugging; models load once).
+- ``local`` (the default): one worker process per core, each building its ModelRegistry on
+  its first trial and keeping it. A worker that dies (a segfault, the OOM killer) loses only
+  the trial it held: that trial is recorded as an error with the exit code, and a fresh
+  worker takes the next trial. Processes are spawned, never forked (torch and OpenMP state
+  do not survive a fork safely).
+- ``ray``: the same trial function as Ray tasks (``ray.init(address=...)``; no address
+  starts a local Ray). One CPU per task, no retries: a lost task is its trial's error. On a
+  cluster every node needs this package and the session store on a shared path.
+
+Trial specs and records are plain JSON-able dicts; results are stored as JSON by the caller.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from collections import deque
+from multiprocessing.connection import wait
+from typing import Callable, Iterable, Iterator
+
+from ovgrasp_studio.bench.trial import error_record, run_trial
+from ovgrasp_studio.errors import InvalidInputError
+
+EXECUTORS = ("local", "serial", "ray")
+TrialFn = Callable[[dict, str], dict]
+
+
+class SerialExecutor:
+    name = "serial"
+    workers = 1
+
+    def map(self, specs: Iterable[dict], store_root: str, fn: TrialFn = run_trial) -> Iterator[dict]:
+        for spec in specs:
+            yield fn(spec, store_root)
+
+
+def _worker_main(conn, fn: TrialFn, store_root: str, threads: int) -> None:
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+    while True:
+        spec = conn.recv()
+        if spec is None:
+            return
+        conn.send(fn(spec, store_root))
+
+
+class LocalExecutor:
+    name = "local"
+
+    def __init__(self, workers: int | None = None):
+        self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self.threads = max(1, (os.cpu_count() or 1) // self.workers)
+
+    def _start(self, ctx, fn, store_root):
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_worker_main, args=(child, fn, store_root, self.threads), daemon=True)
+        proc.start()
+        child.close()
+        return proc, parent
+
+    def map(self, specs: Iterable[dict], store_root: str, fn: TrialFn = run_trial) -> Iterator[dict]:
+        queue = deque(specs)
+        if not queue:
+            return
+        ctx = mp.get_context("spawn")
+        workers = [self._start(ctx, fn, store_root) for _ in range(min(self.workers, len(queue)))]
+        busy: dict[int, tuple[dict, float]] = {}          # worker slot -> (spec, started)
+        try:
+            while queue or busy:
+                for slot, (proc, conn) in enumerate(workers):
+                    if slot not in busy and queue:
+                        spec = queue.popleft()
+                        conn.send(spec)
+                        busy[slot] = (spec, time.perf_counter())
+                watch = {}
+                for slot in busy:
+                    proc, conn = workers[slot]
+                    watch[conn], watch[proc.sentinel] = slot, slot
+                for ready in wait(list(watch)):
+                    slot = watch[ready]
+                    if slot not in busy:
+                        continue
+                    proc, conn = workers[slot]
+                    spec, started = busy[slot]
+                    record = None
+                    if ready is conn or conn.poll():
+                        try:
+                            record = conn.recv()
+                        except (EOFError, OSError):
+                            record = None
+                    if record is None:
+                        proc.join(timeout=5)
+                        record = error_record(spec, f"worker process died (exit code {proc.exitcode}) while running "
+                                                    f"this trial", round(time.perf_counter() - started, 3))
+                        workers[slot] = self._start(ctx, fn, store_root)
+                    del busy[slot]
+                    yield record
+        finally:
+            for proc, conn in workers:
+                try:
+                    conn.send(None)
+                except (BrokenPipeError, OSError):
+                    pass
+            for proc, conn in workers:
+                proc.join(timeout=10)
+                if proc.is_alive():
+                    proc.terminate()
+                    proc.join(timeout=5)
+                conn.close()
+
+
+class RayExecutor:
+    name = "ray"
+
+    def __init__(self, address: str | None = None, **init_kwargs):
+        self.address = address
+        self.init_kwargs = init_kwargs
+        self.workers = None
+
+    def map(self, specs: Iterable[dict], store_root: str, fn: TrialFn = run_trial) -> Iterator[dict]:
+        try:
+            import ray
+        except ImportError:
+            raise InvalidInputError("--executor ray needs the ray package",
+                                    hint="pip install -r requirements.lock (it pins ray)") from None
+        if not ray.is_initialized():
+            kwargs = {"include_dashboard": False, "log_to_driver": False} | self.init_kwargs
+            ray.init(address=self.address, **kwargs)
+        self.workers = int(ray.cluster_resources().get("CPU", 1))
+        task = ray.remote(num_cpus=1, max_retries=0)(fn)
+        refs = {task.remote(spec, store_root): (spec, time.perf_counter()) for spec in specs}
+        while refs:
+            done, _ = ray.wait(list(refs), num_returns=1)
+            for ref in done:
+                spec, started = refs.pop(ref)
+                try:
+                    record = ray.get(ref)
+                except Exception as exc:                    # noqa: BLE001 - a lost task is its trial's error
+                    record = error_record(spec, f"ray task failed: {type(exc).__name__}: {str(exc)[:500]}",
+                                          round(time.perf_counter() - started, 3))
+                yield record
+
+
+def make_executor(name: str = "local", *, workers: int | None = None, ray_address: str | None = None, **ray_kwargs):
+    if name == "local":
+        return LocalExecutor(workers)
+    if name == "serial":
+        return SerialExecutor()
+    if name == "ray":
+        return RayExecutor(ray_address, **ray_kwargs)
+    raise InvalidInputError(f"unknown executor {name!r}", hint=f"executors: {', '.join(EXECUTORS)}")

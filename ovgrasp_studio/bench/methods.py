@@ -1,0 +1,79 @@
+"""Table II's methods: every one a re-ranking of the same session's cached candidates, Q_geo
+scores, contact distances and MuJoCo outcomes. Nothing is re-sampled or re-simulated, so the
+methods differ only in how g* is chosen (a paired comparison, trial by trial).
+
+    ours            Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem (0.5)
+    geometry-only   argmax Q_geo over every kept candidate, no semantic filter ("6-DoF GraspNet")
+    cascade         hard semantic filter Score_sem > 0, then argmax Q_geo (w_sem = 0): "GraspNet+CLIP"
+    semantics-only  Eq. (9) with w_sem = 1 (Table VI)
+    no-opt          the first candidate the generator returns that passes its collision filter:
+                    no Q_geo screening and no semantic ranking (Table VI's "Baseline (no opt.)")
+
+"Kept" is the generator's collision-aware filter (Sec. III-A), part of generation, which
+every method shares.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ovgrasp_studio.errors import InvalidInputError
+
+METHODS = ("ours", "geometry-only", "cascade", "semantics-only", "no-opt")
+PAPER_NAMES = {"ours": "Ours", "geometry-only": "6-DoF GraspNet (geometry only)",
+               "cascade": "GraspNet + CLIP (cascade)", "semantics-only": "Semantics-only (Table VI)",
+               "no-opt": "Baseline, no opt. (Table VI)"}
+# The paper's numbers (Table II; Table VI for semantics-only and no-opt), GSR / SAR / H-Mean in %.
+PAPER = {"ours": (86.5, 90.3, 88.4), "geometry-only": (82.4, 35.6, 49.7), "cascade": (76.8, 84.2, 80.3),
+         "semantics-only": (58.6, 92.1, 71.6), "no-opt": (65.2, 42.5, 51.5)}
+
+
+def resolve_methods(names) -> tuple[str, ...]:
+    """Validated method names, "ours" first (the paired t-tests compare against it)."""
+    if names is None:
+        return METHODS
+    names = [n.strip() for n in (names.split(",") if isinstance(names, str) else names) if n.strip()]
+    bad = [n for n in names if n not in METHODS]
+    if bad:
+        import difflib
+
+        close = difflib.get_close_matches(bad[0], METHODS, n=2)
+        raise InvalidInputError(f"unknown method {bad[0]!r}" + (f"; did you mean {', '.join(close)}?" if close else ""),
+                                hint=f"methods: {', '.join(METHODS)}")
+    return tuple(["ours"] + [n for n in dict.fromkeys(names) if n != "ours"])
+
+
+def method_ranking(live, method: str, params=None):
+    """The Ranking by which ``method`` chooses g* in a LiveSession (params: the session's own)."""
+    from ovgrasp_studio.pipeline import evaluation
+    from ovgrasp_studio.pipeline.geometric import load_kept
+    from ovgrasp_studio.ranking import rank
+
+    params = params or live.ranking_params()
+    cache, geo, scores = evaluation.ranking_inputs(live.ctx)
+    kept = load_kept(live.ctx)
+    if method == "ours":
+        return rank(cache, geo, params, scores, eligible=kept)
+    if method == "geometry-only":
+        return rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept, require_semantic=False)
+    if method == "cascade":
+        return rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept)
+    if method == "semantics-only":
+        return rank(cache, geo, replace(params, w_sem=1.0), scores, eligible=kept)
+    if method == "no-opt":     # all scores equal: the stable order is the generator's own order
+        return rank(cache, np.zeros(cache.num_candidates), replace(params, w_sem=0.0), scores, eligible=kept,
+                    require_semantic=False)
+    resolve_methods([method])
+    raise AssertionError(method)
+
+
+def method_verdicts(live, methods=METHODS) -> dict[str, dict]:
+    """{method: verdict} for one session (LiveSession.verdict: cached outcome and failure type)."""
+    out = {}
+    for m in methods:
+        v = live.verdict(method_ranking(live, m))
+        out[m] = {"best": v["best"], "success": bool(v["success"]), "semantic_ok": bool(v["semantic_ok"]),
+                  "failure_type": v["failure_type"]}
+    return out

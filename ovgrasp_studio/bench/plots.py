@@ -1,0 +1,98 @@
+"""PNG figures beside the tables (matplotlib, Agg): Table II bars, Table IV, Fig. 2, the sweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    from ovgrasp_studio.atomic import atomic_open
+
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format="png", dpi=110, bbox_inches="tight")
+    _plt().close(fig)
+    return path
+
+
+def plot_table2(t2: dict, path: Path) -> Path:
+    plt = _plt()
+    methods = list(t2["methods"])
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    width = 0.26
+    for j, key in enumerate(("gsr", "sar", "hmean")):
+        ax.bar([i + (j - 1) * width for i in range(len(methods))], [100 * t2["methods"][m][key] for m in methods],
+               width, label=key.upper().replace("HMEAN", "H-Mean"))
+    ax.set_xticks(range(len(methods)), methods)
+    ax.set_ylabel("%")
+    ax.set_ylim(0, 100)
+    n = t2["methods"]["ours"]["n"]
+    ax.set_title(f"Table II on this suite (n = {n} trials per method)")
+    ax.legend(loc="upper left", fontsize=8)
+    return _save(fig, path)
+
+
+def plot_table4(t4: dict, path: Path) -> Path:
+    plt = _plt()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
+    for sampler in sorted({c["sampler"] for c in t4["cells"]}):
+        cells = [c for c in t4["cells"] if c["sampler"] == sampler]
+        steps = [c["steps"] for c in cells]
+        a.plot(steps, [100 * c["gsr"] for c in cells], "o-", label=f"{sampler} GSR")
+        a.plot(steps, [100 * c["sar"] for c in cells], "s--", label=f"{sampler} SAR")
+        b.plot(steps, [c["denoise_ms"] or 0 for c in cells], "o-", label=sampler)
+    for ax in (a, b):
+        ax.set_xscale("log")
+        ax.set_xlabel("T (denoising steps)")
+        ax.legend(fontsize=7)
+    a.set_ylabel("%")
+    b.set_ylabel("denoising ms")
+    fig.suptitle("Table IV: steps and sampler")
+    return _save(fig, path)
+
+
+def plot_robustness(rob: dict, path: Path) -> Path:
+    plt = _plt()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
+    for ax, key, rows, label in ((a, "visible_ratio", rob["visible_surface"], "visible surface ratio"),
+                                 (b, "n_points", rob["point_density"], "points in the cloud")):
+        if rows:
+            x = [r[key] for r in rows]
+            ax.plot(x, [100 * r["gsr"] for r in rows], "o-", label="GSR")
+            ax.plot(x, [100 * r["sar"] for r in rows], "s--", label="SAR")
+            ax.plot(x, [100 * r["hmean"] for r in rows], "^:", label="H-Mean")
+        ax.set_xlabel(label)
+        ax.set_ylim(0, 100)
+        ax.legend(fontsize=7)
+    a.invert_xaxis()
+    b.set_xscale("log", base=2)
+    b.invert_xaxis()
+    a.set_ylabel("%")
+    fig.suptitle("Fig. 2: robustness under occlusion and sparsity")
+    return _save(fig, path)
+
+
+def plot_sweep(sweep: dict, path: Path) -> Path:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 4))
+    pts = sweep["points"]
+    sc = ax.scatter([100 * p["gsr"] for p in pts], [100 * p["sar"] for p in pts], c=[p["w_sem"] for p in pts],
+                    s=14, cmap="viridis")
+    fig.colorbar(sc, ax=ax, label="w_sem")
+    front = sorted(sweep["pareto"], key=lambda p: p["gsr"])
+    ax.plot([100 * p["gsr"] for p in front], [100 * p["sar"] for p in front], "r-", lw=1.2, label="Pareto front")
+    d = sweep["default"]
+    ax.plot([100 * d["gsr"]], [100 * d["sar"]], "k*", ms=12, label="run's parameters")
+    ax.set_xlabel("GSR %")
+    ax.set_ylabel("SAR %")
+    ax.set_title(f"GSR-SAR over w_sem x tau_s ({sweep['n']} trials)")
+    ax.legend(fontsize=7)
+    return _save(fig, path)

@@ -1,0 +1,138 @@
+"""`bench run`: run (or resume) the suite's trials, then write every table and figure."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ovgrasp_studio.atomic import write_json, write_text
+from ovgrasp_studio.bench import markdown, plots, tables
+from ovgrasp_studio.bench.executor import make_executor
+from ovgrasp_studio.bench.machine import command_line, machine_info
+from ovgrasp_studio.bench.methods import METHODS, method_verdicts, resolve_methods
+from ovgrasp_studio.bench.results import DEFAULT_OUT, ResultsFolder
+from ovgrasp_studio.bench.suite import BenchConfig
+from ovgrasp_studio.bench.trial import run_trial
+from ovgrasp_studio.errors import OvgraspError
+
+
+def run_bench(config: BenchConfig, out=DEFAULT_OUT, *, store_root=None, executor=None, methods=None,
+              command: str | None = None, progress: bool = True, trial_fn=run_trial, whatif_timing: bool = True) -> dict:
+    """Run every trial of ``config`` not yet finished in ``out``, then write the outputs."""
+    from ovgrasp_studio.session import SessionStore
+
+    methods = resolve_methods(methods)
+    store = SessionStore(store_root).root
+    executor = executor or make_executor("local")
+    folder = ResultsFolder.for_run(out, config, store, command=command or command_line(prog="ovgrasp-studio"),
+                                   machine=machine_info())
+    try:
+        records = folder.records()
+        trials = folder.trials()
+        todo = [t.to_dict() for t in trials if records.get(t.id, {}).get("status") != "ok"]
+        folder.run["executor"] = {"name": executor.name, "workers": executor.workers}
+        folder.save_run()
+        errors = 0
+        from tqdm import tqdm
+
+        with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="trials", unit="trial",
+                  disable=not progress) as bar:
+            for record in executor.map(todo, str(store), trial_fn):
+                folder.save_trial(record)
+                errors += record["status"] != "ok"
+                bar.update(1)
+                bar.set_postfix(errors=errors)
+        counts = folder.finish()
+        folder.run["executor"]["workers"] = executor.workers
+        folder.save_run()
+    finally:
+        folder.release()
+    outputs = write_outputs(folder, methods=methods, progress=progress, whatif_timing=whatif_timing)
+    return {"out": str(folder.path), "trials": counts, "skipped": len(trials) - len(todo), "outputs": outputs}
+
+
+def main_rows(folder: ResultsFolder, methods, progress: bool = False) -> tuple[list[dict], dict]:
+    """Per main trial: every method's verdict; and Q_geo's predictions against MuJoCo."""
+    from ovgrasp_studio.pipeline.geometric import load_q_geo
+    from ovgrasp_studio.pipeline.live import LiveSession
+
+    records = folder.ok_records("main")
+    rows, q_all, s_all = [], [], []
+    it = records
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(records, desc="re-ranking sessions", unit="session")
+    for r in it:
+        try:
+            live = LiveSession.load(r["session"], folder.store_root)
+        except OvgraspError as exc:
+            raise OvgraspError(f"trial {r['trial']}: {exc.message}", hint=exc.hint or
+                               f"its session should be in {folder.store_root}; delete "
+                               f"{folder.path}/trials/{r['trial']}.json to re-run it") from None
+        rows.append({"trial": r["trial"], "category": r["category"], "session": r["session"],
+                     "methods": method_verdicts(live, methods)})
+        if live.outcomes is not None:
+            from ovgrasp_studio.simulation.table import BELOW_TABLE
+
+            judged = [i for i, o in enumerate(live.outcomes) if o.get("detail") != BELOW_TABLE]
+            q_all.append(np.asarray(load_q_geo(live.ctx))[judged])
+            s_all.append(np.array([bool(live.outcomes[i]["success"]) for i in judged]))
+    q = np.concatenate(q_all) if q_all else np.zeros(0)
+    s = np.concatenate(s_all) if s_all else np.zeros(0, bool)
+    return rows, tables.qgeo_accuracy(q, s)
+
+
+def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = False, whatif_timing: bool = True) -> dict:
+    """table2/3/4.json, robustness.json, evaluator.json, latency.json, whatif.json, tables.md, PNGs."""
+    out = folder.path
+    stamp = {"schema": folder.run["schema"], "command": folder.run["command"], "machine": folder.run["machine"],
+             "run": str(out)}
+    written: dict[str, str] = {}
+
+    def save(name, obj):
+        write_json(out / name, stamp | obj)
+        written[name] = str(out / name)
+
+    errors = folder.run.get("trials", {}).get("errors", 0)
+    rows, evaluator = main_rows(folder, methods, progress)
+    sections = []
+    if rows:
+        t2, t3 = tables.table2(rows, methods, errors), tables.table3(rows, methods)
+        save("table2.json", t2)
+        save("table3.json", t3)
+        save("verdicts.json", {"trials": rows})
+        written["table2.png"] = str(plots.plot_table2(t2, out / "table2.png"))
+        sections += [markdown.table2_md(t2), markdown.table3_md(t3)]
+    steps = folder.ok_records("steps")
+    if steps:
+        t4 = tables.table4(steps)
+        save("table4.json", t4)
+        written["table4.png"] = str(plots.plot_table4(t4, out / "table4.png"))
+        sections.append(markdown.table4_md(t4))
+    visible, density = folder.ok_records("visible"), folder.ok_records("density")
+    if visible or density:
+        rob = tables.robustness(visible, density)
+        save("robustness.json", rob)
+        written["robustness.png"] = str(plots.plot_robustness(rob, out / "robustness.png"))
+        sections.append(markdown.robustness_md(rob))
+    lat = tables.latency(folder.ok_records("main"))
+    save("evaluator.json", evaluator)
+    save("latency.json", lat)
+    timing = None
+    if whatif_timing and rows:
+        from ovgrasp_studio.bench.whatif import load_engine, time_whatif
+
+        timing = time_whatif(load_engine(folder))
+        save("whatif.json", {"timing": timing, "whatif_ms_1000": timing["whatif_ms_1000"]})
+    sections.append(markdown.extras_md(evaluator, lat, timing))
+    write_text(out / "tables.md", markdown.document(folder.run, sections))
+    written["tables.md"] = str(out / "tables.md")
+    return written
+
+
+def tables_for(path, *, methods=None, allow_partial: bool = False, progress: bool = False) -> dict:
+    """`bench tables RUN`: (re)write the outputs of a finished run."""
+    folder = ResultsFolder.open(Path(path), allow_partial=allow_partial)
+    return write_outputs(folder, methods=resolve_methods(methods), progress=progress)

@@ -1,0 +1,176 @@
+"""The suite and its trial list: which object, instruction, seed and settings each trial uses.
+
+The instruction table below is the only place the benchmark names target parts. Trials
+cycle over a category's held-out instances, then seeds: trial i of a category uses instance
+i mod n and seed ``seed + i``. Table IV and Fig. 2 trials cycle over the categories and use
+the same (object, seed) at every level of their grid, so the levels are paired.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import asdict, dataclass, field, fields
+
+from ovgrasp_studio.errors import InvalidInputError
+
+# category -> (target part, instruction); every part is one the category's objects label.
+INSTRUCTIONS: dict[str, tuple[str, str]] = {
+    "bottle": ("neck", "grasp the bottle by its neck"),
+    "bowl": ("rim", "grasp the bowl by its rim"),
+    "box": ("lid", "grasp the box by its lid"),
+    "hammer": ("handle", "grasp the hammer by its handle"),
+    "knife": ("handle", "grasp the knife by its handle"),
+    "mug": ("handle", "grasp the mug by its handle"),
+    "pan": ("handle", "grasp the pan by its handle"),
+    "scissors": ("handles", "grasp the scissors by the handles"),
+    "spatula": ("handle", "grasp the spatula by its handle"),
+    "tshape": ("stem", "grasp the T-shaped object by its stem"),
+}
+# suite -> the object split its instances come from
+SUITES = {"test": "test", "train": "train"}
+STEPS_GRID = (5, 10, 25, 50, 100)                # Table IV
+SAMPLERS = ("ddpm", "ddim")
+VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the observed surface kept
+DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
+KINDS = ("main", "steps", "visible", "density")
+
+
+def _choose(kind: str, name: str, known) -> str:
+    if name in known:
+        return name
+    close = difflib.get_close_matches(name, list(known), n=3)
+    raise InvalidInputError(f"unknown {kind} {name!r}" + (f"; did you mean {', '.join(close)}?" if close else ""),
+                            hint=f"{kind}s: {', '.join(known)}")
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """Everything that decides which trials exist and how each is run."""
+
+    suite: str = "test"
+    categories: tuple[str, ...] = tuple(INSTRUCTIONS)
+    trials_per_category: int = 100       # Table II (the paper: 100)
+    seed: int = 0
+    # the pipeline of every trial (PipelineParams fields)
+    candidates: int = 100
+    steps: int = 25
+    sampler: str = "ddpm"
+    n_views: int = 6
+    record_rollouts: int = 1             # g*'s rollout, so a failure replays in the studio
+    # optional parts
+    steps_trials: int = 0                # Table IV: trials per (T, sampler) cell
+    steps_grid: tuple[int, ...] = STEPS_GRID
+    robustness_trials: int = 0           # Fig. 2: trials per visible ratio and per density
+    visible_ratios: tuple[float, ...] = VISIBLE_RATIOS
+    densities: tuple[int, ...] = DENSITIES
+
+    def __post_init__(self):
+        _choose("suite", self.suite, SUITES)
+        if not self.categories:
+            raise InvalidInputError("no categories chosen", hint=f"categories: {', '.join(INSTRUCTIONS)}")
+        for c in self.categories:
+            _choose("category", c, INSTRUCTIONS)
+        if len(set(self.categories)) != len(self.categories):
+            raise InvalidInputError(f"a category is named twice in {list(self.categories)}")
+        for name in ("trials_per_category", "steps_trials", "robustness_trials"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 100_000:
+                raise InvalidInputError(f"{name}={value!r} must be a whole number in 0..100000")
+        if self.sampler not in SAMPLERS:
+            raise InvalidInputError(f"unknown sampler {self.sampler!r}", hint=f"samplers: {', '.join(SAMPLERS)}")
+        for r in self.visible_ratios:
+            if not 0.05 <= r <= 1.0:
+                raise InvalidInputError(f"visible ratio {r} must lie in [0.05, 1]")
+        self.pipeline_params()                                   # validates K, T, views
+
+    def pipeline_params(self, **changes):
+        from ovgrasp_studio.pipeline.params import PipelineParams
+
+        base = {"candidates": self.candidates, "steps": self.steps, "sampler": self.sampler,
+                "n_views": self.n_views, "record_rollouts": self.record_rollouts}
+        return PipelineParams(**(base | changes))
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "BenchConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise InvalidInputError(f"unknown benchmark settings {sorted(unknown)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
+    def run_settings(self) -> dict:
+        """The settings a resumed run must share with the first (counts may grow)."""
+        d = self.to_dict()
+        for k in ("categories", "trials_per_category", "steps_trials", "robustness_trials"):
+            d.pop(k)
+        return d
+
+
+@dataclass(frozen=True)
+class Trial:
+    id: str
+    kind: str                    # main | steps | visible | density
+    category: str
+    object: str
+    instruction: str
+    part: str
+    seed: int
+    params: dict                 # PipelineParams as a dict (JSON, for worker processes and Ray)
+    level: dict = field(default_factory=dict)     # e.g. {"steps": 5, "sampler": "ddim"} or {"visible_ratio": 0.6}
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Trial":
+        return cls(**data)
+
+
+def instances(suite: str, category: str) -> list[str]:
+    from ovgrasp_studio.objects.library import list_objects
+
+    names = sorted(i.name for i in list_objects(category=category, split=SUITES[_choose("suite", suite, SUITES)]))
+    if not names:
+        raise InvalidInputError(f"suite {suite!r} has no {category} objects")
+    return names
+
+
+def build_trials(config: BenchConfig) -> list[Trial]:
+    """Every trial of the configuration, in a fixed order (main first, then Table IV, then Fig. 2)."""
+    pools = {c: instances(config.suite, c) for c in config.categories}
+    trials: list[Trial] = []
+
+    def make(tid, kind, category, j, params, level=None):
+        part, instruction = INSTRUCTIONS[category]
+        pool = pools[category]
+        seed = config.seed + j
+        trials.append(Trial(id=tid, kind=kind, category=category, object=pool[j % len(pool)], instruction=instruction,
+                            part=part, seed=seed, params=params.to_dict() | {"seed": seed}, level=level or {}))
+
+    for c in config.categories:
+        for i in range(config.trials_per_category):
+            make(f"main-{c}-{i:04d}", "main", c, i, config.pipeline_params())
+    cats = list(config.categories)
+
+    def cycled(j):                       # the j-th paired trial: category, index within it
+        return cats[j % len(cats)], j // len(cats)
+
+    for sampler in SAMPLERS:
+        for t in config.steps_grid:
+            for j in range(config.steps_trials):
+                c, i = cycled(j)
+                make(f"steps-{sampler}-T{t:03d}-{j:04d}", "steps", c, i,
+                     config.pipeline_params(steps=t, sampler=sampler), {"steps": t, "sampler": sampler})
+    for r in config.visible_ratios:
+        for j in range(config.robustness_trials):
+            c, i = cycled(j)
+            make(f"visible-{round(r * 100):03d}-{j:04d}", "visible", c, i, config.pipeline_params(),
+                 {"visible_ratio": r})
+    for n in config.densities:
+        for j in range(config.robustness_trials):
+            c, i = cycled(j)
+            make(f"density-{n:04d}-{j:04d}", "density", c, i, config.pipeline_params(n_points=n), {"n_points": n})
+    return trials

@@ -1,0 +1,107 @@
+"""One trial = one pipeline session: the function every executor runs (in-process, in a
+worker process, or as a Ray task). It never raises: an error becomes the trial's record.
+
+Occlusion (Fig. 2a) is the one perturbation the pipeline has no parameter for: the trial
+runs the observe stage alone, keeps the part of the observed cloud on one side of a random
+plane (``visible_ratio`` of its points, ground-truth labels with them), notes that in the
+session (``stages/observe/occlusion.json`` and an annotation), then resumes the session, so
+every later stage sees the occluded cloud. The ratio is of the surface the camera saw.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+
+import numpy as np
+
+_MODELS = None          # one ModelRegistry per process, built on its first trial
+
+
+def models():
+    global _MODELS
+    if _MODELS is None:
+        from ovgrasp_studio.pipeline.models import ModelRegistry
+
+        _MODELS = ModelRegistry()
+    return _MODELS
+
+
+def base_record(spec: dict) -> dict:
+    from ovgrasp_studio.bench.schema import SCHEMA
+
+    return {"schema": SCHEMA, "trial": spec["id"], "kind": spec["kind"], "category": spec["category"],
+            "object": spec["object"], "instruction": spec["instruction"], "part": spec["part"],
+            "seed": spec["seed"], "level": spec.get("level", {}), "session": None}
+
+
+def error_record(spec: dict, message: str, wall_s: float | None = None) -> dict:
+    """The record of a trial that produced none itself (its worker died, or Ray lost it)."""
+    return base_record(spec) | {"status": "error", "error": message, "wall_s": wall_s}
+
+
+def run_trial(spec: dict, store_root: str) -> dict:
+    """Run ``spec`` (a Trial as a dict) into ``store_root``; returns the trial record."""
+    started = time.perf_counter()
+    record = base_record(spec)
+    try:
+        result = _run(spec, store_root)
+        best = result.get("best") or {}
+        outcome = best.get("outcome") or {}
+        record |= {"status": "ok", "session": result["session"], "failure_type": result["failure_type"],
+                   "best": best.get("index"), "success": outcome.get("success"),
+                   "semantic_ok": outcome.get("semantic_ok"), "timings_ms": result["timings_ms"],
+                   "error": None}
+        if "occlusion" in result:
+            record["occlusion"] = result["occlusion"]
+    except BaseException as exc:                       # noqa: BLE001 - a trial's failure is data
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        record |= {"status": "error", "error": f"{type(exc).__name__}: {exc}",
+                   "traceback": traceback.format_exc(limit=8)[-4000:]}
+    record["wall_s"] = round(time.perf_counter() - started, 3)
+    return record
+
+
+def _run(spec: dict, store_root: str) -> dict:
+    from ovgrasp_studio.pipeline.params import PipelineParams
+    from ovgrasp_studio.pipeline.run import resume, run_pipeline
+    from ovgrasp_studio.pipeline.source import Source
+
+    params = PipelineParams.from_dict(spec["params"])
+    source = Source.library(spec["object"])
+    ratio = spec.get("level", {}).get("visible_ratio")
+    if ratio is None or ratio >= 1.0:
+        return run_pipeline(source, spec["instruction"], params, store_root=store_root, progress=False,
+                            models=models())
+    partial = run_pipeline(source, spec["instruction"], params, store_root=store_root, progress=False,
+                           models=models(), stop_after="parse")
+    occlusion = occlude_session(partial["session"], store_root, ratio, seed=params.seed)
+    result = resume(partial["session"], store_root=store_root, progress=False, models=models())
+    return result | {"occlusion": occlusion}
+
+
+def occlude_session(session_id: str, store_root, ratio: float, seed: int) -> dict:
+    """Keep ``ratio`` of the observed points: those below a random plane (ground truth kept with them)."""
+    from ovgrasp_studio.session import SessionStore
+
+    session = SessionStore(store_root).open(session_id, write=True)
+    try:
+        points = session.load_array("observe", "points")
+        rng = np.random.default_rng([seed, 7_001])
+        direction = rng.normal(size=3)
+        direction[2] = abs(direction[2]) * 0.25          # mostly sideways cuts, as a nearby occluder makes
+        direction /= np.linalg.norm(direction)
+        height = points.astype(np.float64) @ direction
+        keep = height <= np.quantile(height, ratio)
+        names = ["points", "colors"] + [n for n in ("object_id", "part_id") if session.has("observe", f"{n}.npy")]
+        for name in names:
+            session.save_array("observe", name, session.load_array("observe", name)[keep])
+        info = {"visible_ratio": float(ratio), "kept": int(keep.sum()), "observed": int(len(points)),
+                "plane_normal": direction.round(6).tolist(), "seed": seed}
+        session.save_json("observe", "occlusion", info)
+        session.add_annotation("occlusion", info, reason="bench Fig. 2a: planar occlusion of the observed cloud")
+        session.save_manifest()
+    finally:
+        session.close()
+    return info

@@ -1,0 +1,83 @@
+"""What-ifs over a finished run, from cached outcomes: the studio's BatchEngine
+(notebook/whatif.py) over the run's main trials; no re-sampling, no re-simulation.
+
+``time_whatif`` measures re-scoring 1000 trials. A run with fewer trials is replicated to
+1000 for the timing: each replica shares its session's read-only arrays but has its own
+contact and target caches, so every replica does the full work of a distinct trial (the
+record says how many distinct sessions there were).
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+
+import numpy as np
+
+from ovgrasp_studio.errors import InvalidInputError
+
+
+def load_engine(folder, progress: bool = False):
+    from ovgrasp_studio.notebook.whatif import BatchEngine, SessionEngine
+    from ovgrasp_studio.pipeline.live import LiveSession
+
+    records = folder.ok_records("main")
+    if not records:
+        raise InvalidInputError(f"{folder.path} has no finished main trials to re-score",
+                                hint="run (or resume) it first: ovgrasp-studio bench run --out ...")
+    it = records
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(records, desc="loading sessions", unit="session")
+    engines = [SessionEngine(LiveSession.load(r["session"], folder.store_root)) for r in it]
+    return BatchEngine(engines)
+
+
+def base_params(engine, **changes):
+    return engine.engines[0].live.ranking_params(**{k: v for k, v in changes.items() if v is not None})
+
+
+def whatif(engine, **changes) -> dict:
+    params = base_params(engine, **changes)
+    started = time.perf_counter()
+    result = engine.evaluate(params)
+    ms = (time.perf_counter() - started) * 1e3
+    per_cat: dict[str, list] = {}
+    for v in result.verdicts:
+        per_cat.setdefault(v["category"], []).append(v)
+    from ovgrasp_studio.bench.tables import metrics
+
+    return {"params": params.to_dict(), "metrics": metrics(result.verdicts), "ms": round(ms, 3),
+            "categories": {c: metrics(vs) for c, vs in sorted(per_cat.items())},
+            "curve": [p.__dict__ for p in result.curve]}
+
+
+def _replica(engine):
+    r = copy.copy(engine)                     # shares the read-only arrays, not the caches
+    r._r_grip = r._bits = r._count = r._near_key = None
+    return r
+
+
+def time_whatif(engine, n: int = 1000, moves=None) -> dict:
+    """Milliseconds to re-score n trials for each of a sequence of parameter moves (each knob
+    changes at least once, r_grip on and off the slider grid, so contacts are rebuilt)."""
+    from ovgrasp_studio.notebook.whatif import BatchEngine
+
+    distinct = len(engine.engines)
+    batch = BatchEngine([_replica(engine.engines[i % distinct]) for i in range(n)])
+    base = base_params(engine)
+    moves = moves or [dict(), dict(w_sem=0.7), dict(tau_s=round(base.tau_s - 0.05, 4)), dict(delta=0.03),
+                      dict(r_grip=0.04), dict(r_grip=0.0455, w_sem=0.3), dict(tau_s=round(base.tau_s + 0.05, 4), delta=0.015)]
+    times = []
+    for move in moves:
+        params = base_params(engine, **move)
+        started = time.perf_counter()
+        result = batch.evaluate(params)
+        times.append((time.perf_counter() - started) * 1e3)
+        assert result.metrics.n == n
+    return {"whatif_ms_1000" if n == 1000 else f"whatif_ms_{n}": round(float(max(times)), 2),
+            "median_ms": round(float(np.median(times)), 2), "per_move_ms": [round(t, 2) for t in times],
+            "moves": moves, "trials": n, "distinct_sessions": distinct, "replicated": n > distinct,
+            "includes": "Eq. (5)-(9) for every trial, g*, its cached verdict, BatchMetrics, and the 21-point "
+                        "GSR-SAR curve over w_sem (the first move also builds every replica's caches)"}
