@@ -234,6 +234,108 @@ def cmd_train(args) -> None:
     _emit(args, record, text)
 
 
+# --- bench -------------------------------------------------------------------------------
+def _csv(text, cast=str, what="value") -> tuple | None:
+    if text is None:
+        return None
+    try:
+        return tuple(cast(x.strip()) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise OvgraspError(f"{text!r} is not a comma-separated list of {what}s", hint="e.g. 5,10,25") from None
+
+
+def _bench_config(args):
+    from ovgrasp_studio.bench.suite import BenchConfig
+
+    given = {"suite": args.suite, "categories": _csv(args.categories, what="category"),
+             "trials_per_category": args.trials_per_category, "seed": args.seed, "candidates": args.candidates,
+             "steps": args.steps, "sampler": args.sampler, "n_views": args.views, "steps_trials": args.steps_trials,
+             "steps_grid": _csv(args.steps_grid, int, "integer"), "robustness_trials": args.robustness_trials,
+             "visible_ratios": _csv(args.visible_ratios, float, "number"),
+             "densities": _csv(args.densities, int, "integer")}
+    return BenchConfig(**{k: v for k, v in given.items() if v is not None})
+
+
+def cmd_bench_run(args) -> None:
+    from ovgrasp_studio.bench.executor import make_executor
+    from ovgrasp_studio.bench.machine import command_line
+    from ovgrasp_studio.bench.methods import resolve_methods
+    from ovgrasp_studio.bench.run import run_bench
+
+    config = _bench_config(args)
+    methods = resolve_methods(args.methods)
+    executor = make_executor(args.executor, workers=args.workers, ray_address=args.ray_address)
+    result = run_bench(config, args.out, store_root=args.store, executor=executor, methods=methods,
+                       command=command_line(prog="ovgrasp-studio"), progress=not args.json)
+    t = result["trials"]
+    text = (f"{t['ok']} of {t['total']} trials finished ({result['skipped']} already done, {t['errors']} errors) "
+            f"-> {result['out']}\n" + _bench_summary(result["out"]))
+    _emit(args, result, text)
+
+
+def _bench_summary(out) -> str:
+    path = Path(out) / "table2.json"
+    if not path.exists():
+        return ""
+    t2 = json.loads(path.read_text())
+    lines = ["method            GSR %   SAR %   H-Mean %   p vs ours"]
+    for m, r in t2["methods"].items():
+        p = t2["p_values"].get(m)
+        lines.append(f"{m:<16} {100 * r['gsr']:6.1f}  {100 * r['sar']:6.1f}  {100 * r['hmean']:8.1f}   "
+                     f"{'' if m == 'ours' else ('-' if p is None else f'{p:.2g}')}")
+    return "\n".join(lines) + f"\ntables: {Path(out) / 'tables.md'}"
+
+
+def cmd_bench_tables(args) -> None:
+    from ovgrasp_studio.bench.run import tables_for
+
+    written = tables_for(args.run, methods=args.methods, allow_partial=args.partial, progress=not args.json)
+    _emit(args, {"outputs": written}, "\n".join(written.values()) + "\n" + _bench_summary(args.run))
+
+
+def cmd_bench_whatif(args) -> None:
+    from ovgrasp_studio.atomic import write_json
+    from ovgrasp_studio.bench.results import ResultsFolder
+    from ovgrasp_studio.bench.whatif import load_engine, time_whatif, whatif
+
+    folder = ResultsFolder.open(args.run, allow_partial=args.partial)
+    engine = load_engine(folder, progress=not args.json)
+    result = whatif(engine, tau_s=args.tau_s, delta=args.delta, r_grip=args.r_grip, w_sem=args.w_sem)
+    if not args.no_timing:
+        result["timing"] = time_whatif(engine)
+        result["whatif_ms_1000"] = result["timing"]["whatif_ms_1000"]
+    result["command"] = folder.run["command"]
+    out = folder.path / "whatif_last.json"
+    write_json(out, result)
+    m, p = result["metrics"], result["params"]
+    text = (f"tau_s {p['tau_s']:g}  delta {p['delta']:g}  r_grip {p['r_grip']:g}  w_sem {p['w_sem']:g} over {m['n']} "
+            f"trials: GSR {100 * m['gsr']:.1f} %  SAR {100 * m['sar']:.1f} %  H-Mean {100 * m['hmean']:.1f} % "
+            f"({result['ms']:.1f} ms)")
+    if "timing" in result:
+        text += f"\nre-scoring 1000 trials: {result['whatif_ms_1000']:.0f} ms at most (median {result['timing']['median_ms']:.0f} ms)"
+    _emit(args, result, text + f"\n-> {out}")
+
+
+def cmd_bench_sweep(args) -> None:
+    from ovgrasp_studio.atomic import write_json
+    from ovgrasp_studio.bench.plots import plot_sweep
+    from ovgrasp_studio.bench.results import ResultsFolder
+    from ovgrasp_studio.bench.sweep import sweep
+    from ovgrasp_studio.bench.whatif import load_engine
+
+    folder = ResultsFolder.open(args.run, allow_partial=args.partial)
+    engine = load_engine(folder, progress=not args.json)
+    result = sweep(engine, taus=_csv(args.tau_s, float, "number"))
+    result["command"] = folder.run["command"]
+    write_json(folder.path / "sweep.json", result)
+    png = plot_sweep(result, folder.path / "sweep.png")
+    b = result["best_hmean"]
+    text = (f"{len(result['points'])} points over {len(result['taus'])} tau_s x {len(result['w_sems'])} w_sem, "
+            f"{len(result['pareto'])} on the Pareto front; best H-Mean {100 * b['hmean']:.1f} % at tau_s {b['tau_s']:g}, "
+            f"w_sem {b['w_sem']:g}\n-> {folder.path / 'sweep.json'}, {png}")
+    _emit(args, result | {"png": str(png)}, text)
+
+
 # --- parser -----------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ovgrasp-studio", description=__doc__.splitlines()[0])
@@ -321,6 +423,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--failures", action="store_true", help="only the cases whose chosen grasp failed")
     p.add_argument("--pdf", nargs="?", const=True, help="also write a PDF (beside the HTML, or at this path)")
     p.add_argument("--store")
+
+    bench = sub.add_parser("bench", help="the paper's benchmark (Sec. IV) on the suite; docs/bench.md").add_subparsers(
+        dest="bench_cmd", required=True)
+    p = command("run", cmd_bench_run, "run (or resume) the benchmark's trials, then write its tables and plots", bench)
+    p.add_argument("--out", default="benchmarks/results/bench", help="results folder (default benchmarks/results/bench)")
+    p.add_argument("--suite", help="object split: test (held-out, default) or train")
+    p.add_argument("--categories", help="comma-separated (default all 10)")
+    p.add_argument("--trials-per-category", type=int, help="Table II/III trials per category (default 100, as the paper)")
+    p.add_argument("--seed", type=int, help="first trial seed (default 0)")
+    p.add_argument("--candidates", type=int, help="K per trial (default 100)")
+    p.add_argument("--steps", type=int, help="T per trial (default 25)")
+    p.add_argument("--sampler", choices=["ddpm", "ddim"])
+    p.add_argument("--views", type=int, help="virtual views for grounding (default 6)")
+    p.add_argument("--methods", help="comma-separated subset of Table II's methods (default all; ours always)")
+    p.add_argument("--steps-trials", type=int, help="Table IV: trials per (T, sampler) cell (default 0: off)")
+    p.add_argument("--steps-grid", help="Table IV's T values (default 5,10,25,50,100)")
+    p.add_argument("--robustness-trials", type=int, help="Fig. 2: trials per level (default 0: off)")
+    p.add_argument("--visible-ratios", help="Fig. 2a levels (default 1,0.8,0.6,0.4)")
+    p.add_argument("--densities", help="Fig. 2b point counts (default 1024,512,256,128)")
+    p.add_argument("--executor", default="local", choices=["local", "serial", "ray"],
+                   help="local processes (default), this process, or Ray tasks")
+    p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    p.add_argument("--ray-address", help="ray.init(address=...) (default: start a local Ray)")
+    p.add_argument("--store")
+    p = command("tables", cmd_bench_tables, "(re)write the tables and plots of a finished run", bench)
+    p.add_argument("run", help="results folder (or its run.json)")
+    p.add_argument("--methods")
+    p.add_argument("--partial", action="store_true", help="read an unfinished run's finished trials")
+    p = command("whatif", cmd_bench_whatif, "re-score a finished run for new ranking parameters (cached outcomes)", bench)
+    p.add_argument("run")
+    for flag in ("--tau-s", "--delta", "--r-grip", "--w-sem"):
+        p.add_argument(flag, type=float)
+    p.add_argument("--no-timing", action="store_true", help="skip timing the re-score of 1000 trials")
+    p.add_argument("--partial", action="store_true")
+    p = command("sweep", cmd_bench_sweep, "the GSR-SAR Pareto curve over w_sem and tau_s (json + png)", bench)
+    p.add_argument("run")
+    p.add_argument("--tau-s", help="comma-separated tau_s values (default the run's +-0.25 in steps of 0.05)")
+    p.add_argument("--partial", action="store_true")
 
     p = command("record", cmd_record, "(re)write a session's Rerun recording from its stage files")
     p.add_argument("session")

@@ -69,11 +69,14 @@ def plot_robustness(rob: dict, path: Path) -> Path:
             ax.plot(x, [100 * r["gsr"] for r in rows], "o-", label="GSR")
             ax.plot(x, [100 * r["sar"] for r in rows], "s--", label="SAR")
             ax.plot(x, [100 * r["hmean"] for r in rows], "^:", label="H-Mean")
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)
         ax.set_xlabel(label)
         ax.set_ylim(0, 100)
-        ax.legend(fontsize=7)
     a.invert_xaxis()
-    b.set_xscale("log", base=2)
+    if rob["point_density"]:
+        b.set_xscale("log", base=2)
     b.invert_xaxis()
     a.set_ylabel("%")
     fig.suptitle("Fig. 2: robustness under occlusion and sparsity")

@@ -40,7 +40,7 @@ def _choose(kind: str, name: str, known) -> str:
         return name
     close = difflib.get_close_matches(name, list(known), n=3)
     raise InvalidInputError(f"unknown {kind} {name!r}" + (f"; did you mean {', '.join(close)}?" if close else ""),
-                            hint=f"{kind}s: {', '.join(known)}")
+                            hint=f"{kind if kind != 'category' else 'categorie'}s: {', '.join(known)}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,252 @@
+"""bench: a tiny real suite end to end (real models, K = 8, T = 3, 2 views), resume, methods,
+tables, what-if and sweep, and the bad inputs. The run is built once per test module."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from ovgrasp_studio.bench import BenchConfig, ResultsFolder, build_trials, run_bench
+from ovgrasp_studio.bench.executor import SerialExecutor, make_executor
+from ovgrasp_studio.bench.methods import method_ranking, resolve_methods
+from ovgrasp_studio.bench.results import RunIncompleteError
+from ovgrasp_studio.bench.suite import INSTRUCTIONS
+from ovgrasp_studio.bench.sweep import pareto
+from ovgrasp_studio.bench.tables import paired_t
+from ovgrasp_studio.errors import InvalidInputError, OvgraspError
+
+TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1, candidates=8, steps=3, n_views=2,
+                   steps_trials=1, steps_grid=(3,), robustness_trials=1, visible_ratios=(0.5,), densities=())
+
+
+# --- fast: the suite, the schema and the statistics ---------------------------------------
+def test_every_category_has_an_instruction_naming_a_labelled_part():
+    from ovgrasp_studio.grounding.instruction import make_parser
+    from ovgrasp_studio.objects.library import list_objects
+
+    parser = make_parser("rules")
+    for category, (part, instruction) in INSTRUCTIONS.items():
+        infos = list_objects(category=category, split="test")
+        assert len(infos) >= 10 and all(part in i.parts for i in infos)
+        target = parser.parse(instruction)
+        assert (target.object, target.part) == (category, part)
+
+
+def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
+    config = BenchConfig(categories=("mug", "pan"), trials_per_category=25, steps_trials=3, steps_grid=(5, 10),
+                         robustness_trials=2, visible_ratios=(1.0, 0.6), densities=(512, 128))
+    trials = build_trials(config)
+    ids = [t.id for t in trials]
+    assert len(ids) == len(set(ids)) == 50 + 2 * 2 * 3 + 2 * 2 + 2 * 2
+    mugs = [t for t in trials if t.kind == "main" and t.category == "mug"]
+    assert mugs[0].object == mugs[20].object == "mug/040" and mugs[1].object == "mug/041"
+    assert [t.seed for t in mugs[:3]] == [0, 1, 2] and all(t.params["seed"] == t.seed for t in trials)
+    cells = {}
+    for t in trials:
+        if t.kind == "steps":
+            cells.setdefault(t.id.rsplit("-", 1)[1], set()).add((t.object, t.seed))
+            assert t.params["steps"] == t.level["steps"] and t.params["sampler"] == t.level["sampler"]
+    assert all(len(v) == 1 for v in cells.values())          # same object and seed at every level
+    assert {t.params["n_points"] for t in trials if t.kind == "density"} == {512, 128}
+
+
+@pytest.mark.parametrize("bad, text", [(dict(categories=("mugg",)), "did you mean mug"),
+                                       (dict(suite="paper"), "unknown suite"),
+                                       (dict(trials_per_category=-1), "trials_per_category"),
+                                       (dict(candidates=0), "candidates"),
+                                       (dict(sampler="euler"), "unknown sampler")])
+def test_bad_settings_are_clear_errors(bad, text):
+    with pytest.raises(InvalidInputError, match=text):
+        BenchConfig(**bad)
+
+
+def test_methods_are_validated_and_ours_comes_first():
+    assert resolve_methods("cascade, ours")[:2] == ("ours", "cascade")
+    with pytest.raises(InvalidInputError, match="unknown method 'geometry'.*geometry-only"):
+        resolve_methods(["geometry"])
+    with pytest.raises(InvalidInputError, match="unknown executor"):
+        make_executor("slurm")
+
+
+def test_paired_t_and_pareto():
+    assert paired_t([1, 0, 1, 1], [1, 0, 1, 1])["p"] is None
+    assert paired_t([1, 1, 1, 1, 1, 0], [0, 0, 1, 0, 0, 0])["p"] < 0.05
+    pts = [{"gsr": 0.9, "sar": 0.5}, {"gsr": 0.8, "sar": 0.8}, {"gsr": 0.7, "sar": 0.7}, {"gsr": 0.8, "sar": 0.8}]
+    assert pareto(pts) == [{"gsr": 0.8, "sar": 0.8}, {"gsr": 0.9, "sar": 0.5}]
+
+
+# --- the tiny real run ----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bench")
+    out, store = root / "results", root / "sessions"
+    result = run_bench(TINY, out, store_root=store, executor=SerialExecutor(), command="pytest tiny", progress=False)
+    return out, store, result
+
+
+def _sessions(store):
+    return sorted(p.name for p in store.iterdir() if (p / "session.json").exists())
+
+
+@pytest.mark.slow
+def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
+    from ovgrasp_studio.report.cases import resolve_targets
+    from ovgrasp_studio.session import SessionStore
+
+    out, store, result = tiny_run
+    assert result["trials"] == {"total": 5, "ok": 5, "errors": 0}, json.dumps(result)
+    run = json.loads((out / "run.json").read_text())
+    ids = resolve_targets(out)                                  # `ovgrasp-studio report RUN` reads it
+    assert len(ids) == 5 and set(ids) <= set(_sessions(store))
+    assert all(SessionStore(store).open(i).status == "complete" for i in ids)
+    assert run["status"] == "complete" and run["command"] == "pytest tiny" and run["machine"]["cpu_count"]
+    t2 = json.loads((out / "table2.json").read_text())
+    assert set(t2["methods"]) == {"ours", "geometry-only", "cascade", "semantics-only", "no-opt"}
+    assert all(set(m) >= {"gsr", "sar", "hmean", "n"} and m["n"] == 2 for m in t2["methods"].values())
+    assert set(t2["p_values"]) == {"geometry-only", "cascade", "semantics-only", "no-opt"}
+    assert set(t2["targets"]) == {"gsr", "sar", "hmean"} and t2["why"]
+    t3 = json.loads((out / "table3.json").read_text())
+    assert set(t3["categories"]) == {"hammer", "box"}
+    t4 = json.loads((out / "table4.json").read_text())
+    assert {(c["sampler"], c["steps"]) for c in t4["cells"]} == {("ddpm", 3), ("ddim", 3)}
+    assert all(c["denoise_ms"] > 0 for c in t4["cells"])
+    rob = json.loads((out / "robustness.json").read_text())
+    assert [r["visible_ratio"] for r in rob["visible_surface"]] == [0.5]
+    assert rob["visible_surface"][0]["kept_fraction"] == pytest.approx(0.5, abs=0.01)
+    whatif = json.loads((out / "whatif.json").read_text())
+    assert whatif["whatif_ms_1000"] < 1000 and whatif["timing"]["trials"] == 1000
+    for name in ("table2.png", "table4.png", "robustness.png", "tables.md", "evaluator.json", "latency.json"):
+        assert (out / name).stat().st_size > 100
+    assert "Table II" in (out / "tables.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_occluded_trial_saw_the_cut_cloud(tiny_run):
+    from ovgrasp_studio.session import SessionStore
+
+    out, store, _ = tiny_run
+    record = json.loads((out / "trials" / "visible-050-0000.json").read_text())
+    session = SessionStore(store).open(record["session"])
+    points = session.load_array("observe", "points")
+    assert len(points) == record["occlusion"]["kept"] == session.load_array("observe", "part_id").shape[0]
+    assert session.load_json("observe", "occlusion")["visible_ratio"] == 0.5
+    assert session.annotations("occlusion")
+    assert session.load_array("contacts", "contact_dist").shape[1] == len(points)   # later stages used it
+
+
+@pytest.mark.slow
+def test_methods_are_re_rankings_of_the_same_session(tiny_run):
+    from ovgrasp_studio.pipeline.geometric import load_kept, load_q_geo
+    from ovgrasp_studio.pipeline.live import LiveSession
+
+    out, store, _ = tiny_run
+    verdicts = json.loads((out / "verdicts.json").read_text())["trials"]
+    for row in verdicts:
+        record = json.loads((out / "trials" / f"{row['trial']}.json").read_text())
+        ours = row["methods"]["ours"]                           # = the pipeline's own judge stage
+        assert ours["failure_type"] == record["failure_type"] and ours["best"] == record["best"]
+        live = LiveSession.load(row["session"], store)
+        kept, q = load_kept(live.ctx), load_q_geo(live.ctx)
+        geo = method_ranking(live, "geometry-only")
+        assert geo.best == int(np.flatnonzero(kept)[np.argmax(q[kept])])
+        assert method_ranking(live, "no-opt").best == int(np.flatnonzero(kept)[0])
+        cascade = method_ranking(live, "cascade")
+        assert cascade.best is None or cascade.score_sem[cascade.best] > 0
+
+
+@pytest.mark.slow
+def test_resuming_skips_finished_trials_and_never_double_counts(tiny_run, tmp_path):
+    out, store, _ = tiny_run
+    copy = tmp_path / "results"
+    shutil.copytree(out, copy)
+    before = _sessions(store)
+    (copy / "trials" / "main-box-0000.json").unlink()          # as if the run died before recording it
+    errored = json.loads((copy / "trials" / "main-hammer-0000.json").read_text())
+    calls = []
+
+    def fake_trial(spec, store_root):                          # records what would re-run, runs nothing
+        calls.append(spec["id"])
+        return errored | {"trial": spec["id"], "category": spec["category"]}
+
+    result = run_bench(TINY, copy, store_root=store, executor=SerialExecutor(), trial_fn=fake_trial,
+                       progress=False, whatif_timing=False)
+    assert calls == ["main-box-0000"] and result["skipped"] == 4
+    assert _sessions(store) == before
+    again = run_bench(TINY, copy, store_root=store, executor=SerialExecutor(), trial_fn=fake_trial,
+                      progress=False, whatif_timing=False)
+    assert calls == ["main-box-0000"] and again["skipped"] == 5
+    t2 = json.loads((copy / "table2.json").read_text())
+    assert t2["methods"]["ours"]["n"] == 2
+    assert len(json.loads((copy / "run.json").read_text())["sessions"]) == 5
+
+
+@pytest.mark.slow
+def test_an_interrupted_or_older_or_different_run_is_a_clear_error(tiny_run, tmp_path):
+    out, store, _ = tiny_run
+    copy = tmp_path / "results"
+    shutil.copytree(out, copy)
+    run = json.loads((copy / "run.json").read_text())
+    (copy / "run.json").write_text(json.dumps(run | {"status": "running"}))
+    with pytest.raises(RunIncompleteError, match="was interrupted: 5 of 5 trials finished") as info:
+        ResultsFolder.open(copy)
+    assert "resume" in info.value.hint
+    assert ResultsFolder.open(copy, allow_partial=True).status() == "interrupted"
+    with pytest.raises(InvalidInputError, match="other settings.*candidates"):
+        run_bench(BenchConfig(**(TINY.to_dict() | {"candidates": 16, "categories": ("hammer", "box"),
+                                                    "steps_grid": (3,), "visible_ratios": (0.5,), "densities": ()})),
+                  copy, store_root=store, executor=SerialExecutor(), progress=False)
+    held = ResultsFolder.for_run(copy, TINY, store, command="x", machine={"date": "now"})
+    try:
+        with pytest.raises(OvgraspError, match="another `bench run` is writing"):
+            ResultsFolder.for_run(copy, TINY, store, command="x", machine={"date": "now"})
+        assert ResultsFolder.open(copy, allow_partial=True).status() == "running"
+    finally:
+        held.release()
+    (copy / "run.json").write_text(json.dumps(run | {"schema": 0}))
+    with pytest.raises(InvalidInputError, match="older benchmark.*schema 0"):
+        ResultsFolder.open(copy)
+    (copy / "run.json").write_text(json.dumps(run))
+    trial = copy / "trials" / "main-box-0000.json"
+    trial.write_text(json.dumps(json.loads(trial.read_text()) | {"schema": 0}))
+    with pytest.raises(InvalidInputError, match="older benchmark"):
+        ResultsFolder.open(copy).records()
+
+
+@pytest.mark.slow
+def test_whatif_and_sweep_use_the_studio_engine(tiny_run):
+    from ovgrasp_studio.bench.sweep import sweep
+    from ovgrasp_studio.bench.whatif import load_engine, whatif
+    from ovgrasp_studio.pipeline.live import LiveSession, batch_whatif
+
+    out, store, _ = tiny_run
+    folder = ResultsFolder.open(out)
+    engine = load_engine(folder)
+    got = whatif(engine, w_sem=0.8, delta=0.03)
+    lives = [LiveSession.load(r["session"], store) for r in folder.ok_records("main")]
+    expected, _ = batch_whatif(lives, w_sem=0.8, delta=0.03)
+    assert (got["metrics"]["gsr"], got["metrics"]["sar"]) == (expected.gsr, expected.sar)
+    result = sweep(engine, taus=[0.4, 0.55])
+    assert len(result["points"]) == 2 * 21 and result["pareto"]
+    assert all(0 <= p["gsr"] <= 1 for p in result["points"])
+
+
+@pytest.mark.slow
+def test_cli_bench_commands(tiny_run, tmp_path, capsys):
+    from ovgrasp_studio.cli import main
+
+    out, _, _ = tiny_run
+    copy = tmp_path / "results"
+    shutil.copytree(out, copy)
+    assert main(["bench", "whatif", str(copy), "--w-sem", "0.9", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["params"]["w_sem"] == 0.9 and payload["whatif_ms_1000"] < 1000
+    assert main(["bench", "sweep", str(copy), "--tau-s", "0.5,0.6"]) == 0
+    assert (copy / "sweep.png").stat().st_size > 100 and (copy / "sweep.json").exists()
+    assert main(["bench", "tables", str(copy), "--methods", "ours,cascade", "--json"]) == 0
+    assert set(json.loads((copy / "table2.json").read_text())["methods"]) == {"ours", "cascade"}
+    capsys.readouterr()
+    assert main(["bench", "run", "--out", str(tmp_path / "x"), "--methods", "magic"]) == 2
+    assert "unknown method 'magic'" in capsys.readouterr().err
+    assert main(["bench", "tables", str(tmp_path / "missing")]) == 2
+    assert "not a benchmark results folder" in capsys.readouterr().err

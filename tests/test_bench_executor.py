@@ -1,0 +1,43 @@
+"""Executors: a crashed worker loses only its trial; the same trial function runs as Ray tasks."""
+
+import os
+
+import pytest
+
+from ovgrasp_studio.bench.executor import LocalExecutor, RayExecutor
+
+
+def fake_trial(spec, store_root):
+    """Stands in for bench.trial.run_trial (importable by spawned workers and Ray)."""
+    if spec["id"] == "boom":
+        os._exit(7)                        # a segfault, as far as the parent can tell
+    if spec["id"] == "raise":
+        raise RuntimeError("never escapes run_trial in real use")
+    return {"trial": spec["id"], "status": "ok", "pid": os.getpid(), "store": store_root}
+
+
+def spec(tid):
+    return {"id": tid, "kind": "main", "category": "mug", "object": "mug/040", "instruction": "grasp the mug",
+            "part": "handle", "seed": 0, "params": {}, "level": {}}
+
+
+def test_a_crashed_local_worker_loses_only_its_trial():
+    records = list(LocalExecutor(workers=2).map([spec(t) for t in ("a", "boom", "b", "c", "d")], "/tmp/s", fake_trial))
+    by_id = {r["trial"]: r for r in records}
+    assert sorted(by_id) == ["a", "b", "boom", "c", "d"] and len(records) == 5
+    assert by_id["boom"]["status"] == "error" and "exit code 7" in by_id["boom"]["error"]
+    assert all(by_id[t]["status"] == "ok" and by_id[t]["store"] == "/tmp/s" for t in "abcd")
+    assert by_id["a"]["pid"] != os.getpid()
+
+
+@pytest.mark.slow
+def test_ray_runs_the_same_trials_on_a_local_instance(tmp_path):
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
+    try:
+        records = list(RayExecutor().map([spec("a"), spec("boom"), spec("b")], "/tmp/s", fake_trial))
+        by_id = {r["trial"]: r for r in records}
+        assert by_id["a"]["status"] == by_id["b"]["status"] == "ok" and by_id["a"]["pid"] != os.getpid()
+        assert by_id["boom"]["status"] == "error" and "ray task failed" in by_id["boom"]["error"]
+    finally:
+        ray.shutdown()
