@@ -1,6 +1,7 @@
 """Executors: a crashed worker loses only its trial; the same trial function runs as Ray tasks."""
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -32,12 +33,22 @@ def test_a_crashed_local_worker_loses_only_its_trial():
 
 @pytest.mark.slow
 def test_ray_runs_the_same_trials_on_a_local_instance(tmp_path):
+    """A local Ray (one CPU): a lost task is its trial's error; the real run_trial makes a session."""
     ray = pytest.importorskip("ray")
-    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
+    from ovgrasp_studio.bench import BenchConfig, build_trials
+    from ovgrasp_studio.session import SessionStore
+
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": str(Path(__file__).parent)}})   # fake_trial's module
     try:
         records = list(RayExecutor().map([spec("a"), spec("boom"), spec("b")], "/tmp/s", fake_trial))
         by_id = {r["trial"]: r for r in records}
-        assert by_id["a"]["status"] == by_id["b"]["status"] == "ok" and by_id["a"]["pid"] != os.getpid()
+        assert by_id["a"]["status"] == by_id["b"]["status"] == "ok", records
+        assert by_id["a"]["pid"] != os.getpid()
         assert by_id["boom"]["status"] == "error" and "ray task failed" in by_id["boom"]["error"]
+        tiny = BenchConfig(categories=("box",), trials_per_category=1, candidates=8, steps=3, n_views=2)
+        (real,) = RayExecutor().map([t.to_dict() for t in build_trials(tiny)], str(tmp_path))
+        assert real["status"] == "ok", real.get("traceback")
+        assert SessionStore(tmp_path).open(real["session"]).status == "complete"
     finally:
         ray.shutdown()
