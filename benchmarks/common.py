@@ -1,44 +1,15 @@
-"""What every benchmark records beside its numbers: the machine and the command."""
+"""What every benchmark records beside its numbers: the machine and the command.
+
+The implementation lives in the package (ovgrasp_studio/bench/machine.py) so that
+`ovgrasp-studio bench` records the same fields; the scripts here import it from there.
+"""
 
 from __future__ import annotations
 
-import datetime as dt
-import os
-import platform
-import sys
 from pathlib import Path
+
+from ovgrasp_studio.bench.machine import command_line, machine_info
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
-
-def machine_info() -> dict:
-    info = {
-        "date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "cpu_count": os.cpu_count(),
-        "cpu": _cpu_model(),
-        "load_average_1m": round(os.getloadavg()[0], 2),
-    }
-    try:
-        import torch
-
-        info["torch"] = torch.__version__
-        info["torch_threads"] = torch.get_num_threads()
-    except ImportError:
-        pass
-    return info
-
-
-def command_line() -> str:
-    return " ".join([".venv/bin/python", *[a if " " not in a else repr(a) for a in sys.argv]])
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+__all__ = ["RESULTS", "command_line", "machine_info"]

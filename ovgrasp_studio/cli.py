@@ -279,8 +279,8 @@ def _bench_summary(out) -> str:
         return ""
     t2 = json.loads(path.read_text())
     lines = ["method            GSR %   SAR %   H-Mean %   p vs ours"]
-    for m, r in t2["methods"].items():
-        p = t2["p_values"].get(m)
+    for m in t2.get("order") or list(t2["methods"]):
+        r, p = t2["methods"][m], t2["p_values"].get(m)
         lines.append(f"{m:<16} {100 * r['gsr']:6.1f}  {100 * r['sar']:6.1f}  {100 * r['hmean']:8.1f}   "
                      f"{'' if m == 'ours' else ('-' if p is None else f'{p:.2g}')}")
     return "\n".join(lines) + f"\ntables: {Path(out) / 'tables.md'}"

@@ -54,7 +54,8 @@ def paired_t(ours: list[int], other: list[int]) -> dict:
 
 def table2(rows: list[dict], methods, errors: int = 0) -> dict:
     """rows: one per main trial, {"trial", "category", "methods": {m: verdict}}."""
-    out = {"methods": {}, "p_values": {}, "t_tests": {}, "errors": errors, "paper": {}}
+    out = {"methods": {}, "order": list(methods), "p_values": {}, "t_tests": {}, "errors": errors, "paper": {},
+           "t_test_outcome": "per trial: 1 if g* was held by the asked-for part, else 0 (scipy.stats.ttest_rel)"}
     for m in methods:
         out["methods"][m] = metrics([r["methods"][m] for r in rows])
         out["methods"][m]["label"] = PAPER_NAMES[m]
