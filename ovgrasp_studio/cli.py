@@ -179,7 +179,7 @@ def cmd_report(args) -> None:
     from ovgrasp_studio.report import write_report
 
     pdf = args.pdf if args.pdf else False
-    path = write_report(args.target if len(args.target) == 1 else list(args.target), args.output,
+    path = write_report(args.target[0] if len(args.target) == 1 else list(args.target), args.output,
                         store_root=args.store, failures_only=args.failures, pdf=pdf)
     payload = {"report": str(path.resolve()), "bytes": path.stat().st_size}
     pdf_path = path.with_suffix(".pdf") if pdf is True else (Path(pdf) if pdf else None)

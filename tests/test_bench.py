@@ -235,9 +235,11 @@ def test_whatif_and_sweep_use_the_studio_engine(tiny_run):
 def test_cli_bench_commands(tiny_run, tmp_path, capsys):
     from ovgrasp_studio.cli import main
 
-    out, _, _ = tiny_run
+    out, store, _ = tiny_run
     copy = tmp_path / "results"
     shutil.copytree(out, copy)
+    assert main(["report", str(copy), "--store", str(store), "-o", str(tmp_path / "r.html")]) == 0   # every trial
+    assert (tmp_path / "r.html").stat().st_size > 1000
     assert main(["bench", "whatif", str(copy), "--w-sem", "0.9", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["params"]["w_sem"] == 0.9 and payload["whatif_ms_1000"] < 1000
