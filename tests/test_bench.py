@@ -240,6 +240,7 @@ def test_cli_bench_commands(tiny_run, tmp_path, capsys):
     shutil.copytree(out, copy)
     assert main(["report", str(copy), "--store", str(store), "-o", str(tmp_path / "r.html")]) == 0   # every trial
     assert (tmp_path / "r.html").stat().st_size > 1000
+    capsys.readouterr()
     assert main(["bench", "whatif", str(copy), "--w-sem", "0.9", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["params"]["w_sem"] == 0.9 and payload["whatif_ms_1000"] < 1000

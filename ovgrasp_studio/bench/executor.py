@@ -2,7 +2,7 @@
 
 - ``serial``: in this process, one after another (tests, debugging; models load once).
 - ``local`` (the default): one worker process per core, each building its ModelRegistry on
-  its first trial and keeping it. A worker that dies (a segfault, the OOM killer) loses only
+  its first trial and keeping it, with one torch thread. A worker that dies (a segfault, the OOM killer) loses only
   the trial it held: that trial is recorded as an error with the exit code, and a fresh
   worker takes the next trial. Processes are spawned, never forked (torch and OpenMP state
   do not survive a fork safely).
@@ -55,7 +55,9 @@ class LocalExecutor:
 
     def __init__(self, workers: int | None = None):
         self.workers = max(1, int(workers or os.cpu_count() or 1))
-        self.threads = max(1, (os.cpu_count() or 1) // self.workers)
+        # One torch thread per worker: the processes are the parallelism, and two OpenMP threads
+        # spin-waiting on a loaded 2-core machine made generation 15x slower (12 s vs 0.8 s a trial).
+        self.threads = 1
 
     def _start(self, ctx, fn, store_root):
         parent, child = ctx.Pipe()
