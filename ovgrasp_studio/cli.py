@@ -265,8 +265,13 @@ def cmd_bench_run(args) -> None:
     config = _bench_config(args)
     methods = resolve_methods(args.methods)
     executor = make_executor(args.executor, workers=args.workers, ray_address=args.ray_address)
-    result = run_bench(config, args.out, store_root=args.store, executor=executor, methods=methods,
-                       command=command_line(prog="ovgrasp-studio"), progress=not args.json)
+    try:
+        result = run_bench(config, args.out, store_root=args.store, executor=executor, methods=methods,
+                           command=command_line(prog="ovgrasp-studio"), progress=not args.json)
+    except KeyboardInterrupt:
+        print(f"interrupted; finished trials are kept in {args.out} (the same command resumes, skipping them)",
+              file=sys.stderr)
+        raise SystemExit(130) from None
     t = result["trials"]
     text = (f"{t['ok']} of {t['total']} trials finished ({result['skipped']} already done, {t['errors']} errors) "
             f"-> {result['out']}\n" + _bench_summary(result["out"]))

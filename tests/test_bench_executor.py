@@ -12,6 +12,10 @@ def fake_trial(spec, store_root):
     """Stands in for bench.trial.run_trial (importable by spawned workers and Ray)."""
     if spec["id"] == "boom":
         os._exit(7)                        # a segfault, as far as the parent can tell
+    if spec["id"] == "slow":
+        import time
+
+        time.sleep(120)
     if spec["id"] == "raise":
         raise RuntimeError("never escapes run_trial in real use")
     return {"trial": spec["id"], "status": "ok", "pid": os.getpid(), "store": store_root}
@@ -29,6 +33,18 @@ def test_a_crashed_local_worker_loses_only_its_trial():
     assert by_id["boom"]["status"] == "error" and "exit code 7" in by_id["boom"]["error"]
     assert all(by_id[t]["status"] == "ok" and by_id[t]["store"] == "/tmp/s" for t in "abcd")
     assert by_id["a"]["pid"] != os.getpid()
+
+
+def test_an_interrupted_map_stops_busy_workers_at_once():
+    """Ctrl-C (or any error) in the caller: busy workers are terminated, not waited for."""
+    import time
+
+    records = LocalExecutor(workers=2).map([spec("slow"), spec("a")], "/tmp/s", fake_trial)
+    first = next(records)
+    assert first["trial"] == "a"
+    started = time.perf_counter()
+    records.close()                       # what an exception in the consuming loop does
+    assert time.perf_counter() - started < 8
 
 
 @pytest.mark.slow

@@ -73,6 +73,7 @@ class LocalExecutor:
         ctx = mp.get_context("spawn")
         workers = [self._start(ctx, fn, store_root) for _ in range(min(self.workers, len(queue)))]
         busy: dict[int, tuple[dict, float]] = {}          # worker slot -> (spec, started)
+        finished = False
         try:
             while queue or busy:
                 for slot, (proc, conn) in enumerate(workers):
@@ -103,12 +104,17 @@ class LocalExecutor:
                         workers[slot] = self._start(ctx, fn, store_root)
                     del busy[slot]
                     yield record
+            finished = True
         finally:
+            # Done: idle workers exit on None. Interrupted (Ctrl-C, an error in the caller): stop
+            # the busy ones now; their trials have no record, so a resumed run re-runs them.
             for proc, conn in workers:
                 try:
                     conn.send(None)
                 except (BrokenPipeError, OSError):
                     pass
+                if not finished and proc.is_alive():
+                    proc.terminate()
             for proc, conn in workers:
                 proc.join(timeout=10)
                 if proc.is_alive():
