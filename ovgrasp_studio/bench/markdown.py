@@ -87,8 +87,11 @@ def extras_md(evaluator: dict, lat: dict, timing: dict | None) -> list[str]:
 
 def document(run: dict, sections: list[list[str]]) -> str:
     m = run["machine"]
-    head = ["# Benchmark results", "", f"command: `{run['command']}`", "",
-            f"machine: {m.get('cpu')} × {m.get('cpu_count')} cores, {m.get('platform')}, Python {m.get('python')}, "
-            f"torch {m.get('torch', '?')}, load {m.get('load_average_1m')} at {m.get('date')}", "",
-            f"trials: {run.get('trials', {})}; sessions in `{run['store']}`", ""]
+    commands = run.get("commands") or [run["command"]]
+    head = ["# Benchmark results", "", f"command: `{run['command']}`", ""]
+    if len(commands) > 1:
+        head += ["made by " + str(len(commands)) + " invocations (resumed):", ""] + [f"- `{c}`" for c in commands] + [""]
+    head += [f"machine: {m.get('cpu')} × {m.get('cpu_count')} cores, {m.get('platform')}, Python {m.get('python')}, "
+             f"torch {m.get('torch', '?')}, load {m.get('load_average_1m')} at {m.get('date')}", "",
+             f"trials: {run.get('trials', {})}; sessions in `{run['store']}`", ""]
     return "\n".join(head + [line for s in sections for line in s]) + "\n"

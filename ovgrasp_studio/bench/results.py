@@ -141,7 +141,8 @@ class ResultsFolder:
             else:
                 run = {"schema": SCHEMA, "config": config.to_dict(), "store": str(Path(store_root).resolve()),
                        "sessions": [], "started": machine["date"]}
-            run |= {"status": "running", "command": command, "machine": machine,
+            history = run.get("commands", [run["command"]] if "command" in run else [])
+            run |= {"status": "running", "command": command, "commands": history + [command], "machine": machine,
                     "resume_command": command}
             folder.run = run
             folder.save_run()
