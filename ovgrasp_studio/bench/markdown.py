@@ -21,7 +21,8 @@ def table2_md(t2: dict) -> list[str]:
                      f"{_p(t2['p_values'].get(m)) if m != 'ours' else ''} | "
                      f"{pct(p['gsr'])} / {pct(p['sar'])} / {pct(p['hmean'])} |")
     lines += ["", "Targets for ours: " + "; ".join(
-        f"{k.upper()} {pct(v['value'])} vs ≥ {pct(v['target'])} " + ("met" if v["met"] else f"(missed by {pct(v['missed_by'])} points)")
+        f"{k.upper()} {pct(v['value'])} vs ≥ {pct(v['target'])} "
+        + ("met" if v["met"] else f"(missed by {pct(v['missed_by'])} points)")
         for k, v in t2["targets"].items()), ""]
     if t2["pattern"]:
         lines.append("Pattern: " + "; ".join(f"{k}: {'yes' if v else 'no'}" for k, v in t2["pattern"].items()))
@@ -51,12 +52,14 @@ def table4_md(t4: dict) -> list[str]:
         p = t4["paper_ddpm"].get(str(c["steps"]))
         paper = f"{p['gsr']} / {p['sar']} / {p['ms']}" if p else ""
         ms = "–" if c["denoise_ms"] is None else f"{c['denoise_ms']:.0f}"
-        lines.append(f"| {c['sampler']} | {c['steps']} | {pct(c['gsr'])} | {pct(c['sar'])} | {ms} | {c['n']} | {paper} |")
+        lines.append(f"| {c['sampler']} | {c['steps']} | {pct(c['gsr'])} | {pct(c['sar'])} | {ms} | {c['n']} "
+                     f"| {paper} |")
     return lines + [""]
 
 
 def robustness_md(rob: dict) -> list[str]:
-    lines = ["## Fig. 2: robustness", "", "| visible surface ratio | GSR % | SAR % | H-Mean % | n |", "| --- | --- | --- | --- | --- |"]
+    lines = ["## Fig. 2: robustness", "", "| visible surface ratio | GSR % | SAR % | H-Mean % | n |",
+             "| --- | --- | --- | --- | --- |"]
     lines += [f"| {r['visible_ratio']:.2f} | {pct(r['gsr'])} | {pct(r['sar'])} | {pct(r['hmean'])} | {r['n']} |"
               for r in rob["visible_surface"]]
     lines += ["", "| points | GSR % | SAR % | H-Mean % | n |", "| --- | --- | --- | --- | --- |"]
@@ -81,7 +84,8 @@ def extras_md(evaluator: dict, lat: dict, timing: dict | None) -> list[str]:
     if timing:
         lines += ["## What-if", "", f"re-scoring 1000 trials: {timing['whatif_ms_1000']:.0f} ms at most over "
                   f"{len(timing['per_move_ms'])} moves (median {timing['median_ms']:.0f} ms); "
-                  f"{timing['distinct_sessions']} distinct sessions" + (" replicated to 1000" if timing["replicated"] else ""), ""]
+                  f"{timing['distinct_sessions']} distinct sessions"
+                  + (" replicated to 1000" if timing["replicated"] else ""), ""]
     return lines
 
 
@@ -90,7 +94,7 @@ def document(run: dict, sections: list[list[str]]) -> str:
     commands = run.get("commands") or [run["command"]]
     head = ["# Benchmark results", "", f"command: `{run['command']}`", ""]
     if len(commands) > 1:
-        head += ["made by " + str(len(commands)) + " invocations (resumed):", ""] + [f"- `{c}`" for c in commands] + [""]
+        head += [f"made by {len(commands)} invocations (resumed):", ""] + [f"- `{c}`" for c in commands] + [""]
     head += [f"machine: {m.get('cpu')} × {m.get('cpu_count')} cores, {m.get('platform')}, Python {m.get('python')}, "
              f"torch {m.get('torch', '?')}, load {m.get('load_average_1m')} at {m.get('date')}", "",
              f"trials: {run.get('trials', {})}; sessions in `{run['store']}`", ""]

@@ -55,7 +55,8 @@ class ResultsFolder:
             how = "is still running" if status == "running" else "was interrupted"
             raise RunIncompleteError(
                 f"the run in {path} {how}: {done} of {total} trials finished",
-                hint=f"resume it (finished trials are skipped): {folder.run.get('resume_command') or 'bench run --out ' + str(path)}"
+                hint="resume it (finished trials are skipped): "
+                     f"{folder.run.get('resume_command') or 'ovgrasp-studio bench run --out ' + str(path)}"
                      "; or pass --partial to read the finished trials as they are")
         return folder
 
@@ -129,7 +130,8 @@ class ResultsFolder:
                 old = read_json(run_file, "benchmark run file")
                 old_config = BenchConfig.from_dict(old["config"])
                 if old_config.run_settings() != config.run_settings():
-                    changed = sorted(k for k, v in config.run_settings().items() if old_config.run_settings().get(k) != v)
+                    old_settings = old_config.run_settings()
+                    changed = sorted(k for k, v in config.run_settings().items() if old_settings.get(k) != v)
                     raise InvalidInputError(
                         f"{path} holds a run with other settings ({', '.join(changed)} differ)",
                         hint="resume with the same settings (only the trial counts and categories may change), "

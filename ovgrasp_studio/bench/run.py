@@ -18,7 +18,8 @@ from ovgrasp_studio.errors import OvgraspError
 
 
 def run_bench(config: BenchConfig, out=DEFAULT_OUT, *, store_root=None, executor=None, methods=None,
-              command: str | None = None, progress: bool = True, trial_fn=run_trial, whatif_timing: bool = True) -> dict:
+              command: str | None = None, progress: bool = True, trial_fn=run_trial,
+              whatif_timing: bool = True) -> dict:
     """Run every trial of ``config`` not yet finished in ``out``, then write the outputs."""
     from ovgrasp_studio.session import SessionStore
 
@@ -84,7 +85,8 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False) -> tuple[l
     return rows, tables.qgeo_accuracy(q, s)
 
 
-def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = False, whatif_timing: bool = True) -> dict:
+def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = False,
+                  whatif_timing: bool = True) -> dict:
     """table2/3/4.json, robustness.json, evaluator.json, latency.json, whatif.json, tables.md, PNGs."""
     out = folder.path
     stamp = {"schema": folder.run["schema"], "command": folder.run["command"], "machine": folder.run["machine"],

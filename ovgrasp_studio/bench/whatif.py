@@ -68,7 +68,8 @@ def time_whatif(engine, n: int = 1000, moves=None) -> dict:
     batch = BatchEngine([_replica(engine.engines[i % distinct]) for i in range(n)])
     base = base_params(engine)
     moves = moves or [dict(), dict(w_sem=0.7), dict(tau_s=round(base.tau_s - 0.05, 4)), dict(delta=0.03),
-                      dict(r_grip=0.04), dict(r_grip=0.0455, w_sem=0.3), dict(tau_s=round(base.tau_s + 0.05, 4), delta=0.015)]
+                      dict(r_grip=0.04), dict(r_grip=0.0455, w_sem=0.3),
+                      dict(tau_s=round(base.tau_s + 0.05, 4), delta=0.015)]
     times = []
     for move in moves:
         params = base_params(engine, **move)
