@@ -33,7 +33,7 @@ def plot_table2(t2: dict, path: Path) -> Path:
                width, label=key.upper().replace("HMEAN", "H-Mean"))
     ax.set_xticks(range(len(methods)), methods)
     ax.set_ylabel("%")
-    ax.set_ylim(0, 100)
+    ax.set_ylim(-2, 102)
     n = t2["methods"]["ours"]["n"]
     ax.set_title(f"Table II on this suite (n = {n} trials per method)")
     ax.legend(loc="upper left", fontsize=8)
@@ -42,18 +42,22 @@ def plot_table2(t2: dict, path: Path) -> Path:
 
 def plot_table4(t4: dict, path: Path) -> Path:
     plt = _plt()
-    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
-    for sampler in sorted({c["sampler"] for c in t4["cells"]}):
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    steps_all = sorted({c["steps"] for c in t4["cells"]})
+    for color, sampler in zip(("C0", "C1"), sorted({c["sampler"] for c in t4["cells"]})):
         cells = [c for c in t4["cells"] if c["sampler"] == sampler]
         steps = [c["steps"] for c in cells]
-        a.plot(steps, [100 * c["gsr"] for c in cells], "o-", label=f"{sampler} GSR")
-        a.plot(steps, [100 * c["sar"] for c in cells], "s--", label=f"{sampler} SAR")
-        b.plot(steps, [c["denoise_ms"] or 0 for c in cells], "o-", label=sampler)
+        a.plot(steps, [100 * c["gsr"] for c in cells], "o-", color=color, label=f"{sampler} GSR")
+        a.plot(steps, [100 * c["sar"] for c in cells], "s--", color=color, label=f"{sampler} SAR")
+        b.plot(steps, [c["denoise_ms"] or 0 for c in cells], "o-", color=color, label=sampler)
     for ax in (a, b):
         ax.set_xscale("log")
+        ax.set_xticks(steps_all, [str(t) for t in steps_all])
+        ax.minorticks_off()
         ax.set_xlabel("T (denoising steps)")
         ax.legend(fontsize=7)
     a.set_ylabel("%")
+    a.set_ylim(-2, 102)
     b.set_ylabel("denoising ms")
     fig.suptitle("Table IV: steps and sampler")
     return _save(fig, path)
@@ -61,7 +65,7 @@ def plot_table4(t4: dict, path: Path) -> Path:
 
 def plot_robustness(rob: dict, path: Path) -> Path:
     plt = _plt()
-    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3.2))
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
     for ax, key, rows, label in ((a, "visible_ratio", rob["visible_surface"], "visible surface ratio"),
                                  (b, "n_points", rob["point_density"], "points in the cloud")):
         if rows:
@@ -73,10 +77,13 @@ def plot_robustness(rob: dict, path: Path) -> Path:
         else:
             ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)
         ax.set_xlabel(label)
-        ax.set_ylim(0, 100)
+        ax.set_ylim(-2, 102)
     a.invert_xaxis()
     if rob["point_density"]:
         b.set_xscale("log", base=2)
+        ticks = sorted(r["n_points"] for r in rob["point_density"])
+        b.set_xticks(ticks, [str(t) for t in ticks])
+        b.minorticks_off()
     b.invert_xaxis()
     a.set_ylabel("%")
     fig.suptitle("Fig. 2: robustness under occlusion and sparsity")
