@@ -275,6 +275,10 @@ def cmd_bench_run(args) -> None:
     t = result["trials"]
     text = (f"{t['ok']} of {t['total']} trials finished ({result['skipped']} already done, {t['errors']} errors) "
             f"-> {result['out']}\n" + _bench_summary(result["out"]))
+    if t["errors"]:
+        run = json.loads((Path(result["out"]) / "run.json").read_text())
+        text += "\nerrored trials (the same command retries them):\n" + "\n".join(
+            f"  {e['trial']}: {e['error']}" for e in run["errors"][:5])
     _emit(args, result, text)
 
 

@@ -98,4 +98,7 @@ def document(run: dict, sections: list[list[str]]) -> str:
     head += [f"machine: {m.get('cpu')} × {m.get('cpu_count')} cores, {m.get('platform')}, Python {m.get('python')}, "
              f"torch {m.get('torch', '?')}, load {m.get('load_average_1m')} at {m.get('date')}", "",
              f"trials: {run.get('trials', {})}; sessions in `{run['store']}`", ""]
+    if run.get("errors"):
+        head += [f"**{len(run['errors'])} trial(s) errored** (not in any metric; a resumed run retries them):", ""]
+        head += [f"- `{e['trial']}`: {e['error']}" for e in run["errors"][:10]] + [""]
     return "\n".join(head + [line for s in sections for line in s]) + "\n"
