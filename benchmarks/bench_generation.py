@@ -78,6 +78,13 @@ def successes(outcomes) -> np.ndarray:
     return np.array([o.success for o in outcomes], bool)
 
 
+def reasons(outcomes) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for o in outcomes:
+        out[o.reason] = out.get(o.reason, 0) + 1
+    return out
+
+
 def timing(model, cloud, k: int, steps: int, sampler: str, repeats: int = 7) -> float:
     sample_grasps(model, cloud, num_candidates=k, num_steps=steps, sampler=sampler, collision_filter=True)
     times = []
@@ -119,13 +126,14 @@ def main() -> None:
         view = cache.view(inst, view_seed(name, 0, args.seed))
         obj = load_object(name)
         result = sample_grasps(model, view.cloud, num_candidates=args.candidates, seed=args.seed, collision_filter=True)
-        ok = successes(run_trials_on_table(obj, result.poses, object_pose=view.object_pose, seed=args.seed,
-                                           progress=False))
+        trials = run_trials_on_table(obj, result.poses, object_pose=view.object_pose, seed=args.seed, progress=False)
+        ok = successes(trials)
         q = score_grasps(qgeo, view.cloud, result.poses, seed=args.seed)
         kept = np.flatnonzero(result.kept)
         order = kept[np.argsort(-q[kept], kind="stable")] if len(kept) else np.argsort(-q, kind="stable")
         truth = view.grasps[view.labels == 1]
         per_object.append({"object": name, "raw_success": float(ok.mean()), "kept": int(len(kept)),
+                           "kept_success": float(ok[kept].mean()) if len(kept) else None, "reasons": reasons(trials),
                            "top1_success": bool(ok[order[0]]), "top10_success": float(ok[order[:10]].mean()),
                            "coverage": coverage(result.poses.astype(np.float64), truth.astype(np.float64)),
                            "verified_positives": int(len(truth)), "q_geo_mean": float(q.mean()),
@@ -153,6 +161,10 @@ def main() -> None:
         "raw_success": mean(per_object, "raw_success"),
         "top1_qgeo_success": mean(per_object, "top1_success"),
         "top10_qgeo_success": mean(per_object, "top10_success"),
+        "kept_success": mean([r for r in per_object if r["kept_success"] is not None], "kept_success"),
+        "kept_fraction": float(np.mean([r["kept"] for r in per_object])) / args.candidates,
+        "raw_reasons": {k: sum(r["reasons"].get(k, 0) for r in per_object)
+                        for k in sorted({k for r in per_object for k in r["reasons"]})},
         "coverage": mean(per_object, "coverage"),
         "qgeo_accuracy": accuracy["accuracy"], "qgeo_held_out": accuracy,
         "generate_ms_k100_t25": round(gen_ms, 1), "paper_generate_ms_rtx3090": PAPER_MS,
@@ -185,11 +197,14 @@ def markdown(r: dict) -> str:
         f"| raw sample success (MuJoCo) | {pct(r['raw_success'])} | ≥ 60 % |",
         f"| top-1 by Q_geo success | {pct(r['top1_qgeo_success'])} | ≥ 85 % |",
         f"| top-10 by Q_geo success | {pct(r['top10_qgeo_success'])} | |",
+        f"| success of the samples the collision filter keeps ({pct(r['kept_fraction'])} of them) | "
+        f"{pct(r['kept_success'])} | |",
         f"| coverage of verified grasps (2 cm, 15°) | {pct(r['coverage'])} | |",
         f"| Q_geo accuracy, held-out grasps | {pct(r['qgeo_accuracy'])} | paper 83.56 % |",
         f"| K = 100, T = 25 generation | {r['generate_ms_k100_t25']:.0f} ms (2-core CPU) | ≤ 300 ms; paper {PAPER_MS} ms (RTX 3090) |",
         "",
     ]
+    lines += ["MuJoCo outcomes of all raw samples: " + ", ".join(f"{k} {v}" for k, v in r["raw_reasons"].items()) + ".", ""]
     if r["by_steps"]:
         lines += ["| sampler | T | raw success | ms (K = 100, incl. encoder and filter) |", "|---|---|---|---|"]
         lines += [f"| {b['sampler']} | {b['steps']} | {pct(b['success'])} | {b['ms']:.0f} |" for b in r["by_steps"]]
