@@ -110,6 +110,7 @@ def main() -> None:
     ap.add_argument("--candidates", type=int, default=100)
     ap.add_argument("--steps-grid", default="5,10,25,50")
     ap.add_argument("--no-grid", action="store_true", help="skip the T x sampler grid")
+    ap.add_argument("--grid-objects", type=int, help="run the grid on the first N objects only (default all)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--generator", help="weights (default the shipped ones)")
     ap.add_argument("--qgeo", help="weights (default the shipped ones)")
@@ -139,7 +140,7 @@ def main() -> None:
                            "verified_positives": int(len(truth)), "q_geo_mean": float(q.mean()),
                            "q_geo_on_held": float(q[ok].mean()) if ok.any() else None,
                            "q_geo_on_failed": float(q[~ok].mean()) if (~ok).any() else None})
-        for sampler, steps in grid:
+        for sampler, steps in grid if args.grid_objects is None or len(per_object) <= args.grid_objects else []:
             t = time.perf_counter()
             res = sample_grasps(model, view.cloud, num_candidates=args.candidates, num_steps=steps, sampler=sampler,
                                 seed=args.seed, collision_filter=True)
@@ -168,6 +169,7 @@ def main() -> None:
         "coverage": mean(per_object, "coverage"),
         "qgeo_accuracy": accuracy["accuracy"], "qgeo_held_out": accuracy,
         "generate_ms_k100_t25": round(gen_ms, 1), "paper_generate_ms_rtx3090": PAPER_MS,
+        "by_steps_objects": len(grid_success[grid[0]]) if grid else 0,
         "by_steps": [{"sampler": s, "steps": t, "success": float(np.mean(grid_success[(s, t)])),
                       "ms": round(float(np.median(grid_ms[(s, t)])), 1)} for s, t in grid],
         "by_category": {c: {"raw_success": mean(rows, "raw_success"), "top1_qgeo_success": mean(rows, "top1_success"),
@@ -206,7 +208,8 @@ def markdown(r: dict) -> str:
     ]
     lines += ["MuJoCo outcomes of all raw samples: " + ", ".join(f"{k} {v}" for k, v in r["raw_reasons"].items()) + ".", ""]
     if r["by_steps"]:
-        lines += ["| sampler | T | raw success | ms (K = 100, incl. encoder and filter) |", "|---|---|---|---|"]
+        lines += [f"Sampling steps on the first {r['by_steps_objects']} objects (raw samples, K = {r['candidates']}):", "",
+                  "| sampler | T | raw success | ms (K = 100, incl. encoder and filter) |", "|---|---|---|---|"]
         lines += [f"| {b['sampler']} | {b['steps']} | {pct(b['success'])} | {b['ms']:.0f} |" for b in r["by_steps"]]
         lines.append("")
     lines += ["| category | objects | raw success | top-1 by Q_geo | coverage |", "|---|---|---|---|---|"]
