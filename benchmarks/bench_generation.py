@@ -6,7 +6,8 @@
 For each held-out (test split) instance of data/grasps: one rendered partial view (the same
 cached views the training reader uses, view 0), K grasps sampled from it (DDPM, T = 25,
 the pipeline's defaults, collision filter on), every candidate judged in MuJoCo on the table
-(a hand below the table top is a start collision), Q_geo scores for all of them.
+(a hand below the table top is a start collision; the
+collision filter knows the table, as the pipeline's does for objects on our table), Q_geo scores for all of them.
 
     raw_success         share of all K samples that hold (the paper's raw generator)
     top1_qgeo_success   share of objects whose best kept candidate by Q_geo holds
@@ -43,7 +44,7 @@ from ovgrasp_studio.generation.checkpoint import load_generator, load_qgeo  # no
 from ovgrasp_studio.generation.qgeo import score_grasps  # noqa: E402
 from ovgrasp_studio.generation.sampling import sample_grasps  # noqa: E402
 from ovgrasp_studio.objects.library import load_object  # noqa: E402
-from ovgrasp_studio.simulation.table import run_trials_on_table  # noqa: E402
+from ovgrasp_studio.simulation.table import TABLE_TOP_Z, run_trials_on_table  # noqa: E402
 
 PAPER_MS = 678          # Sec. IV-G: diffusion sampling on an RTX 3090
 HALF_TURN = np.diag([-1.0, -1.0, 1.0])   # about the approach (z) axis: the same two-finger grasp
@@ -86,11 +87,12 @@ def reasons(outcomes) -> dict[str, int]:
 
 
 def timing(model, cloud, k: int, steps: int, sampler: str, repeats: int = 7) -> float:
-    sample_grasps(model, cloud, num_candidates=k, num_steps=steps, sampler=sampler, collision_filter=True)
+    kwargs = dict(num_candidates=k, num_steps=steps, sampler=sampler, collision_filter=True, table_z=TABLE_TOP_Z)
+    sample_grasps(model, cloud, **kwargs)
     times = []
     for r in range(repeats):
         t = time.perf_counter()
-        sample_grasps(model, cloud, num_candidates=k, num_steps=steps, sampler=sampler, seed=r, collision_filter=True)
+        sample_grasps(model, cloud, seed=r, **kwargs)
         times.append(time.perf_counter() - t)
     return statistics.median(times) * 1e3
 
@@ -126,7 +128,8 @@ def main() -> None:
         inst = read_instance(args.data, "test", name)
         view = cache.view(inst, view_seed(name, 0, args.seed))
         obj = load_object(name)
-        result = sample_grasps(model, view.cloud, num_candidates=args.candidates, seed=args.seed, collision_filter=True)
+        result = sample_grasps(model, view.cloud, num_candidates=args.candidates, seed=args.seed, collision_filter=True,
+                               table_z=TABLE_TOP_Z)
         trials = run_trials_on_table(obj, result.poses, object_pose=view.object_pose, seed=args.seed, progress=False)
         ok = successes(trials)
         q = score_grasps(qgeo, view.cloud, result.poses, seed=args.seed)
@@ -143,7 +146,7 @@ def main() -> None:
         for sampler, steps in grid if args.grid_objects is None or len(per_object) <= args.grid_objects else []:
             t = time.perf_counter()
             res = sample_grasps(model, view.cloud, num_candidates=args.candidates, num_steps=steps, sampler=sampler,
-                                seed=args.seed, collision_filter=True)
+                                seed=args.seed, collision_filter=True, table_z=TABLE_TOP_Z)
             grid_ms[(sampler, steps)].append((time.perf_counter() - t) * 1e3)
             grid_success[(sampler, steps)].append(successes(run_trials_on_table(
                 obj, res.poses, object_pose=view.object_pose, seed=args.seed, progress=False)).mean())

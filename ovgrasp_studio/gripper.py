@@ -250,6 +250,20 @@ def closing_region_points(poses, points, width: float = MAX_WIDTH):
     return points_between_fingers(poses, points, width).sum(-1)
 
 
+def box_corners(width: float = MAX_WIDTH) -> np.ndarray:
+    """(8 * n_boxes, 3) corners of every hand box at ``width``, hand frame."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], np.float64)
+    return np.concatenate([b.center + signs * b.half_extents for b in hand_boxes(width)])
+
+
+def lowest_z(poses, width: float = MAX_WIDTH) -> np.ndarray:
+    """(K,) lowest world z of the hand's boxes at ``width`` (boxes are convex: a corner is lowest);
+    compared with a table height it says whether the hand reaches through the table."""
+    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+    z = np.einsum("kj,cj->kc", poses[:, 2, :3], box_corners(width)) + poses[:, 2, 3][:, None]
+    return z.min(axis=1)
+
+
 def tcp_positions(poses):
     """(K, 3) world positions of the tool centre point."""
     xp = _backend(poses)

@@ -184,3 +184,19 @@ def test_optional_hand_frame_path_runs_end_to_end():
     torch.manual_seed(0)
     res = sample_grasps(GraspDiffusionModel(cfg).eval(), box_cloud(), num_candidates=5, num_steps=3, sampler="ddim")
     assert res.trajectory.shape == (4, 5, 4, 4) and np.isfinite(res.trajectory).all()
+
+
+def test_the_table_check_drops_hands_that_reach_through_the_table():
+    from ovgrasp_studio.generation.model import GraspDiffusionModel, tiny_generator_config
+    from ovgrasp_studio.gripper import lowest_z
+
+    torch.manual_seed(0)
+    model = GraspDiffusionModel(tiny_generator_config())
+    rng = np.random.default_rng(0)
+    cloud = (rng.normal(size=(400, 3)) * 0.03 + [0.0, 0.0, 0.06]).astype(np.float32)
+    free = sample_grasps(model, cloud, num_candidates=64, num_steps=3, collision_filter=True)
+    tabled = sample_grasps(model, cloud, num_candidates=64, num_steps=3, collision_filter=True, table_z=0.0)
+    np.testing.assert_array_equal(free.poses, tabled.poses)          # the filter never changes the samples
+    through = lowest_z(free.poses) < 0.0
+    assert through.any() and (~through).any()
+    np.testing.assert_array_equal(tabled.kept, free.kept & ~through)

@@ -15,20 +15,9 @@ from ovgrasp_studio import gripper
 OPEN_WIDTH = gripper.MAX_WIDTH   # the trial's start opening (TrialParams.open_width)
 
 
-def _box_corners(width: float) -> np.ndarray:
-    """(8 * n_boxes, 3) corners of every hand box at ``width``, hand frame."""
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], np.float64)
-    return np.concatenate([b.center + signs * b.half_extents for b in gripper.hand_boxes(width)])
-
-
-_CORNERS_OPEN = _box_corners(OPEN_WIDTH)
-
-
 def lowest_hand_z(poses: np.ndarray) -> np.ndarray:
-    """(K,) lowest world z of any hand-box corner with the hand open (boxes are convex, so a corner is lowest)."""
-    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
-    z = np.einsum("kj,cj->kc", poses[:, 2, :3], _CORNERS_OPEN) + poses[:, 2, 3][:, None]
-    return z.min(axis=1)
+    """(K,) lowest world z of the open hand (the trial's start opening)."""
+    return gripper.lowest_z(poses, OPEN_WIDTH)
 
 
 def clears_table(poses: np.ndarray, clearance: float = 0.0) -> np.ndarray:

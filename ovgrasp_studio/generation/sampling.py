@@ -18,7 +18,7 @@ from ovgrasp_studio.generation.clouds import resample_cloud, validate_cloud
 from ovgrasp_studio.generation.frames import NormalisedFrame
 from ovgrasp_studio.generation.model import GraspDiffusionModel
 from ovgrasp_studio.generation.schedulers import make_scheduler
-from ovgrasp_studio.gripper import MAX_WIDTH, points_in_hand
+from ovgrasp_studio.gripper import MAX_WIDTH, lowest_z, points_in_hand
 
 MAX_CANDIDATES = 10_000
 
@@ -79,13 +79,14 @@ def _check_int(name: str, value, lo: int, hi: int, hint: str) -> int:
 def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 100, num_steps: int = 25,
                   sampler: str = "ddpm", seed: int = 0, collision_filter: bool = False,
                   filter_margin: float = 0.0, max_penetrating_points: int = 0,
-                  gripper_width: float = MAX_WIDTH) -> SampleResult:
+                  gripper_width: float = MAX_WIDTH, table_z: float | None = None) -> SampleResult:
     """K = num_candidates grasps for the world cloud (N, 3) after T = num_steps denoising steps.
 
     ``sampler`` is "ddpm" (ancestral) or "ddim" (deterministic). Same seed and inputs give the
     same result. With ``collision_filter`` a candidate is dropped when more than
     ``max_penetrating_points`` observed points lie inside the open hand's boxes grown by
-    ``filter_margin`` metres.
+    ``filter_margin`` metres, and, with ``table_z`` (the world height of the surface the object
+    stands on, when it is known), when the open hand reaches below it.
     """
     clock = time.perf_counter()
     k = _check_int("num_candidates", num_candidates, 1, MAX_CANDIDATES, "ask for 1 to 10000 candidates (default 100)")
@@ -128,6 +129,11 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
                                 margin=filter_margin)
         penetration = counts.numpy().astype(np.int64)
         kept = penetration <= max_penetrating_points
+        if table_z is not None:
+            # The table is rarely in the cloud (it is cropped away), but a hand through it is
+            # as unexecutable as one through the object: on held-out objects this check moved
+            # the top-1 by Q_geo from 74 % to 94 % success (benchmarks/results/generation.md).
+            kept &= lowest_z(poses, gripper_width) >= float(table_z)
     levels = np.array([scheduler.noise_levels(i) for i in range(scheduler.num_steps, -1, -1)], np.float32)
     done = time.perf_counter()
     return SampleResult(

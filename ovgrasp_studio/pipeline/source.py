@@ -36,6 +36,14 @@ class Source:
         return self.kind != "points"
 
     @property
+    def table_z(self) -> float | None:
+        """World height of the table the object stands on: our observations render one at z = 0
+        (perception.scene); a user's sensor cloud has no known support plane."""
+        from ovgrasp_studio.simulation.table import TABLE_TOP_Z
+
+        return None if self.kind == "points" else TABLE_TOP_Z
+
+    @property
     def label(self) -> str:
         return self.inputs.get("object") or Path(self.inputs.get("mesh") or self.inputs.get("points")).stem
 

@@ -15,19 +15,9 @@ TABLE_TOP_Z = 0.0   # world z of the table top (perception.scene puts it there t
 BELOW_TABLE = "the hand reaches below the table top"   # the detail of such a start collision
 
 
-def _box_corners() -> np.ndarray:
-    corners = []
-    for box in gripper.hand_boxes():
-        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
-        corners.append(box.center + signs * box.half_extents)
-    return np.concatenate(corners)              # (8 * boxes, 3) hand frame
-
-
 def depth_below_table(poses, table_z: float = TABLE_TOP_Z) -> np.ndarray:
     """(K,) how far the open hand's lowest box corner reaches below the table top (≤ 0: clear)."""
-    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
-    corners = np.einsum("kij,mj->kmi", poses[:, :3, :3], _box_corners()) + poses[:, None, :3, 3]
-    return table_z - corners[..., 2].min(axis=1)
+    return table_z - gripper.lowest_z(poses)
 
 
 def run_trials_on_table(obj, poses, *, object_pose, seed: int = 0, progress: bool = True) -> list:
