@@ -92,8 +92,8 @@ def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = No
         model, info = load_checkpoint(init, model_kind)
         earlier = {"from": str(init), "sha256": info.weights_sha256, "training": info.training}
     base = {"seed": seed, "batch_size": config.batch_size, "grasps_per_cloud": config.grasps_per_cloud,
-            "lr": config.lr, "warmup_steps": config.warmup_steps, "views_per_instance": views_per_instance, "train_instances": len(dataset.instances),
-            "samples": len(dataset), "steps_planned": steps}
+            "lr": config.lr, "warmup_steps": config.warmup_steps, "views_per_instance": views_per_instance,
+            "train_instances": len(dataset.instances), "samples": len(dataset), "steps_planned": steps}
     if earlier is not None:
         base["continued"] = earlier
 
