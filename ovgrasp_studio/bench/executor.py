@@ -24,6 +24,7 @@ from typing import Callable, Iterable, Iterator
 
 from ovgrasp_studio.bench.trial import error_record, run_trial
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.simulation.batch import WORKERS_ENV
 
 EXECUTORS = ("local", "serial", "ray")
 TrialFn = Callable[[dict, str], dict]
@@ -141,7 +142,10 @@ class RayExecutor:
             kwargs = {"include_dashboard": False, "log_to_driver": False} | self.init_kwargs
             ray.init(address=self.address, **kwargs)
         self.workers = int(ray.cluster_resources().get("CPU", 1))
-        task = ray.remote(num_cpus=1, max_retries=0)(fn)
+        # A Ray worker is multi-threaded: a fork there (run_trials' pool) can deadlock the child
+        # on a lock another thread held (seen in a fresh-clone test), so its trials run in-process.
+        env = {"env_vars": {WORKERS_ENV: "1", "OMP_NUM_THREADS": "1"}}
+        task = ray.remote(num_cpus=1, max_retries=0, runtime_env=env)(fn)
         refs = {task.remote(spec, store_root): (spec, time.perf_counter()) for spec in specs}
         while refs:
             done, _ = ray.wait(list(refs), num_returns=1)

@@ -57,7 +57,12 @@ def _check_seeds(seeds, k: int) -> list[int]:
     return seeds
 
 
+WORKERS_ENV = "OVGRASP_TRIAL_WORKERS"   # set to 1 inside a process that must not fork (a Ray task)
+
+
 def default_workers() -> int:
+    if os.environ.get(WORKERS_ENV):
+        return max(1, int(os.environ[WORKERS_ENV]))
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
