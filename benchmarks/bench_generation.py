@@ -28,12 +28,13 @@ import math
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, command_line, machine_info  # noqa: E402
 
 from ovgrasp_studio import gripper  # noqa: E402

@@ -16,6 +16,7 @@ Writes benchmarks/results/latency.json and latency.md.
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import sys
 import tempfile
@@ -37,6 +38,7 @@ from ovgrasp_studio.pipeline.params import PipelineParams  # noqa: E402
 from ovgrasp_studio.pipeline.run import run_pipeline  # noqa: E402
 from ovgrasp_studio.pipeline.semantic import cloud  # noqa: E402
 from ovgrasp_studio.pipeline.source import Source  # noqa: E402
+from ovgrasp_studio.pipeline.stages import TIMING_STAGE  # noqa: E402
 from ovgrasp_studio.ranking import rank_naive  # noqa: E402
 
 CASES = [("mug/003", "grasp the mug by its handle"), ("hammer/041", "pick up the hammer by the handle"),
@@ -50,16 +52,9 @@ GROUPS = {"parse": ("parse",), "grounding": ("render", "segment", "score", "fuse
 
 
 def stage_ms(session_path: Path) -> dict[str, float]:
-    import json
-
-    manifest = json.loads((session_path / "session.json").read_text())
-    timings = dict(manifest["last_run"]["timings_ms"])
-    out = {k: float(timings[k]) for k in SCOPE + ("simulate",) if k in timings and k not in ("encode", "generate")}
-    out["encode"], out["generate"] = float(timings["encode"]), float(timings["generate"])
-    out["render"] = float(timings.get("views", timings.get("render", 0.0)))
-    if "contacts" not in out:
-        out["contacts"] = float(manifest["stages"]["contacts"]["duration_ms"])
-    return out
+    """The run's per-stage wall times (the manifest's last_run), keyed like the --json timings."""
+    timings = json.loads((session_path / "session.json").read_text())["last_run"]["timings_ms"]
+    return {k: float(timings[TIMING_STAGE.get(k, k)]) for k in SCOPE + ("simulate",)}
 
 
 def rerank_pair(live: LiveSession, repeats: int) -> tuple[float, float]:
@@ -89,7 +84,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     models = ModelRegistry()
-    runs, rerank_fast, rerank_slow, outcomes = [], [], [], []
+    runs, rerank_fast, rerank_slow = [], [], []
     with tempfile.TemporaryDirectory(prefix="ovgrasp-latency-") as store:
         started = time.perf_counter()
         run_pipeline(Source.library(CASES[0][0]), CASES[0][1], PipelineParams(), store_root=store, progress=False,

@@ -8,10 +8,10 @@ that errored, or never finished), and each trial id has one file, so nothing is 
 
 from __future__ import annotations
 
-import fcntl
 import os
 from pathlib import Path
 
+from ovgrasp_studio import locks
 from ovgrasp_studio.atomic import write_json
 from ovgrasp_studio.bench.schema import RUN_FILE, SCHEMA, TRIALS_DIR, read_json
 from ovgrasp_studio.bench.suite import BenchConfig, Trial, build_trials
@@ -67,19 +67,7 @@ class ResultsFolder:
         return status
 
     def _locked_by_someone(self) -> bool:
-        if self._lock_fd is not None:
-            return True
-        lock = self.path / LOCK_FILE
-        if not lock.exists():
-            return False
-        fd = os.open(lock, os.O_RDWR)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return True
-        finally:
-            os.close(fd)                       # closing releases a lock we just took
-        return False
+        return self._lock_fd is not None or locks.held(self.path / LOCK_FILE)
 
     @property
     def config(self) -> BenchConfig:
@@ -154,11 +142,8 @@ class ResultsFolder:
         return folder
 
     def _lock(self) -> None:
-        fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
+        fd = locks.acquire(self.path / LOCK_FILE)
+        if fd is None:
             raise OvgraspError(f"another `bench run` is writing {self.path}",
                                hint="wait for it to finish, or choose another --out") from None
         self._lock_fd = fd

@@ -9,7 +9,7 @@ the same (object, seed) at every level of their grid, so the levels are paired.
 from __future__ import annotations
 
 import difflib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 
 from ovgrasp_studio.errors import InvalidInputError
 
@@ -95,11 +95,9 @@ class BenchConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> "BenchConfig":
-        known = {f.name for f in fields(cls)}
-        unknown = set(data) - known
-        if unknown:
-            raise InvalidInputError(f"unknown benchmark settings {sorted(unknown)}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+        from ovgrasp_studio.generation.config import config_from_dict
+
+        return config_from_dict(cls, data, "benchmark settings")
 
     def run_settings(self) -> dict:
         """The settings a resumed run must share with the first (counts may grow)."""

@@ -28,7 +28,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ovgrasp_studio import atomic
+from ovgrasp_studio import atomic, locks
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
 from ovgrasp_studio.paths import sessions_dir
 from ovgrasp_studio.session.ids import new_session_id, validate_session_id
@@ -278,28 +278,13 @@ class Session:
 
 
 def _is_locked(path: Path) -> bool:
-    lock = path / ".lock"
-    if not lock.exists():
-        return False
-    fd = os.open(lock, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    else:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        return False
-    finally:
-        os.close(fd)
+    return locks.held(path / ".lock")
 
 
 def _acquire_lock(path: Path, session_id: str) -> int:
-    fd = os.open(path / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
-        os.close(fd)
+    fd = locks.acquire(path / ".lock")
+    if fd is None:
+        holder = (path / ".lock").read_text(errors="replace")[:64].strip() or "?"
         raise SessionBusyError(
             f"session {session_id} is being written by another process (pid {holder})",
             hint="wait for it to finish, or open the session read-only",
