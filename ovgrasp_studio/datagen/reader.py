@@ -4,10 +4,11 @@
 instance seen in one of ``views_per_instance`` rendered views (instance-major, then view,
 then grasp). With ``per_view=True`` sample ``i`` is one view with all its grasps (G, 4, 4) and
 labels (G,) instead: the training loops then draw several grasps of one cloud per step, so a
-step sees several modes of the object for one encoding. Clouds come from the ViewCache (rendered on first use); each sample then gets
-its own online augmentation from perception.augment (yaw + small tilt, dropout, a planar
-crop, noise), seeded by (seed, index, epoch), and the grasp is moved by the same rigid
-transform. Clouds are resampled back to ``n_points`` so every sample has the same shape.
+step sees several modes of the object for one encoding. Clouds come from the ViewCache
+(rendered on first use); each sample then gets its own online augmentation from
+perception.augment (yaw + small tilt, dropout, a planar crop, noise), seeded by (seed, index,
+epoch), and the grasp is moved by the same rigid transform. Clouds are resampled back to
+``n_points`` so every sample has the same shape.
 """
 
 from __future__ import annotations
