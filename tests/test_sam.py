@@ -63,14 +63,20 @@ def test_batched_prompts_match_single_prompts_and_embedding_is_cached(sam):
 
 
 def test_exposed_mask_tokens_agree_with_the_exports_own_choice(sam):
-    """The graph picks, for one click, the best of tokens 1-3 and resizes it; we expose all four."""
+    """The export picks, for one click, the best of tokens 1-3 and resizes it; our pruned graph
+    exposes all four tokens: they must match the untouched file's own output."""
+    import onnxruntime as ort
+
+    from ovgrasp_studio.grounding.sam.weights import sam_weights_dir
+
+    export = ort.InferenceSession(str(sam_weights_dir(None) / "sam.onnx"), providers=["CPUExecutionProvider"])
     img, disk, _ = _blobs()
     sam.set_image(img)
     low, iou = sam.predict_low_res(np.array([[[80, 90]]], np.float32), np.ones((1, 1)))
     feeds = {"image_embeddings": sam._embedding, "point_coords": np.array([[[320, 360], [0, 0]]], np.float32),
              "point_labels": np.array([[1, -1]], np.float32), "mask_input": np.zeros((1, 1, 256, 256), np.float32),
              "has_mask_input": np.zeros(1, np.float32), "orig_im_size": np.array([256, 256], np.float32)}
-    graph_mask, graph_iou = sam.decoder.run(["masks", "iou_predictions"], feeds)
+    graph_mask, graph_iou = export.run(["masks", "iou_predictions"], feeds)
     best = 1 + int(np.argmax(iou[0, 1:]))
     assert np.isclose(graph_iou[0, 0], iou[0, best], atol=1e-5)
     ours, _ = sam.predict_logits(np.array([[[80, 90]]], np.float32), np.ones((1, 1)), multimask=True)
