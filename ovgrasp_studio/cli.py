@@ -84,7 +84,7 @@ def _params(args):
     base = PipelineParams()
     given = {
         "seed": args.seed, "candidates": args.candidates, "steps": args.steps, "sampler": args.sampler,
-        "tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem,
+        "temperature": args.temperature, "tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem,
         "sam_mode": args.sam_mode, "scorer": args.scorer, "n_views": args.views,
     }
     return PipelineParams.from_dict(base.to_dict() | {k: v for k, v in given.items() if v is not None})
@@ -249,7 +249,7 @@ def _bench_config(args):
 
     given = {"suite": args.suite, "categories": _csv(args.categories, what="category"),
              "trials_per_category": args.trials_per_category, "seed": args.seed, "candidates": args.candidates,
-             "steps": args.steps, "sampler": args.sampler, "n_views": args.views, "steps_trials": args.steps_trials,
+             "steps": args.steps, "sampler": args.sampler, "temperature": args.temperature, "n_views": args.views, "steps_trials": args.steps_trials,
              "steps_grid": _csv(args.steps_grid, int, "integer"), "robustness_trials": args.robustness_trials,
              "visible_ratios": _csv(args.visible_ratios, float, "number"),
              "densities": _csv(args.densities, int, "integer")}
@@ -389,6 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--candidates", type=int, help="K grasp candidates (default 100)")
     p.add_argument("--steps", type=int, help="T denoising steps (default 25)")
     p.add_argument("--sampler", choices=["ddpm", "ddim"])
+    p.add_argument("--temperature", type=float, help="DDPM noise scale: 1 = exact reverse process (default 0.5)")
     p.add_argument("--seed", type=int)
     p.add_argument("--views", type=int, help="virtual views of the cloud for grounding (default 6)")
     p.add_argument("--sam-mode", choices=["fast", "everything"])
@@ -444,6 +445,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--candidates", type=int, help="K per trial (default 100)")
     p.add_argument("--steps", type=int, help="T per trial (default 25)")
     p.add_argument("--sampler", choices=["ddpm", "ddim"])
+    p.add_argument("--temperature", type=float, help="DDPM noise scale: 1 = exact reverse process (default 0.5)")
     p.add_argument("--views", type=int, help="virtual views for grounding (default 6)")
     p.add_argument("--methods", help="comma-separated subset of Table II's methods (default all; ours always)")
     p.add_argument("--steps-trials", type=int, help="Table IV: trials per (T, sampler) cell (default 0: off)")

@@ -64,7 +64,7 @@ class MixtureOracle:
 def test_schedulers_with_exact_scores_land_on_both_modes(name, steps):
     schedule = NoiseSchedule()
     oracle = MixtureOracle(schedule)
-    scheduler = make_scheduler(name, schedule)
+    scheduler = make_scheduler(name, schedule, temperature=1.0)    # the exact reverse process
     scheduler.set_timesteps(steps)
     assert scheduler.timesteps == list(range(steps, 0, -1))
     gen = torch.Generator().manual_seed(1)
@@ -77,6 +77,55 @@ def test_schedulers_with_exact_scores_land_on_both_modes(name, steps):
     assert float(err_t.min(-1).values.max()) < 1e-4
     assert float(err_r.gather(1, mode[:, None]).max()) < 1e-3   # rotation of the same atom as t
     assert 0.35 < float((mode == 0).float().mean()) < 0.65       # no mode collapse
+
+
+def test_ddpm_temperature_scales_only_the_injected_noise():
+    """Same state, same model output, same random draws: the step's offset from the noise-free
+    update (temperature 0) grows linearly with the temperature, in t and in so(3)."""
+    schedule = NoiseSchedule()
+    oracle = MixtureOracle(schedule)
+    x = make_scheduler("ddim", schedule).init_sample(64, torch.Generator().manual_seed(3))
+    steps = {}
+    for temp in (0.0, 0.5, 1.0):
+        sched = make_scheduler("ddpm", schedule, temperature=temp)
+        sched.set_timesteps(10)
+        eps = oracle(x, sched.time(7))
+        steps[temp] = sched.step(eps, 7, x, torch.Generator().manual_seed(4))
+    def offset(temp):
+        d_t = steps[temp][:, :3, 3] - steps[0.0][:, :3, 3]
+        return d_t, log(steps[0.0][:, :3, :3].transpose(1, 2) @ steps[temp][:, :3, :3])
+    (t_half, r_half), (t_one, r_one) = offset(0.5), offset(1.0)
+    assert float(t_one.norm(dim=-1).mean()) > 0.05
+    torch.testing.assert_close(2 * t_half, t_one, atol=1e-5, rtol=1e-4)
+    # rotations: exp(a + b) != exp(a) exp(b), so compare angles loosely
+    ratio = r_one.norm(dim=-1) / r_half.norm(dim=-1).clamp_min(1e-9)
+    assert 1.8 < float(ratio.median()) < 2.2
+    # the last step lands on the estimate whatever the temperature
+    last = [make_scheduler("ddpm", schedule, temperature=temp) for temp in (0.2, 1.0)]
+    for sched in last:
+        sched.set_timesteps(10)
+    outs = [sched.step(oracle(x, sched.time(1)), 1, x, torch.Generator().manual_seed(5)) for sched in last]
+    torch.testing.assert_close(outs[0], outs[1])
+
+
+def test_temperature_is_checked_and_old_records_read_as_exact_sampling():
+    from ovgrasp_studio.bench.suite import BenchConfig
+    from ovgrasp_studio.generation.schedulers import DEFAULT_TEMPERATURE
+    from ovgrasp_studio.pipeline.params import PipelineParams
+
+    for bad in (-0.1, 2.5, "hot", True):
+        with pytest.raises(InvalidInputError, match="temperature"):
+            make_scheduler("ddpm", NoiseSchedule(), temperature=bad)
+        with pytest.raises(InvalidInputError, match="temperature"):
+            PipelineParams(temperature=bad)
+    assert PipelineParams().temperature == BenchConfig().temperature == DEFAULT_TEMPERATURE
+    old = PipelineParams().to_dict()
+    del old["temperature"]
+    assert PipelineParams.from_dict(old).temperature == 1.0
+    assert PipelineParams.from_dict(PipelineParams(temperature=0.3).to_dict()).temperature == 0.3
+    old_bench = BenchConfig().to_dict()
+    del old_bench["temperature"]
+    assert BenchConfig.from_dict(old_bench).temperature == 1.0
 
 
 def test_scheduler_rejects_bad_step_counts_and_names():

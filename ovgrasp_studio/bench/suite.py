@@ -55,6 +55,7 @@ class BenchConfig:
     candidates: int = 100
     steps: int = 25
     sampler: str = "ddpm"
+    temperature: float = 0.5             # DDPM noise scale (PipelineParams.temperature)
     n_views: int = 6
     record_rollouts: int = 1             # g*'s rollout, so a failure replays in the studio
     # optional parts
@@ -87,7 +88,7 @@ class BenchConfig:
         from ovgrasp_studio.pipeline.params import PipelineParams
 
         base = {"candidates": self.candidates, "steps": self.steps, "sampler": self.sampler,
-                "n_views": self.n_views, "record_rollouts": self.record_rollouts}
+                "temperature": self.temperature, "n_views": self.n_views, "record_rollouts": self.record_rollouts}
         return PipelineParams(**(base | changes))
 
     def to_dict(self) -> dict:
@@ -97,7 +98,9 @@ class BenchConfig:
     def from_dict(cls, data: dict) -> "BenchConfig":
         from ovgrasp_studio.generation.config import config_from_dict
 
-        return config_from_dict(cls, data, "benchmark settings")
+        # runs made before the temperature existed sampled the exact reverse process
+        legacy = {"temperature": 1.0} if isinstance(data, dict) else {}
+        return config_from_dict(cls, legacy | data, "benchmark settings")
 
     def run_settings(self) -> dict:
         """The settings a resumed run must share with the first (counts may grow)."""

@@ -17,7 +17,7 @@ from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation.clouds import resample_cloud, validate_cloud
 from ovgrasp_studio.generation.frames import NormalisedFrame
 from ovgrasp_studio.generation.model import GraspDiffusionModel
-from ovgrasp_studio.generation.schedulers import make_scheduler
+from ovgrasp_studio.generation.schedulers import DEFAULT_TEMPERATURE, make_scheduler
 from ovgrasp_studio.gripper import MAX_WIDTH, lowest_z, points_in_hand
 
 MAX_CANDIDATES = 10_000
@@ -45,6 +45,7 @@ class SampleResult:
     kept: np.ndarray
     penetration: np.ndarray
     sampler: str
+    temperature: float
     num_steps: int
     seed: int
     frame_centre: np.ndarray
@@ -77,12 +78,14 @@ def _check_int(name: str, value, lo: int, hi: int, hint: str) -> int:
 
 @torch.inference_mode()
 def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 100, num_steps: int = 25,
-                  sampler: str = "ddpm", seed: int = 0, collision_filter: bool = False,
+                  sampler: str = "ddpm", temperature: float = DEFAULT_TEMPERATURE, seed: int = 0,
+                  collision_filter: bool = False,
                   filter_margin: float = 0.0, max_penetrating_points: int = 0,
                   gripper_width: float = MAX_WIDTH, table_z: float | None = None) -> SampleResult:
     """K = num_candidates grasps for the world cloud (N, 3) after T = num_steps denoising steps.
 
-    ``sampler`` is "ddpm" (ancestral) or "ddim" (deterministic). Same seed and inputs give the
+    ``sampler`` is "ddpm" (ancestral, its injected noise scaled by ``temperature``; see
+    schedulers.py) or "ddim" (deterministic). Same seed and inputs give the
     same result. With ``collision_filter`` a candidate is dropped when more than
     ``max_penetrating_points`` observed points lie inside the open hand's boxes grown by
     ``filter_margin`` metres, and, with ``table_z`` (the world height of the surface the object
@@ -94,7 +97,7 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
         raise InvalidInputError("sample_grasps runs on the CPU but the model is on another device",
                                 "move it first with model.cpu()")
     seed = _check_int("seed", seed, 0, 2**63 - 1, "pass a non-negative integer seed")
-    scheduler = make_scheduler(sampler, model.schedule)
+    scheduler = make_scheduler(sampler, model.schedule, temperature)
     scheduler.set_timesteps(num_steps)
     cloud_w = validate_cloud(cloud)
     cfg = model.config
@@ -139,7 +142,7 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
     return SampleResult(
         poses=poses, trajectory=trajectory, sigma_t=levels[:, 0], sigma_r=levels[:, 1],
         eps_t_norm=norms[0], eps_r_norm=norms[1], score_r_norm=norms[2], kept=kept, penetration=penetration,
-        sampler=sampler, num_steps=scheduler.num_steps, seed=int(seed),
+        sampler=sampler, temperature=float(temperature), num_steps=scheduler.num_steps, seed=int(seed),
         frame_centre=frame.centre.astype(np.float32), frame_scale=frame.scale,
         frame_rotation=frame.rotation.astype(np.float32),
         timings_s={"encode": t_encoded - clock, "denoise": t_denoised - t_encoded, "filter": done - t_denoised,

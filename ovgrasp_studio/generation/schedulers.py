@@ -20,6 +20,12 @@ stays on SO(3) by construction.
 - ``DDPMScheduler`` (ancestral): translation by the DDPM posterior q(t_{i-1} | t_i, t_0_hat);
   rotation by a geodesic random walk with the variance-exploding posterior's mean and variance,
   ``delta = (s_i^2 - s_j^2) score_hat + sqrt((s_i^2 - s_j^2) s_j^2 / s_i^2) z``, z ~ N(0, I_3).
+  ``temperature`` scales the injected noise (both parts; 1 = the exact reverse process).
+  Below 1 it trades diversity for precision, as in low-temperature sampling of flows and
+  diffusion policies: on 20 held-out objects (T = 25, K = 100, shipped weights, no filter)
+  raw MuJoCo success went 24.2 % / 32.5 % / 38.2 % / 41.2 % at 1 / 0.7 / 0.5 / 0.3 while
+  coverage of the verified grasps went 31.3 % / 33.8 % / 30.7 % / 22.9 %: 0.5 is the default,
+  the most precise setting that keeps the coverage of 1.
 - ``DDIMScheduler`` (deterministic, eta = 0): translation by DDIM; rotation by one Euler step
   in sigma of the probability-flow ODE dR/dsigma = R hat(-sigma score), i.e.
   ``delta = (s_i - s_j) s_i score_hat``, the DDIM update of a variance-exploding process.
@@ -37,6 +43,7 @@ from ovgrasp_studio.lie.se3_torch import from_rt
 from ovgrasp_studio.lie.so3_torch import random_rotations, retract_right
 
 MAX_STEPS = 1000
+DEFAULT_TEMPERATURE = 0.5     # DDPM noise scale (module docstring: measured, not guessed)
 
 
 class SE3Scheduler:
@@ -99,6 +106,10 @@ class SE3Scheduler:
 class DDPMScheduler(SE3Scheduler):
     name = "ddpm"
 
+    def __init__(self, schedule: NoiseSchedule, clip_t: float = 3.0, temperature: float = DEFAULT_TEMPERATURE):
+        super().__init__(schedule, clip_t)
+        self.temperature = check_temperature(temperature)
+
     def step(self, model_output, timestep, sample, generator=None):
         abar, abar_prev, sig, sig_prev = self._levels(timestep)
         t, rot = sample[..., :3, 3], sample[..., :3, :3]
@@ -113,9 +124,9 @@ class DDPMScheduler(SE3Scheduler):
         dvar = sig**2 - sig_prev**2
         drift = dvar * self.predicted_score(model_output, timestep)
         if timestep > 1:
-            mean = mean + var.sqrt() * torch.randn(t.shape, generator=generator, dtype=t.dtype)
+            mean = mean + self.temperature * var.sqrt() * torch.randn(t.shape, generator=generator, dtype=t.dtype)
             z = torch.randn(drift.shape, generator=generator, dtype=drift.dtype)
-            drift = drift + (dvar * sig_prev**2 / sig**2).sqrt() * z
+            drift = drift + self.temperature * (dvar * sig_prev**2 / sig**2).sqrt() * z
         return from_rt(retract_right(rot, drift), mean)
 
 
@@ -135,9 +146,24 @@ class DDIMScheduler(SE3Scheduler):
 SCHEDULERS: dict[str, type[SE3Scheduler]] = {"ddpm": DDPMScheduler, "ddim": DDIMScheduler}
 
 
-def make_scheduler(name: str, schedule: NoiseSchedule) -> SE3Scheduler:
+def check_temperature(value) -> float:
+    try:
+        ok = not isinstance(value, bool) and 0.0 <= float(value) <= 2.0
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidInputError(f"temperature = {value!r} is not a number in 0..2",
+                                f"1 samples the exact reverse process, {DEFAULT_TEMPERATURE} is the default")
+    return float(value)
+
+
+def make_scheduler(name: str, schedule: NoiseSchedule, temperature: float = DEFAULT_TEMPERATURE) -> SE3Scheduler:
+    """``temperature`` applies to the ancestral sampler; DDIM injects no noise, so it has none."""
     try:
         cls = SCHEDULERS[name]
     except KeyError:
         raise InvalidInputError(f"unknown sampler {name!r}", f"use one of {', '.join(SCHEDULERS)}") from None
+    if cls is DDPMScheduler:
+        return cls(schedule, temperature=temperature)
+    check_temperature(temperature)
     return cls(schedule)

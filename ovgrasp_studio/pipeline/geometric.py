@@ -26,7 +26,7 @@ def run_generate(ctx: RunContext) -> dict:
 
     p = ctx.params
     result = sample_grasps(ctx.models.generator(), cloud(ctx).points, num_candidates=p.candidates,
-                           num_steps=p.steps, sampler=p.sampler, seed=p.seed, collision_filter=p.collision_filter,
+                           num_steps=p.steps, sampler=p.sampler, temperature=p.temperature, seed=p.seed, collision_filter=p.collision_filter,
                            table_z=ctx.source.table_z)
     ctx.session.save_array("generate", "poses", result.poses)
     ctx.session.save_npz("generate", "trajectory", **{f: getattr(result, f) for f in TRAJECTORY_FIELDS})
@@ -34,7 +34,7 @@ def run_generate(ctx: RunContext) -> dict:
     ctx.timings_ms["generate"] = round((result.timings_s["total"] - result.timings_s["encode"]) * 1e3, 3)
     ctx.memo["poses"], ctx.memo["kept"] = result.poses, result.kept
     return {"candidates": int(len(result.poses)), "kept": int(result.kept.sum()), "steps": result.num_steps,
-            "sampler": result.sampler}
+            "sampler": result.sampler, "temperature": result.temperature}
 
 
 def load_poses(ctx: RunContext) -> np.ndarray:

@@ -31,6 +31,7 @@ class PipelineParams:
     candidates: int = 100           # K (Sec. IV-G)
     steps: int = 25                 # T
     sampler: str = "ddpm"
+    temperature: float = 0.5        # DDPM noise scale; = schedulers.DEFAULT_TEMPERATURE (why 0.5), kept torch-free
     collision_filter: bool = True   # Sec. III-A: "lightweight collision-aware filtering"
     # ranking (post-hoc, Eq. 4-9)
     tau_s: float | None = None      # None: the scorer's own default (its cosine range differs)
@@ -51,6 +52,10 @@ class PipelineParams:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
                 raise InvalidInputError(f"{name}={value!r} must be an integer in {lo}..{hi}")
+        if isinstance(self.temperature, bool) or not isinstance(self.temperature, (int, float)) \
+                or not 0.0 <= self.temperature <= 2.0:
+            raise InvalidInputError(f"temperature={self.temperature!r} must be a number in 0..2",
+                                    hint="1 samples the exact reverse process; the default is 0.5")
         RankingParams(tau_s=0.0 if self.tau_s is None else self.tau_s, delta=self.delta, r_grip=self.r_grip,
                       w_sem=self.w_sem)  # validates the ranking knobs
 
@@ -73,7 +78,8 @@ class PipelineParams:
         unknown = set(data) - known
         if unknown:
             raise InvalidInputError(f"unknown pipeline parameters {sorted(unknown)}")
-        return cls(**data)
+        # sessions written before the temperature existed sampled the exact reverse process
+        return cls(**{"temperature": 1.0, **data})
 
     def with_ranking(self, **changes) -> "PipelineParams":
         allowed = {"tau_s", "delta", "r_grip", "w_sem"}

@@ -31,7 +31,7 @@ STAGES: list[Stage] = [
     Stage("score", semantic.run_score, deps=("segment", "parse"), params=("scorer", "scorer_checkpoint")),
     Stage("fuse", semantic.run_fuse, deps=("score",), extra_inputs=_mask_corrections),
     Stage("generate", geometric.run_generate, deps=("observe",),
-          params=("candidates", "steps", "sampler", "seed", "collision_filter")),
+          params=("candidates", "steps", "sampler", "temperature", "seed", "collision_filter")),
     Stage("assess", geometric.run_assess, deps=("generate",)),
     Stage("contacts", geometric.run_contacts, deps=("generate",)),
     Stage("simulate", evaluation.run_simulate, deps=("generate",), needs_ground_truth=True),
