@@ -1,11 +1,12 @@
 """Quality and speed of the shipped generator and Q_geo on held-out instances (issue 3, item 7).
 
-    .venv/bin/python benchmarks/bench_generation.py [--objects 50] [--candidates 100]
-                                                    [--steps-grid 5,10,25,50] [--no-grid]
+    .venv/bin/python benchmarks/bench_generation.py [--objects 50] [--candidates 100] [--temperature 0.5]
+                                                    [--steps-grid 5,10,25,50] [--temperature-grid 1,0.7,0.5,0.3]
+                                                    [--grid-objects N] [--no-grid]
 
 For each held-out (test split) instance of data/grasps: one rendered partial view (the same
 cached views the training reader uses, view 0), K grasps sampled from it (DDPM, T = 25,
-the pipeline's defaults, collision filter on), every candidate judged in MuJoCo on the table
+temperature 0.5: the pipeline's defaults, collision filter on), every candidate judged in MuJoCo on the table
 (a hand below the table top is a start collision; the
 collision filter knows the table, as the pipeline's does for objects on our table), Q_geo scores for all of them.
 
@@ -16,6 +17,7 @@ collision filter knows the table, as the pipeline's does for objects on our tabl
                         within 2 cm (TCP) and 15 deg (rotation; the two-finger hand is
                         symmetric under a half turn about its approach axis), a mode-collapse check
     by_steps            the raw success and sampling time for T in the grid, both samplers
+    by_temperature      raw success and coverage of DDPM, T = 25, for each temperature in its grid
     generate_ms_k100_t25  K = 100, T = 25 on one cloud, encoder included, median of 7 after a warm-up
 
 Writes benchmarks/results/generation.json and generation.md.
@@ -44,6 +46,7 @@ from ovgrasp_studio.datagen.views import ViewCache, view_seed  # noqa: E402
 from ovgrasp_studio.generation.checkpoint import load_generator, load_qgeo  # noqa: E402
 from ovgrasp_studio.generation.qgeo import score_grasps  # noqa: E402
 from ovgrasp_studio.generation.sampling import sample_grasps  # noqa: E402
+from ovgrasp_studio.generation.schedulers import DEFAULT_TEMPERATURE  # noqa: E402
 from ovgrasp_studio.objects.library import load_object  # noqa: E402
 from ovgrasp_studio.simulation.table import TABLE_TOP_Z, run_trials_on_table  # noqa: E402
 
@@ -111,7 +114,9 @@ def main() -> None:
     ap.add_argument("--data", default="data/grasps")
     ap.add_argument("--objects", type=int, default=50, help="held-out instances (round-robin over categories)")
     ap.add_argument("--candidates", type=int, default=100)
+    ap.add_argument("--temperature", type=float, default=DEFAULT_TEMPERATURE, help="DDPM noise scale")
     ap.add_argument("--steps-grid", default="5,10,25,50")
+    ap.add_argument("--temperature-grid", default="1,0.7,0.5,0.3", help="DDPM temperatures on the grid objects")
     ap.add_argument("--no-grid", action="store_true", help="skip the T x sampler grid")
     ap.add_argument("--grid-objects", type=int, help="run the grid on the first N objects only (default all)")
     ap.add_argument("--seed", type=int, default=0)
@@ -124,13 +129,15 @@ def main() -> None:
     cache = ViewCache()
     names = held_out(args.data, args.objects)
     grid = [] if args.no_grid else [(s, int(t)) for s in ("ddpm", "ddim") for t in args.steps_grid.split(",")]
+    temps = [] if args.no_grid else [float(t) for t in args.temperature_grid.split(",")]
     per_object, grid_success, grid_ms = [], {g: [] for g in grid}, {g: [] for g in grid}
+    temp_success, temp_coverage = {t: [] for t in temps}, {t: [] for t in temps}
     for name in tqdm(names, desc="held-out objects", unit="object"):
         inst = read_instance(args.data, "test", name)
         view = cache.view(inst, view_seed(name, 0, args.seed))
         obj = load_object(name)
         result = sample_grasps(model, view.cloud, num_candidates=args.candidates, seed=args.seed, collision_filter=True,
-                               table_z=TABLE_TOP_Z)
+                               table_z=TABLE_TOP_Z, temperature=args.temperature)
         trials = run_trials_on_table(obj, result.poses, object_pose=view.object_pose, seed=args.seed, progress=False)
         ok = successes(trials)
         q = score_grasps(qgeo, view.cloud, result.poses, seed=args.seed)
@@ -144,13 +151,19 @@ def main() -> None:
                            "verified_positives": int(len(truth)), "q_geo_mean": float(q.mean()),
                            "q_geo_on_held": float(q[ok].mean()) if ok.any() else None,
                            "q_geo_on_failed": float(q[~ok].mean()) if (~ok).any() else None})
-        for sampler, steps in grid if args.grid_objects is None or len(per_object) <= args.grid_objects else []:
+        on_grid = args.grid_objects is None or len(per_object) <= args.grid_objects
+        for sampler, steps in grid if on_grid else []:
             t = time.perf_counter()
             res = sample_grasps(model, view.cloud, num_candidates=args.candidates, num_steps=steps, sampler=sampler,
-                                seed=args.seed, collision_filter=True, table_z=TABLE_TOP_Z)
+                                seed=args.seed, collision_filter=True, table_z=TABLE_TOP_Z, temperature=args.temperature)
             grid_ms[(sampler, steps)].append((time.perf_counter() - t) * 1e3)
             grid_success[(sampler, steps)].append(successes(run_trials_on_table(
                 obj, res.poses, object_pose=view.object_pose, seed=args.seed, progress=False)).mean())
+        for temp in temps if on_grid else []:
+            res = sample_grasps(model, view.cloud, num_candidates=args.candidates, seed=args.seed, temperature=temp)
+            temp_success[temp].append(successes(run_trials_on_table(
+                obj, res.poses, object_pose=view.object_pose, seed=args.seed, progress=False)).mean())
+            temp_coverage[temp].append(coverage(res.poses.astype(np.float64), truth.astype(np.float64)))
 
     from ovgrasp_studio.training import qgeo_accuracy
 
@@ -163,6 +176,7 @@ def main() -> None:
     mean = lambda rows, key: float(np.nanmean([r[key] for r in rows]))  # noqa: E731
     results = {
         "objects": len(per_object), "candidates": args.candidates, "sampler": "ddpm", "steps": 25,
+        "temperature": args.temperature,
         "raw_success": mean(per_object, "raw_success"),
         "top1_qgeo_success": mean(per_object, "top1_success"),
         "top10_qgeo_success": mean(per_object, "top10_success"),
@@ -176,6 +190,8 @@ def main() -> None:
         "by_steps_objects": len(grid_success[grid[0]]) if grid else 0,
         "by_steps": [{"sampler": s, "steps": t, "success": float(np.mean(grid_success[(s, t)])),
                       "ms": round(float(np.median(grid_ms[(s, t)])), 1)} for s, t in grid],
+        "by_temperature": [{"temperature": t, "success": float(np.mean(temp_success[t])),
+                            "coverage": float(np.mean(temp_coverage[t]))} for t in temps],
         "by_category": {c: {"raw_success": mean(rows, "raw_success"), "top1_qgeo_success": mean(rows, "top1_success"),
                             "coverage": mean(rows, "coverage"), "objects": len(rows)} for c, rows in sorted(by_cat.items())},
         "per_object": per_object,
@@ -196,7 +212,8 @@ def markdown(r: dict) -> str:
         "",
         f"`{r['command']}` on {r['machine']['cpu']} ({r['machine']['cpu_count']} cores, load "
         f"{r['machine']['load_average_1m']}), {r['machine']['date']}.",
-        f"{r['objects']} held-out objects, one partial view each, K = {r['candidates']}, DDPM, T = 25, collision filter on.",
+        f"{r['objects']} held-out objects, one partial view each, K = {r['candidates']}, DDPM, T = 25, "
+        f"temperature {r.get('temperature', 1.0):g}, collision filter on.",
         "",
         "| metric | ours | target |",
         "|---|---|---|",
@@ -215,6 +232,11 @@ def markdown(r: dict) -> str:
         lines += [f"Sampling steps on the first {r['by_steps_objects']} objects (raw samples, K = {r['candidates']}):", "",
                   "| sampler | T | raw success | ms (K = 100, incl. encoder and filter) |", "|---|---|---|---|"]
         lines += [f"| {b['sampler']} | {b['steps']} | {pct(b['success'])} | {b['ms']:.0f} |" for b in r["by_steps"]]
+        lines.append("")
+    if r.get("by_temperature"):
+        lines += [f"DDPM temperature on the first {r['by_steps_objects']} objects (raw samples, T = 25, no filter; "
+                  "1 is the exact reverse process):", "", "| temperature | raw success | coverage |", "|---|---|---|"]
+        lines += [f"| {b['temperature']:g} | {pct(b['success'])} | {pct(b['coverage'])} |" for b in r["by_temperature"]]
         lines.append("")
     lines += ["| category | objects | raw success | top-1 by Q_geo | coverage |", "|---|---|---|---|---|"]
     lines += [f"| {c} | {v['objects']} | {pct(v['raw_success'])} | {pct(v['top1_qgeo_success'])} | {pct(v['coverage'])} |"
