@@ -23,9 +23,10 @@ stays on SO(3) by construction.
   ``temperature`` scales the injected noise (both parts; 1 = the exact reverse process).
   Below 1 it trades diversity for precision, as in low-temperature sampling of flows and
   diffusion policies: on 20 held-out objects (T = 25, K = 100, shipped weights, no filter)
-  raw MuJoCo success went 24.2 % / 32.5 % / 38.2 % / 41.2 % at 1 / 0.7 / 0.5 / 0.3 while
-  coverage of the verified grasps went 31.3 % / 33.8 % / 30.7 % / 22.9 %: 0.5 is the default,
-  the most precise setting that keeps the coverage of 1.
+  raw MuJoCo success went 29.1 % / 36.7 % / 44.6 % / 47.9 % at 1 / 0.7 / 0.5 / 0.3 while
+  coverage of the verified grasps went 34.6 % / 36.8 % / 35.0 % / 29.6 %
+  (benchmarks/results/generation.md): 0.5 is the default, the most precise setting that keeps
+  the coverage of 1.
 - ``DDIMScheduler`` (deterministic, eta = 0): translation by DDIM; rotation by one Euler step
   in sigma of the probability-flow ODE dR/dsigma = R hat(-sigma score), i.e.
   ``delta = (s_i - s_j) s_i score_hat``, the DDIM update of a variance-exploding process.
