@@ -16,6 +16,9 @@ collision filter knows the table, as the pipeline's does for objects on our tabl
     coverage            share of the instance's verified positive grasps that have a sample
                         within 2 cm (TCP) and 15 deg (rotation; the two-finger hand is
                         symmetric under a half turn about its approach axis), a mode-collapse check
+    part_share          per category and part: the share of held grasps with a finger on the
+                        part, in the verified data and among the held samples, and held samples
+                        on it per 100: the per-part mode-collapse check global coverage hides
     by_steps            the raw success and sampling time for T in the grid, both samplers
     by_temperature      raw success and coverage of DDPM, T = 25, for each temperature in its grid
     generate_ms_k100_t25  K = 100, T = 25 on one cloud, encoder included, median of 7 after a warm-up
@@ -90,6 +93,32 @@ def reasons(outcomes) -> dict[str, int]:
     return out
 
 
+def part_counts(part_names, finger_parts_of) -> dict[str, int]:
+    """How many of the given grasps have a finger on each part (a grasp on two parts counts for both)."""
+    counts = dict.fromkeys(part_names, 0)
+    for parts in finger_parts_of:
+        for name in {p for p in parts if p is not None}:
+            counts[name] += 1
+    return counts
+
+
+def part_share_rows(per_object: list[dict]) -> dict:
+    """{category: {part: {data, samples, held_per_100}}}, pooled over the category's objects."""
+    out: dict[str, dict] = {}
+    for row in per_object:
+        cat = out.setdefault(row["object"].split("/")[0], {"data_held": 0, "samples_held": 0, "samples": 0, "parts": {}})
+        cat["data_held"] += row["parts"]["data_held"]
+        cat["samples_held"] += row["parts"]["samples_held"]
+        cat["samples"] += row["parts"]["samples"]
+        for part, (in_data, in_samples) in row["parts"]["by_part"].items():
+            acc = cat["parts"].setdefault(part, [0, 0])
+            acc[0] += in_data
+            acc[1] += in_samples
+    return {c: {part: {"data": a / max(v["data_held"], 1), "samples": b / max(v["samples_held"], 1),
+                       "held_per_100": 100 * b / max(v["samples"], 1)} for part, (a, b) in v["parts"].items()}
+            for c, v in sorted(out.items())}
+
+
 def timing(model, cloud, k: int, steps: int, sampler: str, repeats: int = 7) -> float:
     kwargs = dict(num_candidates=k, num_steps=steps, sampler=sampler, collision_filter=True, table_z=TABLE_TOP_Z)
     sample_grasps(model, cloud, **kwargs)
@@ -144,7 +173,13 @@ def main() -> None:
         kept = np.flatnonzero(result.kept)
         order = kept[np.argsort(-q[kept], kind="stable")] if len(kept) else np.argsort(-q, kind="stable")
         truth = view.grasps[view.labels == 1]
-        per_object.append({"object": name, "raw_success": float(ok.mean()), "kept": int(len(kept)),
+        held_data = inst.finger_parts[inst.label == 1]
+        names_of = lambda ids: [obj.part_names[i] if i >= 0 else None for i in ids]  # noqa: E731
+        data_parts = part_counts(obj.part_names, (names_of(f) for f in held_data))
+        sample_parts = part_counts(obj.part_names, (t.finger_parts for t, good in zip(trials, ok) if good))
+        parts = {"data_held": int(len(held_data)), "samples_held": int(ok.sum()), "samples": int(len(ok)),
+                 "by_part": {p: (data_parts[p], sample_parts[p]) for p in obj.part_names}}
+        per_object.append({"parts": parts, "object": name, "raw_success": float(ok.mean()), "kept": int(len(kept)),
                            "kept_success": float(ok[kept].mean()) if len(kept) else None, "reasons": reasons(trials),
                            "top1_success": bool(ok[order[0]]), "top10_success": float(ok[order[:10]].mean()),
                            "coverage": coverage(result.poses.astype(np.float64), truth.astype(np.float64)),
@@ -192,6 +227,7 @@ def main() -> None:
                       "ms": round(float(np.median(grid_ms[(s, t)])), 1)} for s, t in grid],
         "by_temperature": [{"temperature": t, "success": float(np.mean(temp_success[t])),
                             "coverage": float(np.mean(temp_coverage[t]))} for t in temps],
+        "part_share": part_share_rows(per_object),
         "by_category": {c: {"raw_success": mean(rows, "raw_success"), "top1_qgeo_success": mean(rows, "top1_success"),
                             "coverage": mean(rows, "coverage"), "objects": len(rows)} for c, rows in sorted(by_cat.items())},
         "per_object": per_object,
@@ -237,6 +273,14 @@ def markdown(r: dict) -> str:
         lines += [f"DDPM temperature on the first {r['by_steps_objects']} objects (raw samples, T = 25, no filter; "
                   "1 is the exact reverse process):", "", "| temperature | raw success | coverage |", "|---|---|---|"]
         lines += [f"| {b['temperature']:g} | {pct(b['success'])} | {pct(b['coverage'])} |" for b in r["by_temperature"]]
+        lines.append("")
+    if r.get("part_share"):
+        lines += ["Parts under the fingers of held grasps, per category: share in the verified data (held-out "
+                  "instances) vs among the held samples, and held samples on the part per 100 "
+                  "(a grasp on two parts counts for both):", "",
+                  "| category | part | data | samples | held on it / 100 samples |", "|---|---|---|---|---|"]
+        lines += [f"| {c} | {p} | {pct(v['data'])} | {pct(v['samples'])} | {v['held_per_100']:.1f} |"
+                  for c, parts in r["part_share"].items() for p, v in parts.items()]
         lines.append("")
     lines += ["| category | objects | raw success | top-1 by Q_geo | coverage |", "|---|---|---|---|---|"]
     lines += [f"| {c} | {v['objects']} | {pct(v['raw_success'])} | {pct(v['top1_qgeo_success'])} | {pct(v['coverage'])} |"
