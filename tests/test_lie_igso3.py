@@ -66,7 +66,9 @@ def test_grid_evaluation_equals_pointwise_evaluation():
 def test_dlog_matches_finite_difference_of_log_density(sigma):
     omega = np.linspace(0.02, np.pi - 0.02, 60)
     h = 1e-5 * min(1.0, sigma)
-    log_f = lambda w: igso3.log_expansion_and_dlog(w, sigma)[0]
+    def log_f(w):
+        return igso3.log_expansion_and_dlog(w, sigma)[0]
+
     numeric = (log_f(omega + h) - log_f(omega - h)) / (2 * h)
     analytic = igso3.dlog_expansion(omega, sigma)
     np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-6 * np.abs(analytic).max())

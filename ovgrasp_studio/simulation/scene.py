@@ -211,8 +211,13 @@ class TrialScene:
     def __post_init__(self):
         self.label_parts = PartLabeller(self.obj)
         m = self.model
-        body = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)
-        joint = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
+
+        def body(name):
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+
+        def joint(name):
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+
         self.hand_body, self.object_body = body("hand"), body("object")
         self.finger_bodies = (body("left_finger"), body("right_finger"))
         self.mocap_id = m.body_mocapid[body("hand_target")]
