@@ -6,9 +6,9 @@
 
 For each held-out (test split) instance of data/grasps: one rendered partial view (the same
 cached views the training reader uses, view 0), K grasps sampled from it (DDPM, T = 25,
-temperature 0.5: the pipeline's defaults, collision filter on), every candidate judged in MuJoCo on the table
-(a hand below the table top is a start collision; the
-collision filter knows the table, as the pipeline's does for objects on our table), Q_geo scores for all of them.
+temperature 0.5: the pipeline's defaults, collision filter on and aware of the table, as the
+pipeline's is for objects on our table), every candidate judged in MuJoCo on the table (a hand
+below the table top is a start collision), Q_geo scores for all of them.
 
     raw_success         share of all K samples that hold (the paper's raw generator)
     top1_qgeo_success   share of objects whose best kept candidate by Q_geo holds
@@ -33,6 +33,7 @@ import math
 import statistics
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -87,10 +88,12 @@ def successes(outcomes) -> np.ndarray:
 
 
 def reasons(outcomes) -> dict[str, int]:
-    out: dict[str, int] = {}
-    for o in outcomes:
-        out[o.reason] = out.get(o.reason, 0) + 1
-    return out
+    return dict(Counter(o.reason for o in outcomes))
+
+
+def finger_part_names(part_names, ids) -> list[str | None]:
+    """The dataset's (left, right) part indices (-1 = none) as names, like TrialOutcome.finger_parts."""
+    return [part_names[i] if i >= 0 else None for i in ids]
 
 
 def part_counts(part_names, finger_parts_of) -> dict[str, int]:
@@ -174,8 +177,7 @@ def main() -> None:
         order = kept[np.argsort(-q[kept], kind="stable")] if len(kept) else np.argsort(-q, kind="stable")
         truth = view.grasps[view.labels == 1]
         held_data = inst.finger_parts[inst.label == 1]
-        names_of = lambda ids: [obj.part_names[i] if i >= 0 else None for i in ids]  # noqa: E731
-        data_parts = part_counts(obj.part_names, (names_of(f) for f in held_data))
+        data_parts = part_counts(obj.part_names, (finger_part_names(obj.part_names, f) for f in held_data))
         sample_parts = part_counts(obj.part_names, (t.finger_parts for t, good in zip(trials, ok) if good))
         parts = {"data_held": int(len(held_data)), "samples_held": int(ok.sum()), "samples": int(len(ok)),
                  "by_part": {p: (data_parts[p], sample_parts[p]) for p in obj.part_names}}

@@ -84,7 +84,8 @@ def _params(args):
     base = PipelineParams()
     given = {
         "seed": args.seed, "candidates": args.candidates, "steps": args.steps, "sampler": args.sampler,
-        "temperature": args.temperature, "tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem,
+        "temperature": args.temperature,
+        "tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem,
         "sam_mode": args.sam_mode, "scorer": args.scorer, "n_views": args.views,
     }
     return PipelineParams.from_dict(base.to_dict() | {k: v for k, v in given.items() if v is not None})
@@ -249,7 +250,8 @@ def _bench_config(args):
 
     given = {"suite": args.suite, "categories": _csv(args.categories, what="category"),
              "trials_per_category": args.trials_per_category, "seed": args.seed, "candidates": args.candidates,
-             "steps": args.steps, "sampler": args.sampler, "temperature": args.temperature, "n_views": args.views, "steps_trials": args.steps_trials,
+             "steps": args.steps, "sampler": args.sampler, "temperature": args.temperature, "n_views": args.views,
+             "steps_trials": args.steps_trials,
              "steps_grid": _csv(args.steps_grid, int, "integer"), "robustness_trials": args.robustness_trials,
              "visible_ratios": _csv(args.visible_ratios, float, "number"),
              "densities": _csv(args.densities, int, "integer")}

@@ -26,8 +26,8 @@ def run_generate(ctx: RunContext) -> dict:
 
     p = ctx.params
     result = sample_grasps(ctx.models.generator(), cloud(ctx).points, num_candidates=p.candidates,
-                           num_steps=p.steps, sampler=p.sampler, temperature=p.temperature, seed=p.seed, collision_filter=p.collision_filter,
-                           table_z=ctx.source.table_z)
+                           num_steps=p.steps, sampler=p.sampler, temperature=p.temperature, seed=p.seed,
+                           collision_filter=p.collision_filter, table_z=ctx.source.table_z)
     ctx.session.save_array("generate", "poses", result.poses)
     ctx.session.save_npz("generate", "trajectory", **{f: getattr(result, f) for f in TRAJECTORY_FIELDS})
     ctx.timings_ms["encode"] = round(result.timings_s["encode"] * 1e3, 3)

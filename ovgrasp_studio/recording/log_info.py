@@ -11,8 +11,8 @@ from ovgrasp_studio.recording.data import SessionData
 
 SUMMARY = "/info/summary"
 LOG = "/info/log"
-SHOWN_PARAMS = ("tau_s", "delta", "r_grip", "w_sem", "candidates", "steps", "sampler", "temperature", "seed", "n_points",
-                "n_views", "view_size", "sam_model", "sam_mode", "scorer", "collision_filter", "record_rollouts")
+SHOWN_PARAMS = ("tau_s", "delta", "r_grip", "w_sem", "candidates", "steps", "sampler", "temperature", "seed",
+                "n_points", "n_views", "view_size", "sam_model", "sam_mode", "scorer", "collision_filter", "record_rollouts")
 _MARKDOWN = re.compile(r"([\\`*_{}\[\]()<>#+\-.!|~])")
 
 
