@@ -16,6 +16,7 @@ from ovgrasp_studio.grounding.sam import (
 )
 from ovgrasp_studio.grounding.sam.masks import PRED_IOU_THRESH, STABILITY_THRESH
 from ovgrasp_studio.grounding.sam.onnx_backend import OnnxSamBackend
+from ovgrasp_studio.grounding.sam.transforms import sample_logits
 
 
 @pytest.fixture(scope="module")
@@ -81,6 +82,26 @@ def test_exposed_mask_tokens_agree_with_the_exports_own_choice(sam):
     assert np.isclose(graph_iou[0, 0], iou[0, best], atol=1e-5)
     ours, _ = sam.predict_logits(np.array([[[80, 90]]], np.float32), np.ones((1, 1)), multimask=True)
     assert _iou(ours[0, best - 1] > 0, graph_mask[0, 0] > 0) > 0.98
+
+
+def test_a_window_of_the_embedding_decodes_the_same_blob(sam):
+    """Decoding on the tokens around the disk only (plus context) finds the disk as the whole
+    embedding does, about 4x cheaper; the whole window is the default, bit for bit."""
+    from ovgrasp_studio.grounding.sam.transforms import FULL_WINDOW, image_region, token_window, window_frame
+
+    img, disk, _ = _blobs()
+    sam.set_image(img)
+    prompt = np.array([[[80, 90]]], np.float32), np.ones((1, 1))
+    whole, whole_iou = sam.predict_low_res(*prompt)
+    same, same_iou = sam.predict_low_res(*prompt, FULL_WINDOW)
+    assert np.array_equal(whole, same) and np.array_equal(whole_iou, same_iou)
+    window = token_window((4 * 30, 4 * 40, 4 * 130, 4 * 140), margin=4)      # the disk's box in the 1024 frame
+    low, iou = sam.predict_low_res(*prompt, window)
+    x0, y0, x1, y1 = window
+    assert low.shape == (1, 4, 4 * (y1 - y0), 4 * (x1 - x0)) and iou.shape == (1, 4)
+    best = int(np.argmax(iou[0, 1:])) + 1
+    mask = sample_logits(low[:, best], image_region((256, 256)), (256, 256), window_frame(window))[0] > 0
+    assert _iou(mask, disk) > 0.9
 
 
 def test_negative_point_carves_a_mask(sam):

@@ -9,7 +9,8 @@ from ovgrasp_studio.grounding.sam.masks import ViewMasks, filter_logits, nms
 from ovgrasp_studio.grounding.sam.seeds import segment_cloud, view_prompts
 from ovgrasp_studio.grounding.sam.tiling import TileLayout
 from ovgrasp_studio.grounding.sam.transforms import (
-    check_prompts, encoder_input, image_region, sample_logits, scale_points,
+    FULL_WINDOW, check_prompts, check_window, encoder_input, image_region, sample_logits, scale_points, token_window,
+    window_frame,
 )
 
 
@@ -80,6 +81,31 @@ def test_sample_logits_whole_image_and_shapes():
     mask = out[0, 0] > 0
     ys, xs = np.nonzero(mask)
     assert abs(xs.min() - 128) <= 2 and abs(xs.max() - 383) <= 2 and abs(ys.min() - 256) <= 2
+
+
+def test_token_windows_cover_their_box():
+    assert token_window((0, 0, 1024, 1024)) == FULL_WINDOW
+    assert token_window((341, 0, 682, 341)) == (21, 0, 43, 22)           # the second of six 341² tiles
+    assert token_window((341, 0, 682, 341), margin=6) == (15, 0, 49, 28)  # clipped at the top edge
+    assert token_window((1020, 1020, 1024, 1024)) == (63, 63, 64, 64)    # never empty
+    assert window_frame((21, 0, 43, 22)) == (336.0, 0.0, 688.0, 352.0)
+    for bad in [(0, 0, 0, 5), (-1, 0, 5, 5), (0, 0, 65, 64), (10, 10, 5, 20)]:
+        with pytest.raises(InvalidInputError, match="decoder window"):
+            check_window(bad)
+
+
+def test_logits_of_a_window_resample_like_the_whole_frame():
+    """Logits decoded on a window, resampled through its frame, land on the same pixels as the
+    same logits inside a whole-frame map (the bilinear samples are the same, away from the edge)."""
+    rng = np.random.default_rng(0)
+    full = rng.standard_normal((1, 2, 256, 256)).astype(np.float32)
+    window = (21, 0, 43, 22)
+    x0, y0, x1, y1 = window
+    part = full[..., 4 * y0:4 * y1, 4 * x0:4 * x1]
+    region = (341.0, 0.0, 682.0, 341.0)
+    a = sample_logits(full, region, (120, 120))
+    b = sample_logits(part, region, (120, 120), window_frame(window))
+    assert b.shape == (1, 2, 120, 120) and np.allclose(a, b, atol=1e-4)
 
 
 def test_encoder_input_and_point_scaling():

@@ -48,6 +48,11 @@ def test_torch_backend_api(tiny):
     # batching does not change a prompt's result
     solo, _ = tiny.predict_low_res(np.array([[[30, 40]]], np.float32), np.ones((1, 1)))
     assert np.allclose(solo[0], low[1], atol=1e-4)
+    # a window of the embedding: its own tokens, the same prompt coordinates
+    win, win_iou = tiny.predict_low_res(np.array([[[30, 40]]], np.float32), np.ones((1, 1)), (2, 3, 12, 8))
+    assert win.shape == (1, 4, 20, 40) and np.isfinite(win).all() and win_iou.shape == (1, 4)
+    with pytest.raises(InvalidInputError, match="decoder window"):
+        tiny.predict_low_res(np.array([[[30, 40]]], np.float32), np.ones((1, 1)), (0, 0, 70, 8))
 
 
 def test_torch_backend_runs_the_automatic_mode(tiny):

@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.grounding.sam.transforms import check_prompts, image_region, sample_logits
+from ovgrasp_studio.grounding.sam.transforms import FULL_WINDOW, check_prompts, image_region, sample_logits
 
 MASK_THRESHOLD = 0.0       # SAM's logit threshold
 
@@ -28,8 +28,11 @@ class SamBackend(Protocol):
     @property
     def image_hw(self) -> tuple[int, int]: ...
 
-    def predict_low_res(self, points: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Points (B,P,2) (x, y) image pixels, labels (B,P) → logits (B,4,256,256), IoU (B,4)."""
+    def predict_low_res(self, points: np.ndarray, labels: np.ndarray,
+                        window=FULL_WINDOW) -> tuple[np.ndarray, np.ndarray]:
+        """Points (B,P,2) (x, y) image pixels, labels (B,P) → logits (B,4,4h,4w), IoU (B,4), decoded on
+        the window (x0, y0, x1, y1) of the 64² embedding tokens (default all: 256² logits); the logits
+        cover transforms.window_frame(window). Points keep their image coordinates."""
 
     def predict_logits(self, points: np.ndarray, labels: np.ndarray,
                        multimask: bool = False) -> tuple[np.ndarray, np.ndarray]:

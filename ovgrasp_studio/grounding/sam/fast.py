@@ -2,8 +2,12 @@
 
 Instead of a 16 × 16 grid per view (256 prompts, one encoder pass each view), every view
 gets one prompt per visible surface patch of the cloud (seeds.py, ~6–12 per view), and the
-views share one encoder pass, cropped to the cloud and tiled on a 1024² canvas (tiling.py). Each prompt's four low-res
-mask tokens are resampled straight into its view's pixels, and the same filters as the
+views share one encoder pass, cropped to the cloud and tiled on a 1024² canvas (tiling.py).
+Each view's prompts are decoded on the embedding tokens under its own tile and a margin of
+context (6 tokens, about half the decoder's cost for six views: measured on 20 held-out objects,
+recall 0.820 with every patch prompted in every view, vs 0.808 for the whole canvas and each
+patch in its 4 best views, in 55 % of the time; with no margin recall fell to ~0.80); each prompt's
+low-res mask tokens are resampled straight into its view's pixels, and the same filters as the
 automatic mode apply. The mask pool then has the masks of the parts the geometry separates,
 at a fraction of the decoder calls.
 """
@@ -17,19 +21,21 @@ from ovgrasp_studio.grounding.sam.backend import SamBackend, select_tokens
 from ovgrasp_studio.grounding.sam.masks import PRED_IOU_THRESH, STABILITY_THRESH, ViewMasks, filter_logits, nms
 from ovgrasp_studio.grounding.sam.seeds import best_views, segment_cloud, view_prompts
 from ovgrasp_studio.grounding.sam.tiling import TileLayout, cloud_crop
-from ovgrasp_studio.grounding.sam.transforms import sample_logits
+from ovgrasp_studio.grounding.sam.transforms import FULL_WINDOW, sample_logits, token_window, window_frame
 
 
 def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals: np.ndarray | None = None, *,
                        segments: np.ndarray | None = None, n_segments: int = 12, min_pixels: int = 30,
-                       views_per_segment: int | None = 4,
-                       views_per_image: int | None = None, crop: bool = True, pred_iou_thresh: float = PRED_IOU_THRESH,
+                       views_per_segment: int | None = None,
+                       views_per_image: int | None = None, crop: bool = True, tile_windows: bool = True, window_margin: int = 6,
+                       pred_iou_thresh: float = PRED_IOU_THRESH,
                        stability_thresh: float = STABILITY_THRESH, stability_offset: float = 1.0, box_nms_thresh: float = 0.7,
                        min_on_cloud: float = 0.5, background=(255, 255, 255)) -> list[ViewMasks]:
     """Masks per view from geometry-seeded prompts. ``points`` is the cloud the views were rendered from;
     ``segments`` (N,) may give its patch labels (else k-means, seeds.segment_cloud).
     views_per_segment: prompt each patch only in the views that show most of it (fewer decodes;
-    None prompts it wherever it has min_pixels)."""
+    None prompts it wherever it has min_pixels); tile_windows: decode each view on its tile's tokens
+    and ``window_margin`` tokens of context around it (False: on the whole canvas, as SAM would)."""
     if not views:
         raise InvalidInputError("no views to segment", hint="render views first (grounding.views.render_views)")
     labels = segment_cloud(points, normals, n_segments) if segments is None else np.asarray(segments, np.int32)
@@ -50,9 +56,10 @@ def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals
             if len(xy) == 0:
                 results.append(ViewMasks.empty(h, w))
                 continue
+            window = token_window(layout.tiles[k], window_margin) if tile_windows else FULL_WINDOW
             low, iou = select_tokens(*sam.predict_low_res(layout.view_to_canvas(k, xy)[:, None, :],
-                                                          np.ones((len(xy), 1), np.float32)), multimask=True)
-            logits = sample_logits(low, layout.region(k), (h, w))          # (S, 3, h, w)
+                                                          np.ones((len(xy), 1), np.float32), window), multimask=True)
+            logits = sample_logits(low, layout.region(k), (h, w), window_frame(window))   # (S, 3, h, w)
             logits[..., ~layout.shown(k)] = -np.inf                        # outside the crop SAM saw nothing
             m = logits.shape[1]
             found = filter_logits(logits.reshape(-1, h, w), iou.reshape(-1), np.repeat(xy, m, axis=0),

@@ -16,7 +16,7 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.grounding.sam.backend import SamBackendBase
-from ovgrasp_studio.grounding.sam.transforms import check_prompts, check_rgb
+from ovgrasp_studio.grounding.sam.transforms import FULL_WINDOW, check_prompts, check_rgb, check_window
 
 MODEL_TYPES = ("vit_b", "vit_l", "vit_h")
 # image-encoder depth of each official model: how a checkpoint tells its type
@@ -107,16 +107,19 @@ class TorchSamBackend(SamBackendBase):
             raise InvalidInputError("no image set on the SAM backend", hint="call set_image(rgb) before predicting")
         return tuple(self.predictor.original_size)
 
-    def predict_low_res(self, points: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def predict_low_res(self, points: np.ndarray, labels: np.ndarray,
+                        window=FULL_WINDOW) -> tuple[np.ndarray, np.ndarray]:
         import torch
 
         pts, lab = check_prompts(points, labels, self.image_hw)
+        x0, y0, x1, y1 = check_window(window)
         p = self.predictor
         coords = torch.as_tensor(p.transform.apply_coords(pts, p.original_size), dtype=torch.float32, device=p.device)
         with torch.inference_mode():
             sparse, dense = self.model.prompt_encoder(points=(coords, torch.as_tensor(lab, device=p.device)),
                                                       boxes=None, masks=None)
             low, iou = self.model.mask_decoder.predict_masks(
-                image_embeddings=p.features, image_pe=self.model.prompt_encoder.get_dense_pe(),
-                sparse_prompt_embeddings=sparse, dense_prompt_embeddings=dense)
+                image_embeddings=p.features[..., y0:y1, x0:x1],
+                image_pe=self.model.prompt_encoder.get_dense_pe()[..., y0:y1, x0:x1],
+                sparse_prompt_embeddings=sparse, dense_prompt_embeddings=dense[..., y0:y1, x0:x1])
         return low.float().cpu().numpy(), iou.float().cpu().numpy()

@@ -71,28 +71,55 @@ def check_prompts(points, labels, image_hw: tuple[int, int]) -> tuple[np.ndarray
     return pts, lab
 
 
-LOW_RES = 256          # the decoder's mask side for the whole 1024 × 1024 encoder frame
+EMBED_SIDE = 64        # the image embedding is 64 × 64 tokens, one per 16 × 16 encoder pixels
+TOKEN_PX = ENCODER_SIZE // EMBED_SIDE
+FULL_WINDOW = (0, 0, EMBED_SIDE, EMBED_SIDE)
 
 
-def sample_logits(low_res: np.ndarray, region: tuple[float, float, float, float], out_hw: tuple[int, int]) -> np.ndarray:
-    """Resample decoder logits (..., 256, 256) over ``region`` = (x0, y0, x1, y1) of the encoder
-    frame (pixel edges, 1024 units) onto an (H, W) grid of pixel centres: (..., H, W) float32.
+def token_window(box: tuple[float, float, float, float], margin: int = 0) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) of the embedding tokens covering an encoder-frame box (pixel edges)
+    and ``margin`` tokens around it (clipped to the grid)."""
+    x0, y0, x1, y1 = (np.asarray(box, np.float64) + np.array([-1, -1, 1, 1]) * margin * TOKEN_PX)
+    tx0, ty0 = (int(np.clip(np.floor(v / TOKEN_PX), 0, EMBED_SIDE - 1)) for v in (x0, y0))
+    tx1, ty1 = (int(np.clip(np.ceil(v / TOKEN_PX), 1, EMBED_SIDE)) for v in (x1, y1))
+    return (tx0, ty0, max(tx1, tx0 + 1), max(ty1, ty0 + 1))
+
+
+def check_window(window) -> tuple[int, int, int, int]:
+    x0, y0, x1, y1 = (int(v) for v in window)
+    if not (0 <= x0 < x1 <= EMBED_SIDE and 0 <= y0 < y1 <= EMBED_SIDE):
+        raise InvalidInputError(f"a decoder window must lie in the {EMBED_SIDE}² token grid, got {tuple(window)}",
+                                hint="build it with transforms.token_window(box)")
+    return x0, y0, x1, y1
+
+
+def window_frame(window) -> tuple[float, float, float, float]:
+    """The encoder-frame box (pixel edges) that a window's low-res logits cover."""
+    return tuple(float(v * TOKEN_PX) for v in check_window(window))
+
+
+def sample_logits(low_res: np.ndarray, region: tuple[float, float, float, float], out_hw: tuple[int, int],
+                  frame: tuple[float, float, float, float] = (0.0, 0.0, ENCODER_SIZE, ENCODER_SIZE)) -> np.ndarray:
+    """Resample decoder logits (..., h, w) that cover ``frame`` (x0, y0, x1, y1 of the encoder frame,
+    pixel edges, 1024 units; default the whole frame at 256²) over ``region`` onto an (H, W) grid
+    of pixel centres: (..., H, W) float32.
 
     One bilinear sample per output pixel; SAM's own postprocess (upsample to 1024, crop, resize)
     is the same map done in two steps. A region lets one embedding of a tiled image serve
-    each tile.
+    each tile; a frame, logits decoded on a window of the embedding (window_frame).
     """
     import torch
     import torch.nn.functional as F
 
-    lead = low_res.shape[:-2]
-    x = torch.from_numpy(np.ascontiguousarray(low_res, dtype=np.float32)).reshape(1, -1, LOW_RES, LOW_RES)
+    lead, (lh, lw) = low_res.shape[:-2], low_res.shape[-2:]
+    x = torch.from_numpy(np.ascontiguousarray(low_res, dtype=np.float32)).reshape(1, -1, lh, lw)
     h, w = out_hw
     x0, y0, x1, y1 = region
+    fx0, fy0, fx1, fy1 = frame
     xs = x0 + (np.arange(w) + 0.5) * (x1 - x0) / w          # encoder-frame coordinates of pixel centres
     ys = y0 + (np.arange(h) + 0.5) * (y1 - y0) / h
-    gx = torch.from_numpy((2 * xs / ENCODER_SIZE - 1).astype(np.float32))   # align_corners=False convention
-    gy = torch.from_numpy((2 * ys / ENCODER_SIZE - 1).astype(np.float32))
+    gx = torch.from_numpy((2 * (xs - fx0) / (fx1 - fx0) - 1).astype(np.float32))   # align_corners=False
+    gy = torch.from_numpy((2 * (ys - fy0) / (fy1 - fy0) - 1).astype(np.float32))
     grid = torch.stack(torch.meshgrid(gy, gx, indexing="ij")[::-1], dim=-1)[None]
     out = F.grid_sample(x, grid, mode="bilinear", padding_mode="border", align_corners=False)
     return out.reshape(*lead, h, w).numpy()
