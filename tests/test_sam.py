@@ -104,6 +104,20 @@ def test_a_window_of_the_embedding_decodes_the_same_blob(sam):
     assert _iou(mask, disk) > 0.9
 
 
+def test_parallel_decodes_equal_one_at_a_time(sam, monkeypatch):
+    img, _, _ = _blobs()
+    sequential = OnnxSamBackend(parallel_decodes=False)
+    assert sam.parallel_decodes == (sam.threads > 1) and not sequential.parallel_decodes
+    prompts = np.array([[[80, 90]], [[185, 185]], [[20, 20]], [[120, 200]], [[60, 60]]], np.float32)
+    results = []
+    for backend in (sam, sequential):
+        backend.set_image(img)
+        results.append(backend.predict_low_res(prompts, np.ones((5, 1)), (0, 0, 20, 24)))
+    assert np.allclose(results[0][0], results[1][0], atol=1e-4) and np.allclose(results[0][1], results[1][1], atol=1e-5)
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")                 # a bench worker's budget
+    assert OnnxSamBackend().threads == 1
+
+
 def test_negative_point_carves_a_mask(sam):
     img, disk, square = _blobs()
     both = segment_with_points(img, [[80, 90], [185, 185]], sam=sam)
