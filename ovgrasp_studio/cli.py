@@ -86,7 +86,7 @@ def _params(args):
         "seed": args.seed, "candidates": args.candidates, "steps": args.steps, "sampler": args.sampler,
         "temperature": args.temperature,
         "tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem,
-        "sam_mode": args.sam_mode, "scorer": args.scorer, "n_views": args.views,
+        "sam_mode": args.sam_mode, "top_band_m": args.top_band, "scorer": args.scorer, "n_views": args.views,
     }
     return PipelineParams.from_dict(base.to_dict() | {k: v for k, v in given.items() if v is not None})
 
@@ -226,7 +226,7 @@ def cmd_train(args) -> None:
 
     record = train(args.model, args.data, out=args.out, steps=args.steps, views_per_instance=args.views,
                    batch_size=args.batch_size, grasps_per_cloud=args.grasps_per_cloud, lr=args.lr,
-                   warmup_steps=args.warmup, init=args.init,
+                   warmup_steps=args.warmup, init=args.init, part_balance=args.part_balance,
                    seed=args.seed, progress=not args.json)
     text = (f"{args.model}: {record['steps']} steps in {record['seconds']:.0f} s, final loss {record['final_loss']:.4f}"
             f" -> {record['weights']} ({record['weights_bytes'] / 1e6:.1f} MB), loss curve {record['loss_plot']}")
@@ -395,6 +395,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int)
     p.add_argument("--views", type=int, help="virtual views of the cloud for grounding (default 6)")
     p.add_argument("--sam-mode", choices=["fast", "everything"])
+    p.add_argument("--top-band", type=float, metavar="M",
+                   help="thickness of the cloud's top band proposed as a mask beside SAM's (rims; default 0.01, 0 = off)")
     p.add_argument("--scorer", choices=["offline", "clip"])
     for flag in ("--tau-s", "--delta", "--r-grip", "--w-sem"):
         p.add_argument(flag, type=float)
@@ -427,6 +429,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=float, help="peak AdamW learning rate (default the paper's 1e-4)")
     p.add_argument("--warmup", type=int, help="linear warm-up steps before the cosine decay (default 0)")
     p.add_argument("--init", help="continue from these weights (generator, discriminator)")
+    p.add_argument("--part-balance", type=float, default=0.0,
+                   help="generator: weight each view's grasps by count(part under the fingers) ** -this "
+                        "(0 uniform, default; 1 every part equally often)")
     p.add_argument("--seed", type=int, default=0)
 
     p = command("report", cmd_report, "write a self-contained HTML (and PDF) report of sessions or a run")

@@ -19,13 +19,13 @@ KINDS = {"generator": "generator", "discriminator": "qgeo"}
 DEFAULT_STEPS = {"generator": 3000, "discriminator": 2000}
 
 
-def _datasets(data_dir, split_views: int, seed: int, positives_only: bool):
+def _datasets(data_dir, split_views: int, seed: int, positives_only: bool, part_balance: float = 0.0):
     from ovgrasp_studio.datagen.reader import load_split
 
     # One sample per rendered view holding all its grasps: each step draws grasps_per_cloud of
     # them per cloud, so one encoding serves several modes (generator) or labels (Q_geo).
     return load_split(data_dir, "train", views_per_instance=split_views, positives_only=positives_only, seed=seed,
-                      per_view=True)
+                      per_view=True, part_balance=part_balance)
 
 
 def qgeo_accuracy(model, data_dir, *, views_per_instance: int = 1, seed: int = 0, limit: int | None = 4000) -> dict:
@@ -62,7 +62,7 @@ def qgeo_accuracy(model, data_dir, *, views_per_instance: int = 1, seed: int = 0
 
 def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = None, batch_size: int | None = None,
           grasps_per_cloud: int | None = None, lr: float | None = None, warmup_steps: int | None = None,
-          views_per_instance: int = 4, init=None,
+          views_per_instance: int = 4, init=None, part_balance: float = 0.0,
           seed: int = 0, checkpoint_every: int = 250, progress: bool = True) -> dict:
     """Train ``kind`` ("generator" or "discriminator") and write weights, loss plot and record.
 
@@ -82,7 +82,11 @@ def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = No
     overrides = {k: v for k, v in {"batch_size": batch_size, "grasps_per_cloud": grasps_per_cloud, "lr": lr,
                                    "warmup_steps": warmup_steps}.items() if v is not None}
     config = TrainConfig(seed=seed, checkpoint_every=checkpoint_every, **overrides)
-    dataset = _datasets(data_dir, views_per_instance, seed, positives_only=kind == "generator")
+    if part_balance and kind != "generator":
+        raise InvalidInputError("part balancing applies to the generator's draws only",
+                                "Q_geo trains on every positive and negative; drop --part-balance")
+    dataset = _datasets(data_dir, views_per_instance, seed, positives_only=kind == "generator",
+                        part_balance=part_balance)
     dataset.prerender(progress=progress)
     out = Path(out) if out else default_checkpoint(model_kind)
     model, earlier = None, None
@@ -93,6 +97,7 @@ def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = No
         earlier = {"from": str(init), "sha256": info.weights_sha256, "training": info.training}
     base = {"seed": seed, "batch_size": config.batch_size, "grasps_per_cloud": config.grasps_per_cloud,
             "lr": config.lr, "warmup_steps": config.warmup_steps, "views_per_instance": views_per_instance,
+            "part_balance": part_balance,
             "train_instances": len(dataset.instances), "samples": len(dataset), "steps_planned": steps}
     if earlier is not None:
         base["continued"] = earlier

@@ -215,3 +215,27 @@ def test_card_tables_count_what_is_on_disk(tiny, tmp_path):
     assert prerender(tasks, cache, workers=1, progress=False) == 0      # cached: nothing to render
     with pytest.raises(InvalidInputError, match="another version of its mesh"):
         ViewCache(tmp_path / "other").cloud("box/000", 11, "0" * 64)
+
+
+def test_part_balanced_weights_even_out_the_parts_under_the_fingers():
+    from ovgrasp_studio.datagen.reader import part_balanced_weights
+
+    # 8 grasps on part 0, 2 on part 1 (one of them also touches part 0), 1 on no part
+    parts = np.array([[0, 0]] * 7 + [[0, 1], [1, 1], [-1, 0]])
+    assert np.allclose(part_balanced_weights(parts, 0.0), 1.0)
+    w = part_balanced_weights(parts, 1.0)
+    share = {p: w[(parts == p).any(1)].sum() / w.sum() for p in (-1, 0, 1)}
+    assert abs(share[1] - share[-1]) < 1e-9 and share[1] > 0.3          # rare parts drawn as often as each other
+    assert np.isclose(w.mean(), 1.0) and (w > 0).all()
+    half = part_balanced_weights(parts, 0.5)
+    assert w[8] > half[8] > 1 > half[0] > w[0]                           # the exponent interpolates
+
+
+def test_part_balance_is_refused_where_it_has_no_meaning(tiny):
+    from ovgrasp_studio.datagen.reader import GraspViewDataset
+
+    root, _ = tiny
+    with pytest.raises(InvalidInputError, match="outside"):
+        GraspViewDataset(root, "train", per_view=True, part_balance=2.0)
+    with pytest.raises(InvalidInputError, match="per_view"):
+        GraspViewDataset(root, "train", part_balance=0.5)

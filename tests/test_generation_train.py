@@ -129,3 +129,21 @@ def test_warmup_ramps_the_lr_and_checkpoints_arrive_on_schedule():
     assert lr[0] == pytest.approx(1e-4 / 3, rel=1e-5) and lr[1] == pytest.approx(2e-4 / 3 * 0.5 * (1 + np.cos(np.pi / 5)), rel=1e-5)
     assert seen == [(2, 2, False), (4, 4, False)]     # not at the end: the caller saves the final model itself
     assert not result.model.training
+
+
+def test_draw_weights_steer_which_positives_the_generator_sees():
+    base = samples(1)[0]
+    grasps = np.stack([base.grasp.copy() for _ in range(4)])
+    grasps[:, 0, 3] += np.arange(4) * 0.01
+    labels = np.array([1, 1, 0, 1], np.float32)
+    weights = np.array([8.0, 1.0, 50.0, 1.0])          # the negative's weight must not matter
+    cfg = tiny_generator_config()
+    frame = NormalisedFrame.from_cloud(base.cloud, cfg.scale_m, cfg.canonical_yaw)
+    _, poses = generator_batch([GraspSample(base.cloud, grasps, labels, weight=weights)], cfg,
+                               np.random.default_rng(0), augment_yaw=False, grasps_per_cloud=2000)
+    x = frame.points_to_world(poses[0, :, :3, 3].double().numpy())[:, 0]
+    picked = np.round((x - grasps[0, 0, 3]) / 0.01).astype(int)
+    share = np.bincount(picked, minlength=4) / len(picked)
+    assert share[2] == 0 and abs(share[0] - 0.8) < 0.04 and abs(share[1] - 0.1) < 0.03
+    with pytest.raises(InvalidInputError, match="positive weight"):
+        GraspSample(base.cloud, grasps, labels, weight=np.array([1.0, 0.0, 1.0, 1.0])).draw_weights()

@@ -7,7 +7,8 @@ labels (G,) instead: the training loops then draw several grasps of one cloud pe
 step sees several modes of the object for one encoding. Clouds come from the ViewCache
 (rendered on first use); each sample then gets its own online augmentation from
 perception.augment (yaw + small tilt, dropout, a planar crop, noise), seeded by (seed, index,
-epoch), and the grasp is moved by the same rigid transform. Clouds are resampled back to
+epoch), and the grasp is moved by the same rigid transform. ``part_balance`` (per_view only)
+gives the grasps of a view draw weights that even out the parts under the fingers. Clouds are resampled back to
 ``n_points`` so every sample has the same shape.
 """
 
@@ -30,6 +31,27 @@ ONLINE_AUGMENT = AugmentConfig(random_view=False, rotate_z=True, max_tilt=math.r
                                crop_probability=0.3, max_crop_fraction=0.25, noise_std=0.002)
 
 
+def part_balanced_weights(finger_parts: np.ndarray, exponent: float) -> np.ndarray:
+    """(G,) draw weights that even out the parts under the fingers of G grasps of one object.
+
+    Each grasp stands for the rarest part it touches (a finger on no part, -1, counts as a part
+    of its own) and weighs count(part) ** -exponent: 0 draws grasps uniformly, 1 draws every
+    part equally often. Why: a generator trained on the raw draw under-samples small parts
+    (mug handles: 22 % of held data grasps, 5.6 % of held samples), and the ranking can only
+    choose among what was sampled.
+    """
+    parts = np.asarray(finger_parts).reshape(-1, 2)
+    if exponent == 0 or len(parts) == 0:
+        return np.ones(len(parts))
+    # grasps touching each part (a grasp on two parts counts for both; it represents the rarer one)
+    keys, counts = np.unique(np.concatenate([parts[:, 0], parts[parts[:, 1] != parts[:, 0], 1]]),
+                             return_counts=True)
+    count = dict(zip(keys.tolist(), counts.tolist()))
+    rarest = np.array([min(count[a], count[b]) for a, b in parts.tolist()], np.float64)
+    weights = rarest ** -float(exponent)
+    return weights / weights.mean()
+
+
 def resample_points(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     """Exactly n points: a random subset when there are more, all plus random repeats when fewer."""
     m = len(points)
@@ -46,10 +68,15 @@ class GraspViewDataset:
     def __init__(self, root, split: str = "train", *, views_per_instance: int = 4, positives_only: bool = False,
                  augment: AugmentConfig | None = ONLINE_AUGMENT, categories=None, seed: int = 0,
                  n_points: int = N_POINTS, cache: ViewCache | None = None, memory_views: int = 4096,
-                 per_view: bool = False):
+                 per_view: bool = False, part_balance: float = 0.0):
         check_split(split)
         if views_per_instance < 1 or n_points < 1:
             raise InvalidInputError("views_per_instance and n_points must be positive")
+        if not 0 <= part_balance <= 1:
+            raise InvalidInputError(f"part_balance {part_balance} is outside [0, 1]",
+                                    "0 draws grasps uniformly, 1 draws every part equally often")
+        if part_balance and not per_view:
+            raise InvalidInputError("part_balance weights the grasps of one view, so it needs per_view=True")
         if augment is not None and augment.random_view:
             raise InvalidInputError("the reader's augment must not ask for random views (they are chosen at render time)",
                                     hint="use datagen.reader.ONLINE_AUGMENT or AugmentConfig(random_view=False, ...)")
@@ -72,7 +99,9 @@ class GraspViewDataset:
             if not self.instances:
                 raise NotFoundError(f"no {split} instance has a positive grasp ({', '.join(empty[:5])} ...)",
                                     hint="run `ovgrasp-studio datagen` again; every instance should have verified grasps")
-        self.per_view = bool(per_view)
+        self.per_view, self.part_balance = bool(per_view), float(part_balance)
+        self._weights = [part_balanced_weights(g.finger_parts[r], self.part_balance) if self.part_balance else None
+                         for g, r in zip(self.instances, self._rows)]
         per_instance = np.array([(1 if self.per_view else len(r)) * self.views_per_instance for r in self._rows])
         self._offsets = np.concatenate([[0], np.cumsum(per_instance)])
         if self.per_view:   # 1 if the view has any positive
@@ -128,7 +157,8 @@ class GraspViewDataset:
             cloud, grasp = moved.points, T @ grasp
         cloud = resample_points(np.asarray(cloud, np.float32), self.n_points, rng)
         labels = view.labels[rows].astype(np.float32) if self.per_view else float(view.labels[row])
-        return GraspSample(cloud=cloud, grasp=grasp.astype(np.float32), label=labels)
+        weight = self._weights[inst] if self.per_view else None
+        return GraspSample(cloud=cloud, grasp=grasp.astype(np.float32), label=labels, weight=weight)
 
     def prerender(self, workers: int | None = None, progress: bool = True) -> int:
         """Render every view of this split into the disk cache now, on ``workers`` processes

@@ -24,6 +24,7 @@ class GraspSample:
     cloud: np.ndarray          # (N, 3) float32, world frame, metres: the partial observed cloud
     grasp: np.ndarray          # (4, 4) or (G, 4, 4) float32 world-frame hand poses (gripper.py)
     label: float | np.ndarray = 1.0   # 1 = held in the MuJoCo trial, 0 = failed; scalar or (G,)
+    weight: np.ndarray | None = None  # (G,) relative draw weights of the grasps; None = uniform
 
     def grasps_and_labels(self) -> tuple[np.ndarray, np.ndarray]:
         """(G, 4, 4) float32 grasps and (G,) float32 labels."""
@@ -33,6 +34,16 @@ class GraspSample:
             raise InvalidInputError(f"label shape {labels.shape} does not match {len(grasps)} grasps",
                                     "give one label for all grasps or one per grasp")
         return grasps, np.array(np.broadcast_to(labels.reshape(-1), (len(grasps),)))
+
+    def draw_weights(self) -> np.ndarray | None:
+        """(G,) float64 relative draw weights, or None when grasps are drawn uniformly."""
+        if self.weight is None:
+            return None
+        weights = np.asarray(self.weight, np.float64).reshape(-1)
+        if len(weights) != len(np.asarray(self.grasp).reshape(-1, 4, 4)) or not (weights > 0).all():
+            raise InvalidInputError(f"draw weights of shape {weights.shape} do not give every grasp a positive weight",
+                                    "give one positive weight per grasp, or none")
+        return weights
 
 
 @runtime_checkable

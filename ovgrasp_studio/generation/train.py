@@ -112,7 +112,10 @@ def _yaw(cloud: np.ndarray, grasps: np.ndarray, angle: float) -> tuple[np.ndarra
     return ((cloud - centre) @ rot.T + centre).astype(np.float32), turned
 
 
-def _pick(n_available: int, n: int, rng: np.random.Generator, replace_if_short: bool) -> np.ndarray:
+def _pick(n_available: int, n: int, rng: np.random.Generator, replace_if_short: bool,
+          weights: np.ndarray | None = None) -> np.ndarray:
+    if weights is not None:   # weighted draws repeat grasps: a rare part's few grasps keep their share
+        return rng.choice(n_available, n, replace=True, p=weights / weights.sum())
     if n_available >= n:
         return rng.choice(n_available, n, replace=False)
     return rng.choice(n_available, n, replace=True) if replace_if_short else rng.permutation(n_available)
@@ -124,8 +127,10 @@ def generator_batch(samples: list[GraspSample], config: GeneratorConfig, rng: np
     clouds, poses = [], []
     for sample in samples:
         grasps, labels = sample.grasps_and_labels()
-        grasps = grasps[labels == 1]
-        grasps = grasps[_pick(len(grasps), grasps_per_cloud, rng, replace_if_short=True)]
+        weights = sample.draw_weights()
+        positive = labels == 1
+        grasps, weights = grasps[positive], None if weights is None else weights[positive]
+        grasps = grasps[_pick(len(grasps), grasps_per_cloud, rng, replace_if_short=True, weights=weights)]
         cloud = np.asarray(sample.cloud, np.float32)
         if augment_yaw:
             cloud, grasps = _yaw(cloud, grasps, rng.uniform(0, 2 * math.pi))

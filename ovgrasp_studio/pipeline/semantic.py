@@ -67,13 +67,15 @@ def load_views(ctx: RunContext) -> list:
 
 
 def run_segment(ctx: RunContext) -> dict:
+    from ovgrasp_studio.grounding.proposals import with_geometry_proposals
     from ovgrasp_studio.grounding.sam import segment_views_everything, segment_views_fast
 
-    views, sam = load_views(ctx), ctx.models.sam(ctx.params)
+    views, sam, points = load_views(ctx), ctx.models.sam(ctx.params), cloud(ctx).points
     if ctx.params.sam_mode == "fast":
-        per_view = segment_views_fast(sam, views, cloud(ctx).points)
+        per_view = segment_views_fast(sam, views, points)
     else:
         per_view = segment_views_everything(sam, views)
+    per_view = with_geometry_proposals(per_view, views, points, ctx.params.top_band_m)
     for i, masks in enumerate(per_view):
         ctx.session.save_npz("segment", f"masks_{i}", **masks.to_arrays())
     ctx.memo["masks"] = per_view

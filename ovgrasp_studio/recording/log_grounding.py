@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import rerun as rr
 
+from ovgrasp_studio.grounding.sam.masks import GEOMETRY_SEGMENT
 from ovgrasp_studio.recording import colors
 from ovgrasp_studio.recording.data import SessionData
 from ovgrasp_studio.recording.log_scene import point_radius
@@ -88,11 +89,14 @@ def label_image(masks: np.ndarray) -> np.ndarray:
     return out
 
 
-def annotation_context(scores: np.ndarray, chosen: ChosenMask | None) -> rr.AnnotationContext:
+def annotation_context(scores: np.ndarray, chosen: ChosenMask | None,
+                       segments: np.ndarray | None = None) -> rr.AnnotationContext:
     palette = colors.distinct(len(scores))
     infos = [rr.AnnotationInfo(0, "no mask", (0, 0, 0, 0))]
     for k, s in enumerate(scores):
-        text = f"mask {k}" + (f": s={s:.3f}" if np.isfinite(s) else ": not scored")
+        geometric = segments is not None and k < len(segments) and segments[k] == GEOMETRY_SEGMENT
+        text = f"mask {k}" + (" (top band, not SAM)" if geometric else "") + \
+            (f": s={s:.3f}" if np.isfinite(s) else ": not scored")
         infos.append(rr.AnnotationInfo(k + 1, text, tuple(int(c) for c in palette[k])))
     if chosen is not None:
         infos.append(rr.AnnotationInfo(len(scores) + 1, chosen_label(chosen), colors.CHOSEN_MASK))
@@ -122,7 +126,7 @@ def log_view(rec: rr.RecordingStream, data: SessionData, view: int) -> ChosenMas
     masks = arrays["masks"].astype(bool)
     scores = mask_scores(data, view, len(masks))
     chosen = chosen_mask(data, view, masks, scores)
-    rec.log(root, annotation_context(scores, chosen), static=True)
+    rec.log(root, annotation_context(scores, chosen, arrays.get("segment")), static=True)
     if len(masks):
         rec.log(f"{root}/masks", rr.SegmentationImage(label_image(masks), opacity=MASK_OPACITY, draw_order=1.0),
                 static=True)

@@ -22,6 +22,8 @@ from ovgrasp_studio.grounding.sam.backend import MASK_THRESHOLD
 # recall from 0.735 to 0.867 at no cost, so both modes default to that.
 PRED_IOU_THRESH = 0.8
 STABILITY_THRESH = 0.9
+GRID_SEGMENT = -1        # ViewMasks.segment of a mask from a grid prompt
+GEOMETRY_SEGMENT = -2    # ... of a geometric part proposal (grounding.proposals), not from SAM
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,7 +32,7 @@ class ViewMasks:
     predicted_iou: np.ndarray    # (M,) float32, the decoder's own quality estimate
     stability: np.ndarray        # (M,) float32, IoU of the mask thresholded at ±offset
     prompts: np.ndarray          # (M,2) float32 (x, y) view pixel of the positive point that made it
-    segment: np.ndarray          # (M,) int32 cloud segment that seeded the prompt; -1 for grid prompts
+    segment: np.ndarray          # (M,) int32 cloud segment that seeded the prompt; GRID_SEGMENT, GEOMETRY_SEGMENT
 
     def __len__(self) -> int:
         return len(self.masks)
