@@ -8,8 +8,8 @@ step sees several modes of the object for one encoding. Clouds come from the Vie
 (rendered on first use); each sample then gets its own online augmentation from
 perception.augment (yaw + small tilt, dropout, a planar crop, noise), seeded by (seed, index,
 epoch), and the grasp is moved by the same rigid transform. ``part_balance`` (per_view only)
-gives the grasps of a view draw weights that even out the parts under the fingers. Clouds are resampled back to
-``n_points`` so every sample has the same shape.
+gives the grasps of a view draw weights that even out the parts under the fingers. Clouds are
+resampled back to ``n_points`` so every sample has the same shape.
 """
 
 from __future__ import annotations
@@ -100,8 +100,8 @@ class GraspViewDataset:
                 raise NotFoundError(f"no {split} instance has a positive grasp ({', '.join(empty[:5])} ...)",
                                     hint="run `ovgrasp-studio datagen` again; every instance should have verified grasps")
         self.per_view, self.part_balance = bool(per_view), float(part_balance)
-        self._weights = [part_balanced_weights(g.finger_parts[r], self.part_balance) if self.part_balance else None
-                         for g, r in zip(self.instances, self._rows)]
+        self._weights = [part_balanced_weights(g.finger_parts[r], self.part_balance) if self.part_balance
+                         else None for g, r in zip(self.instances, self._rows)]
         per_instance = np.array([(1 if self.per_view else len(r)) * self.views_per_instance for r in self._rows])
         self._offsets = np.concatenate([[0], np.cumsum(per_instance)])
         if self.per_view:   # 1 if the view has any positive

@@ -30,7 +30,7 @@ STAGE_STATUSES = ("running", "complete", "failed", "skipped")
 
 
 def now_iso() -> str:
-    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()) 
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
 
 def software_versions() -> dict[str, str]:
