@@ -226,7 +226,7 @@ def cmd_train(args) -> None:
 
     record = train(args.model, args.data, out=args.out, steps=args.steps, views_per_instance=args.views,
                    batch_size=args.batch_size, grasps_per_cloud=args.grasps_per_cloud, lr=args.lr,
-                   warmup_steps=args.warmup, init=args.init, part_balance=args.part_balance,
+                   warmup_steps=args.warmup, init=args.init, part_balance=args.part_balance, device=args.device,
                    seed=args.seed, progress=not args.json)
     text = (f"{args.model}: {record['steps']} steps in {record['seconds']:.0f} s, final loss {record['final_loss']:.4f}"
             f" -> {record['weights']} ({record['weights_bytes'] / 1e6:.1f} MB), loss curve {record['loss_plot']}")
@@ -432,6 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--part-balance", type=float, default=0.0,
                    help="generator: weight each view's grasps by count(part under the fingers) ** -this "
                         "(0 uniform, default; 1 every part equally often)")
+    p.add_argument("--device", default="cpu", help="torch device for the generator and Q_geo, e.g. cuda (default cpu)")
     p.add_argument("--seed", type=int, default=0)
 
     p = command("report", cmd_report, "write a self-contained HTML (and PDF) report of sessions or a run")

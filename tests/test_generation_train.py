@@ -147,3 +147,14 @@ def test_draw_weights_steer_which_positives_the_generator_sees():
     assert share[2] == 0 and abs(share[0] - 0.8) < 0.04 and abs(share[1] - 0.1) < 0.03
     with pytest.raises(InvalidInputError, match="positive weight"):
         GraspSample(base.cloud, grasps, labels, weight=np.array([1.0, 0.0, 1.0, 1.0])).draw_weights()
+
+
+def test_a_device_torch_cannot_use_is_a_clear_error_before_any_work():
+    from ovgrasp_studio.training import check_device, train
+
+    check_device("cpu")
+    with pytest.raises(InvalidInputError, match="unknown torch device"):
+        check_device("warp-drive")
+    if not torch.cuda.is_available():
+        with pytest.raises(InvalidInputError, match="no usable CUDA"):
+            train("generator", "no/such/data", device="cuda")
