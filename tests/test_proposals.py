@@ -62,3 +62,12 @@ def test_the_top_band_is_a_pipeline_and_bench_parameter_old_records_read_without
     for bad in (-0.01, 0.5, True, "1cm"):
         with pytest.raises(InvalidInputError, match="top_band_m"):
             PipelineParams(top_band_m=bad)
+
+
+def test_the_recording_names_the_proposal_apart_from_sams_masks():
+    from ovgrasp_studio.recording.log_grounding import annotation_context, mask_label
+
+    assert mask_label(1, 0.8, GEOMETRY_SEGMENT) == "mask 1 (top band, not SAM): s=0.800"
+    assert mask_label(0, 0.3, 4) == mask_label(0, 0.3) == "mask 0: s=0.300"
+    assert mask_label(2, float("nan")) == "mask 2: not scored"
+    annotation_context(np.array([0.3, 0.8]), None, np.array([4, GEOMETRY_SEGMENT], np.int32))   # builds

@@ -94,13 +94,17 @@ def annotation_context(scores: np.ndarray, chosen: ChosenMask | None,
     palette = colors.distinct(len(scores))
     infos = [rr.AnnotationInfo(0, "no mask", (0, 0, 0, 0))]
     for k, s in enumerate(scores):
-        geometric = segments is not None and k < len(segments) and segments[k] == GEOMETRY_SEGMENT
-        text = f"mask {k}" + (" (top band, not SAM)" if geometric else "") + \
-            (f": s={s:.3f}" if np.isfinite(s) else ": not scored")
-        infos.append(rr.AnnotationInfo(k + 1, text, tuple(int(c) for c in palette[k])))
+        segment = None if segments is None or k >= len(segments) else int(segments[k])
+        infos.append(rr.AnnotationInfo(k + 1, mask_label(k, float(s), segment), tuple(int(c) for c in palette[k])))
     if chosen is not None:
         infos.append(rr.AnnotationInfo(len(scores) + 1, chosen_label(chosen), colors.CHOSEN_MASK))
     return rr.AnnotationContext(infos)
+
+
+def mask_label(k: int, score: float, segment: int | None = None) -> str:
+    """"mask k: s=…", naming a geometric proposal (grounding.proposals) as not SAM's."""
+    source = " (top band, not SAM)" if segment == GEOMETRY_SEGMENT else ""
+    return f"mask {k}{source}" + (f": s={score:.3f}" if np.isfinite(score) else ": not scored")
 
 
 def chosen_label(chosen: ChosenMask) -> str:
