@@ -60,19 +60,6 @@ def qgeo_accuracy(model, data_dir, *, views_per_instance: int = 1, seed: int = 0
             "true_negative_rate": true_neg / negatives if negatives else None}
 
 
-def check_device(device: str) -> None:
-    """A clear error for a device torch cannot name or this machine does not have."""
-    import torch
-
-    try:
-        dev = torch.device(device)
-    except (RuntimeError, TypeError) as exc:
-        raise InvalidInputError(f"unknown torch device {device!r} ({exc})", "e.g. cpu, cuda or cuda:1") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise InvalidInputError(f"device {device!r} asked for, but this torch has no usable CUDA GPU",
-                                "train with --device cpu here, or on a machine with a GPU")
-
-
 def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = None, batch_size: int | None = None,
           grasps_per_cloud: int | None = None, lr: float | None = None, warmup_steps: int | None = None,
           views_per_instance: int = 4, init=None, part_balance: float = 0.0, device: str = "cpu",
@@ -90,7 +77,6 @@ def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = No
 
     if kind not in KINDS:
         raise InvalidInputError(f"unknown model kind {kind!r}", f"choose one of {', '.join(KINDS)}")
-    check_device(device)
     model_kind = KINDS[kind]
     steps = DEFAULT_STEPS[kind] if steps is None else int(steps)
     overrides = {k: v for k, v in {"batch_size": batch_size, "grasps_per_cloud": grasps_per_cloud, "lr": lr,

@@ -150,7 +150,8 @@ def test_draw_weights_steer_which_positives_the_generator_sees():
 
 
 def test_a_device_torch_cannot_use_is_a_clear_error_before_any_work():
-    from ovgrasp_studio.training import check_device, train
+    from ovgrasp_studio.generation.train import check_device
+    from ovgrasp_studio.training import train
 
     check_device("cpu")
     with pytest.raises(InvalidInputError, match="unknown torch device"):

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.grounding.mask_sources import GEOMETRY_SEGMENT
 from ovgrasp_studio.grounding.proposals import proposal_masks, top_band, with_geometry_proposals
-from ovgrasp_studio.grounding.sam.masks import GEOMETRY_SEGMENT, ViewMasks
+from ovgrasp_studio.grounding.sam.masks import ViewMasks
 from ovgrasp_studio.grounding.views import render_views
 
 

@@ -25,6 +25,17 @@ from ovgrasp_studio.generation.model import GeneratorConfig, GraspDiffusionModel
 from ovgrasp_studio.generation.qgeo import QGeo, QGeoConfig, qgeo_inputs, qgeo_loss
 
 
+def check_device(device: str) -> None:
+    """A clear error for a device torch cannot name or this machine does not have."""
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError) as exc:
+        raise InvalidInputError(f"unknown torch device {device!r} ({exc})", "e.g. cpu, cuda or cuda:1") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise InvalidInputError(f"device {device!r} asked for, but this torch has no usable CUDA GPU",
+                                "train with --device cpu here, or on a machine with a GPU")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     lr: float = 1e-4              # the paper's
@@ -40,6 +51,9 @@ class TrainConfig:
     seed: int = 0
     device: str = "cpu"
     checkpoint_every: int = 0     # call on_checkpoint every this many steps (0: only at the end)
+
+    def __post_init__(self):
+        check_device(self.device)   # before any data is loaded
 
 
 @dataclass

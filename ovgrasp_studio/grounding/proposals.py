@@ -15,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.grounding.sam.masks import GEOMETRY_SEGMENT, ViewMasks
+from ovgrasp_studio.grounding.mask_sources import GEOMETRY_SEGMENT
+from ovgrasp_studio.grounding.sam.masks import ViewMasks
 
 # The suite's rims are 8-12 mm bands (objects.procedural bowl and mug), household rims and
 # lips about the same; part of the measured gain comes from that match.

@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import rerun as rr
 
-from ovgrasp_studio.grounding.sam.masks import GEOMETRY_SEGMENT
+from ovgrasp_studio.grounding.mask_sources import GEOMETRY_SEGMENT
 from ovgrasp_studio.recording import colors
 from ovgrasp_studio.recording.data import SessionData
 from ovgrasp_studio.recording.log_scene import point_radius

@@ -10,11 +10,11 @@ The edited graph also decodes a window of the embedding: its reshapes already fo
 input's shape, and the one constant tied to the 64² grid (the token coordinates its dense
 positional encoding is computed from) becomes an input. A view tiled on the canvas is then
 decoded on its own tokens (a 22 × 22 tile of six views, 34 × 34 with a margin of context,
-of 64 × 64: 41 -> 10 or 21 ms a decode), and its masks no longer attend to the other views. The whole window gives bit-identical output. The export
-takes one prompt per call ([1, P, 2] points): a batch of prompts is decoded one prompt a
-thread, as many at once as there are threads, over one shared embedding (a graph edited to
-take [B, P, 2] gives the same masks but no speed-up on a CPU: the two-way transformer's cost
-is per prompt). The encoder runs once per
+of 64 × 64: 41 -> 10 or 21 ms a decode), and its masks no longer attend to the other views.
+The whole window gives bit-identical output. The export takes one prompt per call ([1, P, 2]
+points): a batch of prompts is decoded one prompt a thread, as many at once as there are
+threads, over one shared embedding (a graph edited to take [B, P, 2] gives the same masks but
+no speed-up on a CPU: the two-way transformer's cost is per prompt). The encoder runs once per
 image; the last few embeddings are kept, so a mask editor's clicks cost only decoder calls.
 """
 
@@ -73,6 +73,18 @@ def _decoder_with_all_tokens(path) -> tuple[bytes, np.ndarray]:
     return model.SerializeToString(), token_grid
 
 
+def session_options(intra_op: int):
+    """onnxruntime options for both SAM sessions: ``intra_op`` threads that do not spin."""
+    import onnxruntime as ort
+
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = intra_op
+    opts.log_severity_level = 3
+    # Threads that spin while waiting burn the other jobs' cores on a shared 2-core machine.
+    opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    return opts
+
+
 def _default_threads() -> int:
     omp = os.environ.get("OMP_NUM_THREADS", "").split(",")[0].strip()
     return int(omp) if omp.isdigit() and int(omp) > 0 else os.cpu_count() or 1
@@ -84,29 +96,20 @@ class OnnxSamBackend(SamBackendBase):
     def __init__(self, weights_dir: str | os.PathLike | None = None, threads: int | None = None,
                  cache_size: int = 4, parallel_decodes: bool = True):
         """threads: for the encoder, and decodes at once (default: OMP_NUM_THREADS where set, as in a
-        bench worker, else all cores); parallel_decodes=False
-        decodes a batch one prompt at a time on all threads (slower; kept as the benchmark's baseline)."""
+        bench worker, else all cores); parallel_decodes=False decodes a batch one prompt at a time
+        on all threads (slower; kept as the benchmark's baseline)."""
         import onnxruntime as ort
 
         folder = sam_weights_dir(weights_dir)
         self.threads = max(1, int(threads) if threads else _default_threads())
-
-        def options(intra_op: int):
-            opts = ort.SessionOptions()
-            opts.intra_op_num_threads = intra_op
-            opts.log_severity_level = 3
-            # Threads that spin while waiting burn the other jobs' cores on a shared 2-core machine.
-            opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
-            return opts
-
         try:
-            self.encoder = ort.InferenceSession(str(folder / "encoder.onnx"), options(self.threads),
+            self.encoder = ort.InferenceSession(str(folder / "encoder.onnx"), session_options(self.threads),
                                                 providers=["CPUExecutionProvider"])
             graph, self._token_grid = _decoder_with_all_tokens(folder / "sam.onnx")
             # One thread a decode, several decodes at once: a decode is too small to split well
             # (a tile window: 16 ms on two threads, 24 ms on one, two at once 9 ms each).
             self.parallel_decodes = parallel_decodes and self.threads > 1
-            self.decoder = ort.InferenceSession(graph, options(1 if self.parallel_decodes else self.threads),
+            self.decoder = ort.InferenceSession(graph, session_options(1 if self.parallel_decodes else self.threads),
                                                 providers=["CPUExecutionProvider"])
         except OvgraspError:
             raise
@@ -155,6 +158,7 @@ class OnnxSamBackend(SamBackendBase):
                  TOKEN_GRID: np.ascontiguousarray(self._token_grid[y0:y1, x0:x1]),
                  "mask_input": np.zeros((1, 1, 4 * h, 4 * w), dtype=np.float32),
                  "has_mask_input": np.zeros(1, dtype=np.float32)}
+
         def decode(b: int) -> None:
             # the export expects a padding point (0, 0) with label -1 when no box is given
             feeds = dict(fixed,
