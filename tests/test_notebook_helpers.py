@@ -82,11 +82,22 @@ def fail_best_grasp(path: Path, reason: str = "slipped_during_lift") -> None:
 
 
 def hold_by_wrong_part(path: Path) -> None:
-    """g* held, but by the body: a semantic miss."""
+    """g* held, but by the body, its contacts on the body's vertices farthest from the asked-for
+    part: a semantic miss."""
+    import numpy as np
+    import trimesh
+
+    from ovgrasp_studio.objects.library import load_object
+
+    obj = load_object(json.loads((path / "session.json").read_text())["inputs"]["object"])
+    part = json.loads((path / "stages/parse/target.json").read_text())["part"]
+    body = obj.part_mesh("body").vertices
+    far = body[np.argsort(trimesh.proximity.closest_point(obj.part_mesh(part), body)[1])[-2:]]
     best = json.loads((path / "stages/rank/best.json").read_text())["best"]
     outcomes_path = path / "stages/simulate/outcomes.json"
     outcomes = json.loads(outcomes_path.read_text())
-    outcomes[best] |= {"success": True, "reason": "success", "finger_parts": ["body", "body"]}
+    outcomes[best] |= {"success": True, "reason": "success", "finger_parts": ["body", "body"],
+                       "finger_points": far.round(4).tolist()}
     outcomes_path.write_text(json.dumps(outcomes))
 
 

@@ -55,6 +55,16 @@ def test_outcome_rejects_inconsistent_records():
         TrialOutcome(success=False, reason="exploded", drift_m=0.0, finger_parts=(None, None))
     with pytest.raises(InvalidInputError):
         TrialOutcome.from_dict({"success": True, "reason": "success"})
+    with pytest.raises(InvalidInputError, match="finger_points"):
+        TrialOutcome(success=False, reason="no_contact", drift_m=0.0, finger_parts=("a", None),
+                     finger_points=((0.0, 0.0), None))
+
+
+def test_outcomes_written_before_contact_positions_still_read():
+    legacy = {"success": True, "reason": "success", "drift_m": 0.001, "finger_parts": ["lid", "lid"]}
+    outcome = TrialOutcome.from_dict(legacy)
+    assert outcome.finger_points == (None, None)
+    assert outcome.to_dict()["finger_points"] == [None, None]
     assert set(REASONS) == {"success", "collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake"}
 
 
@@ -82,6 +92,7 @@ def test_outcome_follows_the_object_when_it_is_moved(box):
     there = run_trial(box, place @ grasp_in_object, object_pose=place)
     assert there.reason == here.reason == "success"
     assert there.finger_parts == here.finger_parts
+    np.testing.assert_allclose(there.finger_points, here.finger_points, atol=2e-3)   # object frame
     assert there.drift_m == pytest.approx(here.drift_m, abs=2e-3)
 
 

@@ -62,6 +62,11 @@ def test_top_down_grasp_on_the_box_faces_succeeds(box):
         assert outcome.reason == "success"
         assert outcome.drift_m < 0.01
         assert outcome.finger_parts == ("lid", "lid")
+        # each finger's contact, in the object frame: near the lid's height, on opposite faces
+        left, right = np.asarray(outcome.finger_points)
+        assert hi[2] - 0.03 < left[2] <= hi[2] + 1e-3 and hi[2] - 0.03 < right[2] <= hi[2] + 1e-3
+        axis = narrow_axis(box)
+        assert abs(left[axis] - right[axis]) == pytest.approx(hi[axis] - lo[axis], abs=3e-3)
 
 
 def test_side_grasp_on_the_box_body_succeeds(box):
@@ -79,7 +84,7 @@ def test_side_grasp_on_the_box_body_succeeds(box):
 def test_grasp_in_empty_air_has_no_contact(box):
     outcome = run_trial(box, pose_from_tcp([0.5, 0.5, 0.5], [0, 0, -1], [0, 1, 0]))
     assert outcome.reason == "no_contact" and not outcome.success
-    assert outcome.finger_parts == (None, None)
+    assert outcome.finger_parts == (None, None) and outcome.finger_points == (None, None)
     assert "neither finger" in outcome.detail
 
 

@@ -13,17 +13,21 @@ def _p(p) -> str:
 
 def table2_md(t2: dict) -> list[str]:
     lines = ["## Table II: methods (re-rankings of the same sessions)", "",
-             "| method | GSR % | SAR % | H-Mean % | n | p (paired t vs ours) | paper GSR / SAR / H |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "| method | GSR % | SAR % | H-Mean % | SAR % fingers on part | n | p (paired t vs ours) "
+             "| paper GSR / SAR / H |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for m, r in t2["methods"].items():
         p = t2["paper"][m]
-        lines.append(f"| {r['label']} | {pct(r['gsr'])} | {pct(r['sar'])} | {pct(r['hmean'])} | {r['n']} | "
+        lines.append(f"| {r['label']} | {pct(r['gsr'])} | {pct(r['sar'])} | {pct(r['hmean'])} | "
+                     f"{pct(r.get('sar_fingers_on_part'))} | {r['n']} | "
                      f"{_p(t2['p_values'].get(m)) if m != 'ours' else ''} | "
                      f"{pct(p['gsr'])} / {pct(p['sar'])} / {pct(p['hmean'])} |")
     lines += ["", "Targets for ours: " + "; ".join(
         f"{k.upper()} {pct(v['value'])} vs ≥ {pct(v['target'])} "
         + ("met" if v["met"] else f"(missed by {pct(v['missed_by'])} points)")
         for k, v in t2["targets"].items()), ""]
+    lines += ["SAR: held grasps whose two finger contacts lie within 2 cm of the asked-for part's surface "
+              "(Sec. IV-B); \"fingers on part\": both contacts on the part's own faces.", ""]
     if t2["pattern"]:
         lines.append("Pattern: " + "; ".join(f"{k}: {'yes' if v else 'no'}" for k, v in t2["pattern"].items()))
     lines += ["", f"Why: {t2['why']}.", f"Trials that errored (not counted): {t2['errors']}.", ""]
@@ -41,7 +45,7 @@ def table3_md(t3: dict) -> list[str]:
         cells = " | ".join(f"{r['held']} ({pct(r['gsr'])}) | {r['held_on_part']} ({pct(r['sar'])})"
                            for r in (by_m[m] for m in methods))
         lines.append(f"| {c} | {n} | {cells} |")
-    return lines + ["", "SAR counts are grasps held by the asked-for part; SAR % is of the held grasps.", ""]
+    return lines + ["", "SAR counts are held grasps with both contacts within 2 cm of the asked-for part; SAR % is of the held grasps.", ""]
 
 
 def table4_md(t4: dict) -> list[str]:

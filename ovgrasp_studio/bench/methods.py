@@ -75,5 +75,5 @@ def method_verdicts(live, methods=METHODS) -> dict[str, dict]:
     for m in methods:
         v = live.verdict(method_ranking(live, m))
         out[m] = {"best": v["best"], "success": bool(v["success"]), "semantic_ok": bool(v["semantic_ok"]),
-                  "failure_type": v["failure_type"]}
+                  "fingers_on_part": bool(v.get("fingers_on_part")), "failure_type": v["failure_type"]}
     return out

@@ -15,7 +15,8 @@ from pathlib import Path
 
 from ovgrasp_studio.errors import InvalidInputError
 
-SCHEMA = 1
+# 2: SAR by the finger contacts' distance to the part (trial outcomes store contact positions)
+SCHEMA = 2
 RUN_FILE = "run.json"
 TRIALS_DIR = "trials"
 

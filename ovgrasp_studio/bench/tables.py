@@ -1,7 +1,9 @@
 """The paper's tables from a results folder: Table II (methods, paired t-tests), Table III
 (per category), Table IV (T × sampler), Fig. 2's data (robustness), Q_geo's accuracy and
 the latency breakdown. Metrics are BatchMetrics' (Sec. IV-B): GSR over trials, SAR over
-physically successful grasps, H-Mean of the two. Trials that errored are not in any metric;
+physically successful grasps (both finger contacts within 2 cm of the target part's surface,
+pipeline/alignment.py), H-Mean of the two; ``sar_fingers_on_part`` is SAR by the stricter rule
+(both contacts on the part's faces). Trials that errored are not in any metric;
 their count is reported beside it.
 """
 
@@ -25,13 +27,16 @@ def metrics(verdicts: list[dict]) -> dict:
     m = BatchMetrics.from_verdicts(verdicts).to_dict()
     m["held"] = sum(1 for v in verdicts if v["success"])
     m["held_on_part"] = sum(1 for v in verdicts if v["success"] and v["semantic_ok"])
+    # the strict reading beside the paper's: both finger contacts on faces of the asked-for part
+    strict = sum(1 for v in verdicts if v["success"] and v.get("fingers_on_part"))
+    m["sar_fingers_on_part"] = strict / m["held"] if m["held"] else 0.0
     return m
 
 
 def record_verdict(record: dict) -> dict:
     """The pipeline's own verdict (ours at the run's parameters) from a trial record."""
     return {"success": bool(record.get("success")), "semantic_ok": bool(record.get("semantic_ok")),
-            "failure_type": record.get("failure_type") or "grounding_miss"}
+            "fingers_on_part": bool(record.get("fingers_on_part")), "failure_type": record.get("failure_type") or "grounding_miss"}
 
 
 def indicator(verdict: dict) -> int:

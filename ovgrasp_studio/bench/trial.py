@@ -50,7 +50,8 @@ def run_trial(spec: dict, store_root: str) -> dict:
         outcome = best.get("outcome") or {}
         record |= {"status": "ok", "session": result["session"], "failure_type": result["failure_type"],
                    "best": best.get("index"), "success": outcome.get("success"),
-                   "semantic_ok": outcome.get("semantic_ok"), "timings_ms": result["timings_ms"],
+                   "semantic_ok": outcome.get("semantic_ok"), "fingers_on_part": outcome.get("fingers_on_part"),
+                   "timings_ms": result["timings_ms"],
                    "error": None}
         if "occlusion" in result:
             record["occlusion"] = result["occlusion"]

@@ -19,7 +19,6 @@ import ipywidgets as W
 from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.notebook import html as H
 from ovgrasp_studio.notebook.sessions import open_many
-from ovgrasp_studio.pipeline import evaluation
 from ovgrasp_studio.ranking import RankingParams
 
 AS_RUN = "as run"
@@ -71,13 +70,13 @@ def entries_for(live, params: RankingParams, every_candidate: bool = False) -> l
         best = verdict.get("best")
         return [Entry(live.id, category, verdict["failure_type"], best, 1 if best is not None else None,
                       str(verdict.get("reason") or ranking.failure or ""))]
-    outcomes, part = live.outcomes, live.target_part
+    outcomes = live.outcomes
     grounding_ok = bool(live.grounding(params.tau_s)["ok"])
     rank_of = {int(k): r + 1 for r, k in enumerate(ranking.order)}
     out = []
     for k in range(len(ranking.score_sem)):
         o = outcomes[k] if outcomes else None
-        out.append(Entry(live.id, category, evaluation.failure_type(o, part, grounding_ok), k, rank_of.get(k),
+        out.append(Entry(live.id, category, live.failure_type(k, grounding_ok), k, rank_of.get(k),
                          o["reason"] if o else "not simulated"))
     return out
 

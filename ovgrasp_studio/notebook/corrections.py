@@ -110,7 +110,7 @@ def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
         out |= {"failure_type": "unjudged", "success": None, "reason": "not simulated"}
     else:
         o = outcomes[best]
-        out |= {"failure_type": evaluation.failure_type(o, live.target_part, bool(grounding["ok"])),
+        out |= {"failure_type": live.failure_type(best, bool(grounding["ok"])),
                 "success": bool(o["success"]), "reason": o["reason"]}
     return out
 

@@ -46,13 +46,13 @@ def make_viewer(session, enabled: bool):
 
 def ranking_rows(live, ranking: Ranking, top: int = TOP_ROWS) -> list[list]:
     """The ranked-grasp table: rank, candidate, scores, |C(g)|, cached outcome, failure type."""
-    outcomes, part = live.outcomes, live.target_part
+    outcomes = live.outcomes
     grounding_ok = bool(live.grounding(ranking.params.tau_s)["ok"])
     rows = []
     for r, k in enumerate(ranking.order[:top]):
         k = int(k)
         outcome = outcomes[k] if outcomes else None
-        kind = evaluation.failure_type(outcome, part, grounding_ok)
+        kind = live.failure_type(k, grounding_ok)
         rows.append([r + 1, k, H.num(float(ranking.score_final[k])), H.num(float(ranking.score_sem[k])),
                      H.num(float(ranking.score_geo[k])), int(ranking.contact_count[k]),
                      H.esc(outcome["reason"] if outcome else "not simulated"), H.badge(kind)])

@@ -67,8 +67,7 @@ class SessionEngine:
         self.judged = outcomes is not None
         k = self.cache.num_candidates
         self.success = np.array([bool(o["success"]) for o in outcomes]) if self.judged else np.zeros(k, bool)
-        self.semantic = (np.array([evaluation.semantic_ok(o, self.target_part) for o in outcomes])
-                         if self.judged else np.zeros(k, bool))
+        self.semantic = live.alignment["semantic_ok"] if self.judged else np.zeros(k, bool)
         # grid steps at or below each distance (≤ 101 fits uint8): C(g) = {levels ≤ i} on the grid
         self.grid_levels = np.searchsorted(R_GRID32, self.cache.contact_dist.ravel(), side="right").astype(
             np.uint8).reshape(self.cache.contact_dist.shape)
@@ -148,7 +147,8 @@ class SessionEngine:
                     "grounding": grounding}
         outcome = self.live.outcomes[best]
         return {"best": int(best), "success": bool(self.success[best]), "semantic_ok": bool(self.semantic[best]),
-                "failure_type": evaluation.failure_type(outcome, self.target_part, bool(grounding["ok"])),
+                "fingers_on_part": bool(self.live.alignment["fingers_on_part"][best]),
+                "failure_type": evaluation.failure_type(outcome, bool(self.semantic[best]), bool(grounding["ok"])),
                 "reason": outcome["reason"], "grounding": grounding}
 
 

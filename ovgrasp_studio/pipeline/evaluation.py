@@ -4,13 +4,15 @@ Files (``stages/<stage>/``):
   simulate  outcomes.json          one TrialOutcome per candidate (never per parameter set)
   rank      ranking.parquet        idx, rank (−1 = discarded), score_final/sem/geo, contacts
             best.json              g*, its scores, |P_target|, or the grounding failure
-  judge     candidates.parquet     per candidate: success, reason, semantic_ok, failure_type
+  judge     candidates.parquet     per candidate: success, reason, semantic_ok, fingers_on_part,
+                                   contact_dist_left/right (m to the target part), failure_type
             verdict.json           g*'s outcome, failure type, and the grounding check
   rollouts  rollout_<k>.npz        MuJoCo rollouts of the current top-N (cached per candidate)
 
 Failure taxonomy (per candidate, and for g*):
   grounding_miss  P_target empty, or mostly off the ground-truth part (its points' GT part)
-  semantic_miss   held, but by another part than the one asked for
+  semantic_miss   held, but a finger's contact lies more than 2 cm from the part asked for
+                  (pipeline/alignment.py: the paper's SAR rule)
   geometric_miss  collision_at_start, no_contact, slipped_during_lift, dropped_in_shake
   success         held by the asked-for part (or anywhere, when the instruction names no part)
 """
@@ -100,18 +102,38 @@ def run_rank(ctx: RunContext) -> dict:
 
 
 # --- judging --------------------------------------------------------------------------
-def semantic_ok(outcome: dict, target_part: str | None) -> bool:
-    """Both touching fingers on the asked-for part (any part when none was asked for)."""
-    touched = [p for p in outcome["finger_parts"] if p is not None]
-    return bool(touched) and (target_part is None or all(p == target_part for p in touched))
+def alignment(ctx: RunContext) -> dict[str, np.ndarray] | None:
+    """Per candidate (K,): semantic_ok (Sec. IV-B's delta rule), fingers_on_part (the strict
+    label rule) and contact_dist (K, 2) to the target part; None without ground truth."""
+    from ovgrasp_studio.pipeline.alignment import PartAlignment, fingers_on_part
+
+    outcomes = load_outcomes(ctx)
+    if outcomes is None:
+        return None
+
+    def build():
+        check = PartAlignment(_object(ctx), load_target(ctx)["part"])
+        ok, dist = check.judge(outcomes)
+        return {"semantic_ok": ok, "contact_dist": dist,
+                "fingers_on_part": np.array([fingers_on_part(o, check.target_part) for o in outcomes], bool)}
+
+    return ctx.remember("alignment", build)
 
 
-def failure_type(outcome: dict | None, target_part: str | None, grounding_ok: bool) -> str:
+def failure_type(outcome: dict | None, semantic_ok: bool, grounding_ok: bool) -> str:
+    """The taxonomy above for one candidate; semantic_ok from alignment()."""
     if outcome is None:
         return "unjudged"
     if outcome["success"]:
-        return "success" if semantic_ok(outcome, target_part) else "semantic_miss"
+        return "success" if semantic_ok else "semantic_miss"
     return "grounding_miss" if not grounding_ok else "geometric_miss"
+
+
+def candidate_failure_type(ctx: RunContext, k: int | None, grounding_ok: bool) -> str:
+    outcomes = load_outcomes(ctx)
+    if k is None or outcomes is None:
+        return "unjudged"
+    return failure_type(outcomes[k], bool(alignment(ctx)["semantic_ok"][k]), grounding_ok)
 
 
 def grounding_check(ctx: RunContext, tau_s: float) -> dict:
@@ -137,29 +159,42 @@ def grounding_check(ctx: RunContext, tau_s: float) -> dict:
             "target_points": int(in_target.sum())}
 
 
+def best_verdict(ctx: RunContext, best: int, grounding_ok: bool) -> dict:
+    """g*'s cached outcome and semantic check (the verdict's fields beyond best and grounding)."""
+    outcomes = load_outcomes(ctx)
+    if outcomes is None:
+        return {"failure_type": "unjudged", "success": None, "semantic_ok": None, "fingers_on_part": None,
+                "contact_dist_m": None, "reason": "not simulated", "detail": None}
+    outcome, aligned = outcomes[best], alignment(ctx)
+    ok = bool(aligned["semantic_ok"][best])
+    return {"failure_type": failure_type(outcome, ok, grounding_ok), "success": bool(outcome["success"]),
+            "semantic_ok": ok, "fingers_on_part": bool(aligned["fingers_on_part"][best]),
+            "contact_dist_m": [None if np.isnan(d) else round(float(d), 4) for d in aligned["contact_dist"][best]],
+            "reason": outcome["reason"], "detail": outcome.get("detail")}
+
+
 def judge(ctx: RunContext, ranking) -> tuple[dict[str, np.ndarray], dict]:
     outcomes = load_outcomes(ctx)
-    part = load_target(ctx)["part"]
     grounding = grounding_check(ctx, ranking.params.tau_s)
     k = len(ranking.score_sem)
-    types = [failure_type(outcomes[i] if outcomes else None, part, grounding["ok"]) for i in range(k)]
+    aligned = alignment(ctx) or {"semantic_ok": np.zeros(k, bool), "fingers_on_part": np.zeros(k, bool),
+                                 "contact_dist": np.full((k, 2), np.nan)}
+    types = [failure_type(outcomes[i] if outcomes else None, bool(aligned["semantic_ok"][i]), grounding["ok"])
+             for i in range(k)]
     columns = {
         "idx": np.arange(k),
         "success": np.array([bool(outcomes[i]["success"]) if outcomes else False for i in range(k)]),
         "reason": [outcomes[i]["reason"] if outcomes else "not simulated" for i in range(k)],
-        "semantic_ok": np.array([semantic_ok(outcomes[i], part) if outcomes else False for i in range(k)]),
+        "semantic_ok": aligned["semantic_ok"],
+        "fingers_on_part": aligned["fingers_on_part"],
+        "contact_dist_left": aligned["contact_dist"][:, 0], "contact_dist_right": aligned["contact_dist"][:, 1],
         "failure_type": types,
     }
     best = ranking.best
     if best is None:
         verdict = {"best": None, "failure_type": "grounding_miss", "reason": ranking.failure}
     else:
-        outcome = outcomes[best] if outcomes else None
-        verdict = {"best": best, "failure_type": types[best],
-                   "success": None if outcome is None else bool(outcome["success"]),
-                   "semantic_ok": None if outcome is None else semantic_ok(outcome, part),
-                   "reason": None if outcome is None else outcome["reason"],
-                   "detail": None if outcome is None else outcome.get("detail")}
+        verdict = {"best": best} | best_verdict(ctx, best, bool(grounding["ok"]))
     verdict["grounding"] = grounding
     verdict["simulated"] = outcomes is not None
     return columns, verdict

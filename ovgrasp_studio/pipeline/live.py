@@ -40,6 +40,7 @@ class LiveSession:
         cloud(self.ctx), load_target(self.ctx), load_poses(self.ctx), load_kept(self.ctx)
         load_q_geo(self.ctx), load_contacts(self.ctx), evaluation.ranking_inputs(self.ctx)
         self.outcomes = evaluation.load_outcomes(self.ctx)
+        self.alignment = evaluation.alignment(self.ctx)       # per-candidate semantic check (or None)
         self._grounding: dict[float, dict] = {}
 
     @classmethod
@@ -79,14 +80,11 @@ class LiveSession:
         if best is None:
             return {"best": None, "failure_type": "grounding_miss", "success": False, "semantic_ok": False,
                     "reason": ranking.failure, "grounding": grounding}
-        if self.outcomes is None:
-            return {"best": best, "failure_type": "unjudged", "success": None, "semantic_ok": None,
-                    "reason": "not simulated", "grounding": grounding}
-        outcome = self.outcomes[best]
-        part = self.target_part
-        return {"best": best, "failure_type": evaluation.failure_type(outcome, part, bool(grounding["ok"])),
-                "success": bool(outcome["success"]), "semantic_ok": evaluation.semantic_ok(outcome, part),
-                "reason": outcome["reason"], "detail": outcome.get("detail"), "grounding": grounding}
+        return {"best": best} | evaluation.best_verdict(self.ctx, best, bool(grounding["ok"])) | {"grounding": grounding}
+
+    def failure_type(self, k: int | None, grounding_ok: bool) -> str:
+        """Candidate k's failure type from the cached outcomes ("unjudged" without them)."""
+        return evaluation.candidate_failure_type(self.ctx, k, grounding_ok)
 
 
 @dataclass(frozen=True)

@@ -153,7 +153,9 @@ def result_record(session: Session, ctx: RunContext | None = None, stage: str = 
         if simulated:
             o = session.load_json("simulate", "outcomes")[k]
             outcome = {"success": o["success"], "reason": o["reason"], "detail": o.get("detail"),
-                       "finger_parts": o["finger_parts"], "semantic_ok": verdict and verdict.get("semantic_ok")}
+                       "finger_parts": o["finger_parts"], "semantic_ok": verdict and verdict.get("semantic_ok"),
+                       "fingers_on_part": verdict and verdict.get("fingers_on_part"),
+                       "contact_dist_m": verdict and verdict.get("contact_dist_m")}
         record_best = {"index": k, "pose": np.asarray(poses[k]).round(6).tolist(),
                        "score_final": best["score_final"], "score_sem": best["score_sem"],
                        "score_geo": best["score_geo"], "outcome": outcome}

@@ -118,7 +118,7 @@ class Case:
         return outcomes[k] if outcomes else None
 
     def candidate_rows(self) -> list[dict]:
-        r, part = self.ranking, self.live.target_part
+        r = self.ranking
         grounding_ok = bool(self.verdict.get("grounding", {}).get("ok"))
         rows = []
         for rank, k in enumerate(self.top):
@@ -127,7 +127,7 @@ class Case:
                          "score_sem": float(r.score_sem[k]), "score_geo": float(r.score_geo[k]),
                          "contacts": int(r.contact_count[k]), "outcome": o["reason"] if o else "not simulated",
                          "detail": (o or {}).get("detail"),
-                         "failure_type": evaluation.failure_type(o, part, grounding_ok)})
+                         "failure_type": self.live.failure_type(k, grounding_ok)})
         return rows
 
     # --- what the figures read ----------------------------------------------------------

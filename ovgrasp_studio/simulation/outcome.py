@@ -67,12 +67,17 @@ class TrialOutcome:
     detail: str = ""                             # a human sentence: what collided, what slipped
     seed: int = 0
     rollout: Rollout | None = None
+    # (left, right): object-frame centre of pressure (m) of each finger's contacts after closing,
+    # None where it touched nothing (and in records written before positions were stored)
+    finger_points: tuple[tuple[float, float, float] | None, tuple[float, float, float] | None] = (None, None)
 
     def __post_init__(self):
         if self.reason not in REASONS:
             raise InvalidInputError(f"unknown trial outcome reason {self.reason!r}", hint=f"one of {', '.join(REASONS)}")
         if self.success != (self.reason == "success"):
             raise InvalidInputError(f"success={self.success} contradicts reason {self.reason!r}")
+        if len(self.finger_points) != 2 or any(p is not None and len(p) != 3 for p in self.finger_points):
+            raise InvalidInputError(f"finger_points must be (left, right) of None or (x, y, z), got {self.finger_points!r}")
 
     def to_dict(self) -> dict:
         return {
@@ -80,6 +85,7 @@ class TrialOutcome:
             "reason": self.reason,
             "drift_m": float(self.drift_m),
             "finger_parts": list(self.finger_parts),
+            "finger_points": [None if p is None else [float(x) for x in p] for p in self.finger_points],
             "detail": self.detail,
             "seed": int(self.seed),
             "rollout": None if self.rollout is None else self.rollout.to_dict(),
@@ -91,6 +97,9 @@ class TrialOutcome:
             parts = data["finger_parts"]
             if len(parts) != 2:
                 raise ValueError("finger_parts needs two entries (left, right)")
+            points = data.get("finger_points") or (None, None)
+            if len(points) != 2:
+                raise ValueError("finger_points needs two entries (left, right)")
             return cls(
                 success=bool(data["success"]),
                 reason=str(data["reason"]),
@@ -99,6 +108,7 @@ class TrialOutcome:
                 detail=str(data.get("detail", "")),
                 seed=int(data.get("seed", 0)),
                 rollout=None if data.get("rollout") is None else Rollout.from_dict(data["rollout"]),
+                finger_points=tuple(None if p is None else tuple(float(x) for x in p) for p in points),
             )
         except (KeyError, ValueError, TypeError) as err:
             raise InvalidInputError(f"malformed trial outcome record: {err}", hint="write it with TrialOutcome.to_dict()") from None

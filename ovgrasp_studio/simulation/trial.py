@@ -154,25 +154,35 @@ class _Run:
         contacts = self.finger_contacts()
         return not (contacts["left"] or contacts["right"]) or self.drift() > EARLY_EXIT_DRIFT * self.p.max_drift
 
-    def finger_parts(self) -> tuple[str | None, str | None]:
-        """Part under each finger's strongest contact (labelled on the object's mesh)."""
+    def finger_touch(self) -> tuple[tuple, tuple]:
+        """(parts, points) per finger (left, right), None for a finger touching nothing.
+
+        parts: the labelled part under the finger's strongest contact. points: the finger's
+        centre of pressure (contact positions weighted by normal force), object frame, rounded
+        to 0.1 mm; a flat pad on a flat face makes several near-equal contacts, and their
+        force-weighted mean is stable where the strongest one is not.
+        """
         force = np.zeros(6)
-        points, sides = [], []
+        strongest, centres, sides = [], [], []
         for side, indices in self.finger_contacts().items():
             if not indices:
                 continue
             normal = []
             for i in indices:
                 mujoco.mj_contactForce(self.m, self.d, i, force)
-                normal.append(force[0])
-            points.append(self.d.contact.pos[indices[int(np.argmax(normal))]].copy())
+                normal.append(max(force[0], 0.0))
+            pos = self.d.contact.pos[indices]
+            weights = np.asarray(normal) if sum(normal) > 0 else np.ones(len(indices))
+            strongest.append(pos[int(np.argmax(normal))].copy())
+            centres.append(weights @ pos / weights.sum())
             sides.append(side)
-        if not points:
-            return (None, None)
+        if not sides:
+            return (None, None), (None, None)
         obj = self._pose(self.s.object_body)
-        local = (np.asarray(points) - obj[:3, 3]) @ obj[:3, :3]
-        names = dict(zip(sides, self.s.label_parts(local)))
-        return (names.get("left"), names.get("right"))
+        local = (np.asarray(strongest + centres) - obj[:3, 3]) @ obj[:3, :3]
+        names = dict(zip(sides, self.s.label_parts(local[:len(sides)])))
+        where = {side: tuple(round(float(x), 4) for x in p) for side, p in zip(sides, local[len(sides):])}
+        return (names.get("left"), names.get("right")), (where.get("left"), where.get("right"))
 
     # ------------------------------------------------------------ motion
     def advance(self, seconds: float, mocap=None, stop=None, ctrl=None) -> bool:
@@ -224,20 +234,21 @@ def _start_collision(run: _Run) -> str | None:
 
 
 def _simulate(run: _Run) -> tuple[str, float, tuple, str]:
+    """(reason, drift, touch, detail); touch = Run.finger_touch() right after closing."""
     p = run.p
     detail = _start_collision(run)
     if detail is not None:
-        return "collision_at_start", 0.0, (None, None), detail
+        return "collision_at_start", 0.0, ((None, None), (None, None)), detail
 
     # close onto whatever is between the pads: the target sweeps to 0 at a finite speed, then
     # stays there, so the servo squeezes with its full force on anything wider than 7 mm
     run.advance(p.close_time, ctrl=lambda t: p.open_width * max(0.0, 1.0 - t / p.close_ramp_time))
-    parts = run.finger_parts()
+    touch = run.finger_touch()
     contacts = run.finger_contacts()
     if not (contacts["left"] and contacts["right"]):
         touching = [side for side in ("left", "right") if contacts[side]]
         what = f"only the {touching[0]} finger touches" if touching else "neither finger touches"
-        return "no_contact", 0.0, parts, f"{what} the object after closing (width {run.width() * 1000:.1f} mm)"
+        return "no_contact", 0.0, touch, f"{what} the object after closing (width {run.width() * 1000:.1f} mm)"
     run.ref_com = run.object_com_in_hand()
 
     run.m.opt.gravity[:] = (0.0, 0.0, -p.gravity)
@@ -248,7 +259,7 @@ def _simulate(run: _Run) -> tuple[str, float, tuple, str]:
     ok = run.advance(p.settle_time, stop=run.gone)
     ok = ok and run.advance(p.lift_time, mocap=lambda t: (start + up * p.lift_height * _min_jerk(t / p.lift_time), rot0), stop=run.gone)
     if not (ok and run.held()):
-        return "slipped_during_lift", run.drift(), parts, _why_lost(run, "during the lift")
+        return "slipped_during_lift", run.drift(), touch, _why_lost(run, "during the lift")
 
     rng = np.random.default_rng(run.seed)
     phase = rng.uniform(0.0, 2.0 * np.pi, size=4)
@@ -265,8 +276,8 @@ def _simulate(run: _Run) -> tuple[str, float, tuple, str]:
     ok = run.advance(p.shake_time, mocap=shake, stop=run.gone)
     ok = ok and run.advance(p.hold_time, stop=run.gone)
     if not (ok and run.held()):
-        return "dropped_in_shake", run.drift(), parts, _why_lost(run, "in the shake")
-    return "success", run.drift(), parts, f"held: the object moved {run.drift() * 1000:.1f} mm in the hand"
+        return "dropped_in_shake", run.drift(), touch, _why_lost(run, "in the shake")
+    return "success", run.drift(), touch, f"held: the object moved {run.drift() * 1000:.1f} mm in the hand"
 
 
 def _why_lost(run: _Run, when: str) -> str:
@@ -290,7 +301,7 @@ def run_trial(
     grasp = check_pose(grasp, "grasp pose")
     object_pose = np.eye(4) if object_pose is None else check_pose(object_pose, "object pose")
     run = _Run(scene_for(obj, params), grasp, object_pose, int(seed), record)
-    reason, drift, parts, detail = _simulate(run)
+    reason, drift, (parts, points), detail = _simulate(run)
     if run.d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
         # MuJoCo reset the diverged state mid-trial (never seen in calibration): say so
         log.warning("trial of %s (seed %d) diverged and was reset by MuJoCo", obj.name, seed)
@@ -300,6 +311,7 @@ def run_trial(
         reason=reason,
         drift_m=round(float(drift), 9),
         finger_parts=parts,
+        finger_points=points,
         detail=detail,
         seed=int(seed),
         rollout=run.rollout(),
