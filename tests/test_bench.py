@@ -9,7 +9,7 @@ import pytest
 
 from ovgrasp_studio.bench import BenchConfig, ResultsFolder, build_trials, run_bench
 from ovgrasp_studio.bench.executor import SerialExecutor, make_executor
-from ovgrasp_studio.bench.methods import method_ranking, resolve_methods
+from ovgrasp_studio.bench.methods import CASCADE_MIN_SCORE_SEM, method_ranking, resolve_methods
 from ovgrasp_studio.bench.results import RunIncompleteError
 from ovgrasp_studio.bench.suite import INSTRUCTIONS
 from ovgrasp_studio.bench.sweep import pareto
@@ -102,9 +102,9 @@ def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
     assert all(SessionStore(store).open(i).status == "complete" for i in ids)
     assert run["status"] == "complete" and run["command"] == "pytest tiny" and run["machine"]["cpu_count"]
     t2 = json.loads((out / "table2.json").read_text())
-    assert set(t2["methods"]) == {"ours", "geometry-only", "cascade", "semantics-only", "no-opt"}
+    assert set(t2["methods"]) == {"ours", "geometry-only", "cascade", "cascade-any", "semantics-only", "no-opt"}
     assert all(set(m) >= {"gsr", "sar", "hmean", "n"} and m["n"] == 2 for m in t2["methods"].values())
-    assert set(t2["p_values"]) == {"geometry-only", "cascade", "semantics-only", "no-opt"}
+    assert set(t2["p_values"]) == {"geometry-only", "cascade", "cascade-any", "semantics-only", "no-opt"}
     assert set(t2["targets"]) == {"gsr", "sar", "hmean"} and t2["why"]
     t3 = json.loads((out / "table3.json").read_text())
     assert set(t3["categories"]) == {"hammer", "box"}
@@ -151,8 +151,13 @@ def test_methods_are_re_rankings_of_the_same_session(tiny_run):
         geo = method_ranking(live, "geometry-only")
         assert geo.best == int(np.flatnonzero(kept)[np.argmax(q[kept])])
         assert method_ranking(live, "no-opt").best == int(np.flatnonzero(kept)[0])
-        cascade = method_ranking(live, "cascade")
-        assert cascade.best is None or cascade.score_sem[cascade.best] > 0
+        loose, hard = method_ranking(live, "cascade-any"), method_ranking(live, "cascade")
+        assert loose.best is None or loose.score_sem[loose.best] > 0
+        # the hard filter: the best-Q_geo candidate among those with Score_sem >= 0.5, or none
+        passing = np.flatnonzero(kept & (loose.score_sem >= CASCADE_MIN_SCORE_SEM))
+        assert hard.best == (int(passing[np.argmax(q[passing])]) if len(passing) else None)
+        if hard.best is None and loose.best is not None:
+            assert "hard filter kept no candidate" in hard.failure
 
 
 @pytest.mark.slow

@@ -21,7 +21,7 @@ def table2_md(t2: dict) -> list[str]:
         lines.append(f"| {r['label']} | {pct(r['gsr'])} | {pct(r['sar'])} | {pct(r['hmean'])} | "
                      f"{pct(r.get('sar_fingers_on_part'))} | {r['n']} | "
                      f"{_p(t2['p_values'].get(m)) if m != 'ours' else ''} | "
-                     f"{pct(p['gsr'])} / {pct(p['sar'])} / {pct(p['hmean'])} |")
+                     + (f"{pct(p['gsr'])} / {pct(p['sar'])} / {pct(p['hmean'])} |" if p else "– |"))
     lines += ["", "Targets for ours: " + "; ".join(
         f"{k.upper()} {pct(v['value'])} vs ≥ {pct(v['target'])} "
         + ("met" if v["met"] else f"(missed by {pct(v['missed_by'])} points)")

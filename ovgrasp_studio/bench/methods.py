@@ -4,7 +4,11 @@ methods differ only in how g* is chosen (a paired comparison, trial by trial).
 
     ours            Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem (0.5)
     geometry-only   argmax Q_geo over every kept candidate, no semantic filter ("6-DoF GraspNet")
-    cascade         hard semantic filter Score_sem > 0, then argmax Q_geo (w_sem = 0): "GraspNet+CLIP"
+    cascade         hard semantic filter, then geometry ("GraspNet+CLIP"): keep the candidates whose
+                    contacts lie mostly on the target (Score_sem >= CASCADE_MIN_SCORE_SEM, a binary
+                    decision at the majority), then argmax Q_geo (w_sem = 0); none kept: no grasp
+    cascade-any     the loosest such filter, Score_sem > 0 (Eq. 9's own feasible set), then argmax
+                    Q_geo: the cascade of sessions 1-5, kept beside it for comparison
     semantics-only  Eq. (9) with w_sem = 1 (Table VI)
     no-opt          the first candidate the generator returns that passes its collision filter:
                     no Q_geo screening and no semantic ranking (Table VI's "Baseline (no opt.)")
@@ -21,11 +25,17 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 
-METHODS = ("ours", "geometry-only", "cascade", "semantics-only", "no-opt")
+METHODS = ("ours", "geometry-only", "cascade", "cascade-any", "semantics-only", "no-opt")
 PAPER_NAMES = {"ours": "Ours", "geometry-only": "6-DoF GraspNet (geometry only)",
-               "cascade": "GraspNet + CLIP (cascade)", "semantics-only": "Semantics-only (Table VI)",
-               "no-opt": "Baseline, no opt. (Table VI)"}
-# The paper's numbers (Table II; Table VI for semantics-only and no-opt), GSR / SAR / H-Mean in %.
+               "cascade": "GraspNet + CLIP (cascade, Score_sem >= 0.5)",
+               "cascade-any": "cascade, Score_sem > 0 (not in the paper)",
+               "semantics-only": "Semantics-only (Table VI)", "no-opt": "Baseline, no opt. (Table VI)"}
+# The cascade's hard filter: a binary decision on the share of a grasp's contact points that lie
+# on the target (Eq. 6), at the majority. The paper: "hard filtering strategies (e.g.
+# GraspNet+CLIP) that impose binary decision boundaries" against its soft score.
+CASCADE_MIN_SCORE_SEM = 0.5
+# The paper's numbers (Table II; Table VI for semantics-only and no-opt), GSR / SAR / H-Mean in %;
+# methods the paper has no row for are missing.
 PAPER = {"ours": (86.5, 90.3, 88.4), "geometry-only": (82.4, 35.6, 49.7), "cascade": (76.8, 84.2, 80.3),
          "semantics-only": (58.6, 92.1, 71.6), "no-opt": (65.2, 42.5, 51.5)}
 
@@ -58,8 +68,16 @@ def method_ranking(live, method: str, params=None):
         return rank(cache, geo, params, scores, eligible=kept)
     if method == "geometry-only":
         return rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept, require_semantic=False)
-    if method == "cascade":
-        return rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept)
+    if method in ("cascade", "cascade-any"):
+        ranking = rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept)
+        if method == "cascade-any":
+            return ranking
+        hard = kept & (ranking.score_sem >= CASCADE_MIN_SCORE_SEM)
+        filtered = rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=hard)
+        if filtered.best is None and ranking.best is not None:
+            filtered = replace(filtered, failure=f"the cascade's hard filter kept no candidate: none has Score_sem "
+                                                 f">= {CASCADE_MIN_SCORE_SEM} (best {ranking.score_sem[kept].max():.2f})")
+        return filtered
     if method == "semantics-only":
         return rank(cache, geo, replace(params, w_sem=1.0), scores, eligible=kept)
     if method == "no-opt":     # all scores equal: the stable order is the generator's own order

@@ -64,7 +64,7 @@ def table2(rows: list[dict], methods, errors: int = 0) -> dict:
     for m in methods:
         out["methods"][m] = metrics([r["methods"][m] for r in rows])
         out["methods"][m]["label"] = PAPER_NAMES[m]
-        out["paper"][m] = dict(zip(("gsr", "sar", "hmean"), (x / 100 for x in PAPER[m])))
+        out["paper"][m] = dict(zip(("gsr", "sar", "hmean"), (x / 100 for x in PAPER[m]))) if m in PAPER else None
     ours = [indicator(r["methods"]["ours"]) for r in rows]
     for m in methods:
         if m != "ours":
