@@ -86,7 +86,8 @@ def _params(args):
         "seed": args.seed, "candidates": args.candidates, "steps": args.steps, "sampler": args.sampler,
         "temperature": args.temperature,
         "tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem,
-        "sam_mode": args.sam_mode, "top_band_m": args.top_band, "scorer": args.scorer, "n_views": args.views,
+        "sam_mode": args.sam_mode, "top_band_m": args.top_band,
+        "waist": args.waist, "scorer": args.scorer, "n_views": args.views,
     }
     return PipelineParams.from_dict(base.to_dict() | {k: v for k, v in given.items() if v is not None})
 
@@ -255,7 +256,7 @@ def _bench_config(args):
     given = {"suite": args.suite, "categories": _csv(args.categories, what="category"),
              "trials_per_category": args.trials_per_category, "seed": args.seed, "candidates": args.candidates,
              "steps": args.steps, "sampler": args.sampler, "temperature": args.temperature, "n_views": args.views,
-             "steps_trials": args.steps_trials,
+             "top_band_m": args.top_band, "waist": args.waist, "steps_trials": args.steps_trials,
              "steps_grid": _csv(args.steps_grid, int, "integer"), "robustness_trials": args.robustness_trials,
              "visible_ratios": _csv(args.visible_ratios, float, "number"),
              "densities": _csv(args.densities, int, "integer")}
@@ -399,6 +400,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int)
     p.add_argument("--views", type=int, help="virtual views of the cloud for grounding (default 6)")
     p.add_argument("--sam-mode", choices=["fast", "everything"])
+    p.add_argument("--waist", action=argparse.BooleanOptionalAction, default=None,
+                   help="propose a tall object's narrowest section (a bottle's neck) as a mask beside SAM's "
+                        "(default on; --no-waist turns it off)")
     p.add_argument("--top-band", type=float, metavar="M",
                    help="thickness of the cloud's top band proposed as a mask beside SAM's (rims; default 0.01, 0 = off)")
     p.add_argument("--scorer", choices=["offline", "clip"])
@@ -459,6 +463,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sampler", choices=["ddpm", "ddim"])
     p.add_argument("--temperature", type=float, help="DDPM noise scale: 1 = exact reverse process (default 0.5)")
     p.add_argument("--views", type=int, help="virtual views for grounding (default 6)")
+    p.add_argument("--top-band", type=float, metavar="M", help="top-band mask proposal thickness (default 0.01, 0 = off)")
+    p.add_argument("--waist", action=argparse.BooleanOptionalAction, default=None,
+                   help="the waist mask proposal (default on)")
     p.add_argument("--methods", help="comma-separated subset of Table II's methods (default all; ours always)")
     p.add_argument("--steps-trials", type=int, help="Table IV: trials per (T, sampler) cell (default 0: off)")
     p.add_argument("--steps-grid", help="Table IV's T values (default 5,10,25,50,100)")

@@ -58,6 +58,7 @@ class BenchConfig:
     temperature: float = 0.5             # DDPM noise scale (PipelineParams.temperature)
     n_views: int = 6
     top_band_m: float = 0.01             # the top-band mask proposal (PipelineParams.top_band_m)
+    waist: bool = True                   # the waist mask proposal (PipelineParams.waist)
     record_rollouts: int = 1             # g*'s rollout, so a failure replays in the studio
     # optional parts
     steps_trials: int = 0                # Table IV: trials per (T, sampler) cell
@@ -90,7 +91,7 @@ class BenchConfig:
 
         base = {"candidates": self.candidates, "steps": self.steps, "sampler": self.sampler,
                 "temperature": self.temperature, "n_views": self.n_views, "top_band_m": self.top_band_m,
-                "record_rollouts": self.record_rollouts}
+                "waist": self.waist, "record_rollouts": self.record_rollouts}
         return PipelineParams(**(base | changes))
 
     def to_dict(self) -> dict:
@@ -101,7 +102,7 @@ class BenchConfig:
         from ovgrasp_studio.generation.config import config_from_dict
 
         # runs made before these existed sampled the exact reverse process and used SAM's masks only
-        legacy = {"temperature": 1.0, "top_band_m": 0.0} if isinstance(data, dict) else {}
+        legacy = {"temperature": 1.0, "top_band_m": 0.0, "waist": False} if isinstance(data, dict) else {}
         return config_from_dict(cls, legacy | data, "benchmark settings")
 
     def run_settings(self) -> dict:

@@ -26,6 +26,7 @@ class PipelineParams:
     sam_checkpoint: str | None = None
     sam_mode: str = "fast"
     top_band_m: float = 0.01        # the cloud's top band joins the mask pool (grounding.proposals); 0 = off
+    waist: bool = True              # so does a tall object's narrowest section (grounding.proposals.waist)
     scorer: str = "offline"
     scorer_checkpoint: str | None = None
     # Branch A
@@ -61,6 +62,8 @@ class PipelineParams:
                 or not 0.0 <= self.top_band_m <= 0.1:
             raise InvalidInputError(f"top_band_m={self.top_band_m!r} must be a number of metres in 0..0.1",
                                     hint="0 turns the top-band proposal off; the default is 0.01")
+        if not isinstance(self.waist, bool):
+            raise InvalidInputError(f"waist={self.waist!r} must be true or false")
         RankingParams(tau_s=0.0 if self.tau_s is None else self.tau_s, delta=self.delta, r_grip=self.r_grip,
                       w_sem=self.w_sem)  # validates the ranking knobs
 
@@ -85,7 +88,7 @@ class PipelineParams:
             raise InvalidInputError(f"unknown pipeline parameters {sorted(unknown)}")
         # sessions written before these existed sampled the exact reverse process and segmented
         # with SAM's masks only
-        return cls(**{"temperature": 1.0, "top_band_m": 0.0, **data})
+        return cls(**{"temperature": 1.0, "top_band_m": 0.0, "waist": False, **data})
 
     def with_ranking(self, **changes) -> "PipelineParams":
         allowed = {"tau_s", "delta", "r_grip", "w_sem"}

@@ -75,7 +75,7 @@ def run_segment(ctx: RunContext) -> dict:
         per_view = segment_views_fast(sam, views, points)
     else:
         per_view = segment_views_everything(sam, views)
-    per_view = with_geometry_proposals(per_view, views, points, ctx.params.top_band_m)
+    per_view = with_geometry_proposals(per_view, views, points, ctx.params.top_band_m, ctx.params.waist)
     for i, masks in enumerate(per_view):
         ctx.session.save_npz("segment", f"masks_{i}", **masks.to_arrays())
     ctx.memo["masks"] = per_view

@@ -28,7 +28,7 @@ STAGES: list[Stage] = [
     Stage("parse", semantic.run_parse),
     Stage("views", semantic.run_views, deps=("observe",), params=("n_views", "view_size")),
     Stage("segment", semantic.run_segment, deps=("views",), params=("sam_model", "sam_checkpoint", "sam_mode",
-                                                                          "top_band_m")),
+                                                                          "top_band_m", "waist")),
     Stage("score", semantic.run_score, deps=("segment", "parse"), params=("scorer", "scorer_checkpoint")),
     Stage("fuse", semantic.run_fuse, deps=("score",), extra_inputs=_mask_corrections),
     Stage("generate", geometric.run_generate, deps=("observe",),

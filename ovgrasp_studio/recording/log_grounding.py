@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import rerun as rr
 
-from ovgrasp_studio.grounding.mask_sources import GEOMETRY_SEGMENT
+from ovgrasp_studio.grounding.mask_sources import PROPOSAL_NAMES
 from ovgrasp_studio.recording import colors
 from ovgrasp_studio.recording.data import SessionData
 from ovgrasp_studio.recording.log_scene import point_radius
@@ -103,7 +103,7 @@ def annotation_context(scores: np.ndarray, chosen: ChosenMask | None,
 
 def mask_label(k: int, score: float, segment: int | None = None) -> str:
     """"mask k: s=…", naming a geometric proposal (grounding.proposals) as not SAM's."""
-    source = " (top band, not SAM)" if segment == GEOMETRY_SEGMENT else ""
+    source = f" ({PROPOSAL_NAMES[segment]}, not SAM)" if segment in PROPOSAL_NAMES else ""
     return f"mask {k}{source}" + (f": s={score:.3f}" if np.isfinite(score) else ": not scored")
 
 
