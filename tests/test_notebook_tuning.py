@@ -128,3 +128,12 @@ def test_the_embedded_viewer_follows_g_star_and_the_denoise_step(studio_store, m
     assert steps[-1] == {"timeline": "denoise_step", "sequence": 0}
     assert "prior sample" in panel.stepper.readout.value
     assert panel.viewer.widget in panel.widget.children
+
+
+def test_a_held_grasp_shows_how_far_its_contacts_are_from_the_part(studio_store):
+    root, ids = studio_store
+    panel = SessionPanel.open(ids["semantic"], root, viewer=False)
+    far = panel.verdict["contact_dist_m"]
+    assert panel.verdict["success"] and min(far) > 0.02          # held by the body, far from the part
+    assert "semantic_miss" in panel.verdict_html.value
+    assert f"{far[0] * 100:.1f} / {far[1] * 100:.1f} cm from the" in panel.verdict_html.value

@@ -76,6 +76,11 @@ def verdict_html(live, ranking: Ranking, verdict: dict) -> str:
                   ("MuJoCo outcome", "held" if verdict.get("success") else
                    "not held" if verdict.get("success") is False else "not simulated"),
                   ("reason", f"{verdict.get('reason')}" + (f" ({verdict['detail']})" if verdict.get("detail") else ""))]
+        dist = verdict.get("contact_dist_m")
+        if verdict.get("success") and dist and any(d is not None for d in dist):
+            part = live.target_part or "part"
+            items.append(("contacts", " / ".join("–" if d is None else f"{d * 100:.1f}" for d in dist)
+                          + f" cm from the {part} (aligned within 2 cm)"))
     items.append(("|P_target|", f"{ranking.target_size} points at tau_s = {ranking.params.tau_s:.3f}"))
     if grounding.get("ok") is not None:
         items.append(("grounding", ("on the part" if grounding["ok"] else f"miss: {grounding.get('reason')}")
