@@ -305,7 +305,13 @@ def _bench_summary(out) -> str:
 def cmd_bench_tables(args) -> None:
     from ovgrasp_studio.bench.run import tables_for
 
-    written = tables_for(args.run, methods=args.methods, allow_partial=args.partial, progress=not args.json)
+    changes = {"tau_s": args.tau_s, "delta": args.delta, "r_grip": args.r_grip, "w_sem": args.w_sem}
+    command = None
+    if any(v is not None for v in changes.values()):
+        flags = " ".join(f"--{k.replace('_', '-')} {v:g}" for k, v in changes.items() if v is not None)
+        command = f"ovgrasp-studio bench tables {args.run} {flags}"
+    written = tables_for(args.run, methods=args.methods, allow_partial=args.partial, progress=not args.json,
+                         ranking_changes=changes, command=command)
     _emit(args, {"outputs": written}, "\n".join(written.values()) + "\n" + _bench_summary(args.run))
 
 
@@ -481,6 +487,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", help="results folder (or its run.json)")
     p.add_argument("--methods")
     p.add_argument("--partial", action="store_true", help="read an unfinished run's finished trials")
+    for flag in ("--tau-s", "--delta", "--r-grip", "--w-sem"):
+        p.add_argument(flag, type=float, help="re-rank Table II/III's sessions with this ranking parameter")
     p = command("whatif", cmd_bench_whatif, "re-score a finished run for new ranking parameters (cached outcomes)", bench)
     p.add_argument("run")
     for flag in ("--tau-s", "--delta", "--r-grip", "--w-sem"):

@@ -35,7 +35,10 @@ class RankingParams:
     tau_s: float = 0.5      # threshold on S(p), Eq. (4); the scale is the scorer's (see grounding.fusion)
     delta: float = 0.02     # m, Eq. (6)
     r_grip: float = 0.05    # m, Eq. (5)
-    w_sem: float = 0.5      # Eq. (8); the paper leaves it to the user
+    # Eq. (8); the paper leaves it to the user. 0.35: the best H-Mean over w_sem in 0..1 (steps
+    # of 0.05) on the benchmark's *training* objects at the scorer's default tau_s (300 trials,
+    # docs/bench.md); H-Mean is flat within 0.3 points from 0.2 to 0.35 there.
+    w_sem: float = 0.35
 
     def __post_init__(self):
         for name, lo, hi in (("delta", 0.0, 0.5), ("r_grip", 0.0, R_GRIP_MAX), ("w_sem", 0.0, 1.0)):
@@ -166,8 +169,10 @@ def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=Non
         sem = np.zeros(cache.num_candidates)
         target_size = 0
     else:
-        near = (target_dist < params.delta).astype(np.float32)       # (N,)
-        hits = contact.astype(np.float32) @ near                      # Eq. (6) numerator
+        near = target_dist < params.delta                             # (N,)
+        # Eq. (6) numerator, counted exactly: a float32 matmul's last bits vary with the BLAS
+        # path, which flipped near-ties between a run and its re-ranking
+        hits = np.count_nonzero(contact & near, axis=1)
         sem = np.divide(hits, count, out=np.zeros(cache.num_candidates), where=count > 0)
         target_size = int(np.count_nonzero(point_scores > params.tau_s)) if point_scores is not None else -1
     final = params.w_sem * sem + params.w_geo * geo                  # Eq. (8)

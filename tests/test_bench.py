@@ -253,7 +253,16 @@ def test_cli_bench_commands(tiny_run, tmp_path, capsys):
     assert (copy / "sweep.png").stat().st_size > 100 and (copy / "sweep.json").exists()
     assert main(["bench", "tables", str(copy), "--methods", "ours,cascade", "--json"]) == 0
     assert set(json.loads((copy / "table2.json").read_text())["methods"]) == {"ours", "cascade"}
+    # re-ranked at w_sem = 1, ours is the semantics-only baseline, trial by trial
+    assert main(["bench", "tables", str(copy), "--w-sem", "1", "--json"]) == 0
+    rows = json.loads((copy / "verdicts.json").read_text())["trials"]
+    assert all(r["methods"]["ours"] == r["methods"]["semantics-only"] for r in rows)
+    table2 = json.loads((copy / "table2.json").read_text())
+    assert table2["ranking_changes"] == {"w_sem": 1.0} and "--w-sem 1" in table2["tables_command"]
+    assert "re-rank the run's sessions at w_sem = 1" in (copy / "tables.md").read_text()
     capsys.readouterr()
+    assert main(["bench", "tables", str(copy), "--w-sem", "2"]) == 2
+    assert "w_sem" in capsys.readouterr().err
     assert main(["bench", "run", "--out", str(tmp_path / "x"), "--methods", "magic"]) == 2
     assert "unknown method 'magic'" in capsys.readouterr().err
     assert main(["bench", "tables", str(tmp_path / "missing")]) == 2

@@ -9,6 +9,7 @@ import ipywidgets as W
 import pytest
 
 from test_notebook_helpers import copy_session
+from test_recording_session import PARAMS
 
 from ovgrasp_studio.notebook import BatchPanel, SessionPanel, tuning_panel
 from ovgrasp_studio.pipeline.live import LiveSession
@@ -106,7 +107,7 @@ def test_save_as_variant_stores_the_ranking_beside_the_original(studio_store, tm
     assert record["variant"] == "w09" and "saved as variant" in panel.message.value
     with SessionStore(tmp_path).open(sid) as s:
         assert s.manifest["variants"]["w09"]["params"]["w_sem"] == pytest.approx(0.9)
-        assert s.load_json("rank", "best")["params"]["w_sem"] == pytest.approx(0.5)     # the original stays
+        assert s.load_json("rank", "best")["params"]["w_sem"] == pytest.approx(PARAMS.w_sem)    # the original stays
 
 
 @pytest.mark.slow

@@ -51,7 +51,8 @@ def test_demo_json_reports_the_top_grasp_its_outcome_and_the_recording(tmp_path)
     best = out["best"]
     assert np.asarray(best["pose"]).shape == (4, 4)
     assert 0.0 < best["score_sem"] <= 1.0 and 0.0 <= best["score_geo"] <= 1.0
-    assert best["score_final"] == pytest.approx(0.5 * best["score_sem"] + 0.5 * best["score_geo"], abs=1e-6)
+    w = PipelineParams().w_sem
+    assert best["score_final"] == pytest.approx(w * best["score_sem"] + (1 - w) * best["score_geo"], abs=1e-6)
     assert isinstance(best["outcome"]["success"], bool) and best["outcome"]["reason"]
     assert set(TIMINGS) <= set(out["timings_ms"]) and all(out["timings_ms"][k] is not None for k in TIMINGS)
     rrd = out["recording"]
@@ -87,7 +88,7 @@ def test_rerank_of_the_real_run_is_a_variant_and_reuses_the_outcomes(small, stor
         assert out["best"]["score_final"] == pytest.approx(out["best"]["score_geo"], abs=1e-6)
     with SessionStore(store).open(small["session"]) as s:
         assert "geometry" in s.manifest["variants"]
-        assert s.load_json("rank", "best")["params"]["w_sem"] == 0.5      # the original is untouched
+        assert s.load_json("rank", "best")["params"]["w_sem"] == PipelineParams().w_sem   # the original is untouched
 
 
 def test_the_recording_of_the_real_run_has_the_trajectory_and_candidates(small):

@@ -11,6 +11,14 @@ def _p(p) -> str:
     return "–" if p is None else (f"{p:.2g}" if p >= 1e-4 else "<1e-4")
 
 
+def ranking_changes_md(changes: dict, command: str | None) -> list[str]:
+    if not changes:
+        return []
+    what = ", ".join(f"{k} = {v:g}" for k, v in changes.items())
+    return [f"Tables II and III re-rank the run's sessions at {what} (the trials ran at the run's own "
+            f"parameters; Table IV and Fig. 2 keep those)" + (f": `{command}`" if command else "") + ".", ""]
+
+
 def table2_md(t2: dict) -> list[str]:
     lines = ["## Table II: methods (re-rankings of the same sessions)", "",
              "| method | GSR % | SAR % | H-Mean % | SAR % fingers on part | n | p (paired t vs ours) "

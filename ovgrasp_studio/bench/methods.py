@@ -2,7 +2,7 @@
 scores, contact distances and MuJoCo outcomes. Nothing is re-sampled or re-simulated, so the
 methods differ only in how g* is chosen (a paired comparison, trial by trial).
 
-    ours            Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem (0.5)
+    ours            Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem (default 0.35)
     geometry-only   argmax Q_geo over every kept candidate, no semantic filter ("6-DoF GraspNet")
     cascade         hard semantic filter, then geometry ("GraspNet+CLIP"): keep the candidates whose
                     contacts lie mostly on the target (Score_sem >= CASCADE_MIN_SCORE_SEM, a binary
@@ -87,11 +87,13 @@ def method_ranking(live, method: str, params=None):
     raise AssertionError(method)
 
 
-def method_verdicts(live, methods=METHODS) -> dict[str, dict]:
-    """{method: verdict} for one session (LiveSession.verdict: cached outcome and failure type)."""
+def method_verdicts(live, methods=METHODS, ranking_changes: dict | None = None) -> dict[str, dict]:
+    """{method: verdict} for one session (LiveSession.verdict: cached outcome and failure type);
+    ``ranking_changes`` (tau_s, delta, r_grip, w_sem) replace the session's own ranking parameters."""
+    params = live.ranking_params(**(ranking_changes or {}))
     out = {}
     for m in methods:
-        v = live.verdict(method_ranking(live, m))
+        v = live.verdict(method_ranking(live, m, params))
         out[m] = {"best": v["best"], "success": bool(v["success"]), "semantic_ok": bool(v["semantic_ok"]),
                   "fingers_on_part": bool(v.get("fingers_on_part")), "failure_type": v["failure_type"]}
     return out

@@ -53,7 +53,8 @@ def run_bench(config: BenchConfig, out=DEFAULT_OUT, *, store_root=None, executor
     return {"out": str(folder.path), "trials": counts, "skipped": len(trials) - len(todo), "outputs": outputs}
 
 
-def main_rows(folder: ResultsFolder, methods, progress: bool = False) -> tuple[list[dict], dict]:
+def main_rows(folder: ResultsFolder, methods, progress: bool = False,
+              ranking_changes: dict | None = None) -> tuple[list[dict], dict]:
     """Per main trial: every method's verdict; and Q_geo's predictions against MuJoCo."""
     from ovgrasp_studio.pipeline.geometric import load_q_geo
     from ovgrasp_studio.pipeline.live import LiveSession
@@ -73,7 +74,7 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False) -> tuple[l
                                f"its session should be in {folder.store_root}; delete "
                                f"{folder.path}/trials/{r['trial']}.json to re-run it") from None
         rows.append({"trial": r["trial"], "category": r["category"], "session": r["session"],
-                     "methods": method_verdicts(live, methods)})
+                     "methods": method_verdicts(live, methods, ranking_changes)})
         if live.outcomes is not None:
             from ovgrasp_studio.simulation.table import BELOW_TABLE
 
@@ -86,11 +87,17 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False) -> tuple[l
 
 
 def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = False,
-                  whatif_timing: bool = True) -> dict:
-    """table2/3/4.json, robustness.json, evaluator.json, latency.json, whatif.json, tables.md, PNGs."""
+                  whatif_timing: bool = True, ranking_changes: dict | None = None,
+                  command: str | None = None) -> dict:
+    """table2/3/4.json, robustness.json, evaluator.json, latency.json, whatif.json, tables.md, PNGs.
+
+    ``ranking_changes`` re-rank Table II/III's sessions at other ranking parameters (as every
+    method already re-ranks them); Table IV and Fig. 2 keep each trial's own verdict, made at
+    the run's parameters. ``command``: the `bench tables` invocation that did so."""
+    changes = {k: v for k, v in (ranking_changes or {}).items() if v is not None}
     out = folder.path
     stamp = {"schema": folder.run["schema"], "command": folder.run["command"], "machine": folder.run["machine"],
-             "run": str(out)}
+             "run": str(out), "ranking_changes": changes or None, "tables_command": command}
     written: dict[str, str] = {}
 
     def save(name, obj):
@@ -98,7 +105,7 @@ def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = Fa
         written[name] = str(out / name)
 
     errors = folder.run.get("trials", {}).get("errors", 0)
-    rows, evaluator = main_rows(folder, methods, progress)
+    rows, evaluator = main_rows(folder, methods, progress, changes)
     sections = []
     if rows:
         t2, t3 = tables.table2(rows, methods, errors), tables.table3(rows, methods)
@@ -106,7 +113,7 @@ def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = Fa
         save("table3.json", t3)
         save("verdicts.json", {"trials": rows})
         written["table2.png"] = str(plots.plot_table2(t2, out / "table2.png"))
-        sections += [markdown.table2_md(t2), markdown.table3_md(t3)]
+        sections += [markdown.ranking_changes_md(changes, command), markdown.table2_md(t2), markdown.table3_md(t3)]
     steps = folder.ok_records("steps")
     if steps:
         t4 = tables.table4(steps)
@@ -134,7 +141,9 @@ def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = Fa
     return written
 
 
-def tables_for(path, *, methods=None, allow_partial: bool = False, progress: bool = False) -> dict:
-    """`bench tables RUN`: (re)write the outputs of a finished run."""
+def tables_for(path, *, methods=None, allow_partial: bool = False, progress: bool = False,
+               ranking_changes: dict | None = None, command: str | None = None) -> dict:
+    """`bench tables RUN`: (re)write the outputs of a finished run (optionally re-ranked)."""
     folder = ResultsFolder.open(Path(path), allow_partial=allow_partial)
-    return write_outputs(folder, methods=resolve_methods(methods), progress=progress)
+    return write_outputs(folder, methods=resolve_methods(methods), progress=progress,
+                         ranking_changes=ranking_changes, command=command)

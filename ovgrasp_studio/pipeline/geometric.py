@@ -62,8 +62,11 @@ def run_contacts(ctx: RunContext) -> dict:
     from ovgrasp_studio.ranking import contact_distances
 
     dist = contact_distances(cloud(ctx).points, load_poses(ctx))
-    ctx.session.save_array("contacts", "contact_dist", dist.astype(np.float16))
-    ctx.memo["contact_dist"] = dist
+    stored = dist.astype(np.float16)          # ~3e-5 m steps at r_grip; 2 bytes a distance
+    ctx.session.save_array("contacts", "contact_dist", stored)
+    # rank from what is stored, so a later re-ranking sees the same C(g) to the last point
+    # (float32 here and float16 there flipped a near-tie of the studio's test sessions)
+    ctx.memo["contact_dist"] = stored.astype(np.float32)
     return {"shape": list(dist.shape)}
 
 
