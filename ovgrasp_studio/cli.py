@@ -103,6 +103,8 @@ def _parts(specs: list[str]) -> dict[str, str]:
 
 
 def format_result(result: dict) -> str:
+    from ovgrasp_studio.pipeline.alignment import distance_text
+
     lines = [f"instruction  {result['instruction']!r} -> {result['target']['prompt']!r}"]
     best = result["best"]
     if best is None:
@@ -116,10 +118,10 @@ def format_result(result: dict) -> str:
         else:
             held = "held" if outcome["success"] else f"failed: {outcome['reason']}"
             parts = " / ".join(p or "-" for p in outcome["finger_parts"])
-            dist = outcome.get("contact_dist_m")
             part = result["target"].get("part")
-            if dist and part and any(d is not None for d in dist):
-                parts += " (" + " / ".join("-" if d is None else f"{d * 100:.1f}" for d in dist) + f" cm from the {part})"
+            away = distance_text(outcome.get("contact_dist_m"), part) if part else None
+            if away:
+                parts += f" ({away})"
             lines.append(f"MuJoCo       {held}; fingers on {parts}; {result['failure_type']}")
     if result.get("grounding"):
         g = result["grounding"]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ovgrasp_studio.objects.library import load_object
-from ovgrasp_studio.pipeline.alignment import SAR_DELTA_M, PartAlignment, fingers_on_part
+from ovgrasp_studio.pipeline.alignment import SAR_DELTA_M, PartAlignment, distance_text, fingers_on_part
 
 
 @pytest.fixture(scope="module")
@@ -58,3 +58,9 @@ def test_legacy_records_and_untargeted_instructions_use_the_labels(mug):
     assert ok.tolist() == [True, False] and np.isnan(dist).all()
     # a part the object does not have is never matched
     assert not PartAlignment(mug, "spout").judge([anywhere])[0][0]
+
+
+def test_distance_text_says_how_far_each_finger_is():
+    assert distance_text([0.001, 0.0234], "handle") == "0.1 / 2.3 cm from the handle"
+    assert distance_text([None, 0.05], "neck") == "– / 5.0 cm from the neck"
+    assert distance_text([None, None], "neck") is None and distance_text(None, "neck") is None

@@ -72,12 +72,13 @@ def method_ranking(live, method: str, params=None):
         ranking = rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept)
         if method == "cascade-any":
             return ranking
-        hard = kept & (ranking.score_sem >= CASCADE_MIN_SCORE_SEM)
-        filtered = rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=hard)
-        if filtered.best is None and ranking.best is not None:
-            filtered = replace(filtered, failure=f"the cascade's hard filter kept no candidate: none has Score_sem "
-                                                 f">= {CASCADE_MIN_SCORE_SEM} (best {ranking.score_sem[kept].max():.2f})")
-        return filtered
+        if ranking.best is None:
+            return ranking
+        # the hard filter keeps a subset of the same Q_geo order (w_sem = 0), so it filters the order
+        order = ranking.order[ranking.score_sem[ranking.order] >= CASCADE_MIN_SCORE_SEM]
+        failure = None if len(order) else (f"the cascade's hard filter kept no candidate: none has Score_sem "
+                                           f">= {CASCADE_MIN_SCORE_SEM} (best {ranking.score_sem[kept].max():.2f})")
+        return replace(ranking, order=order, failure=failure)
     if method == "semantics-only":
         return rank(cache, geo, replace(params, w_sem=1.0), scores, eligible=kept)
     if method == "no-opt":     # all scores equal: the stable order is the generator's own order

@@ -120,12 +120,10 @@ def with_geometry_proposals(per_view: list[ViewMasks], views: list, points: np.n
     so NMS would drop the one or the other."""
     if len(per_view) != len(views):
         raise InvalidInputError(f"{len(per_view)} mask sets for {len(views)} views")
+    proposals = ([(top_band(points, top_band_m), GEOMETRY_SEGMENT)] if top_band_m else []) \
+        + ([(waist(points), WAIST_SEGMENT)] if with_waist else [])
     out = list(per_view)
-    if top_band_m:
-        out = [ViewMasks.concatenate([a, b]) for a, b in zip(out, proposal_masks(views, top_band(points, top_band_m)))]
-    if with_waist:
-        selected = waist(points)
+    for selected, segment in proposals:
         if selected.any():
-            out = [ViewMasks.concatenate([a, b])
-                   for a, b in zip(out, proposal_masks(views, selected, segment=WAIST_SEGMENT))]
+            out = [ViewMasks.concatenate([a, b]) for a, b in zip(out, proposal_masks(views, selected, segment=segment))]
     return out

@@ -23,6 +23,7 @@ from ovgrasp_studio.notebook.denoise import DenoiseStepper
 from ovgrasp_studio.notebook.sessions import open_live, open_many
 from ovgrasp_studio.notebook.whatif import BatchEngine, BatchResult
 from ovgrasp_studio.pipeline import evaluation
+from ovgrasp_studio.pipeline.alignment import distance_text
 from ovgrasp_studio.ranking import Ranking, RankingParams
 
 TOP_ROWS = 10
@@ -76,11 +77,9 @@ def verdict_html(live, ranking: Ranking, verdict: dict) -> str:
                   ("MuJoCo outcome", "held" if verdict.get("success") else
                    "not held" if verdict.get("success") is False else "not simulated"),
                   ("reason", f"{verdict.get('reason')}" + (f" ({verdict['detail']})" if verdict.get("detail") else ""))]
-        dist = verdict.get("contact_dist_m")
-        if verdict.get("success") and dist and any(d is not None for d in dist):
-            part = live.target_part or "part"
-            items.append(("contacts", " / ".join("–" if d is None else f"{d * 100:.1f}" for d in dist)
-                          + f" cm from the {part} (aligned within 2 cm)"))
+        away = distance_text(verdict.get("contact_dist_m"), live.target_part or "part")
+        if verdict.get("success") and away:
+            items.append(("contacts", f"{away} (aligned within 2 cm)"))
     items.append(("|P_target|", f"{ranking.target_size} points at tau_s = {ranking.params.tau_s:.3f}"))
     if grounding.get("ok") is not None:
         items.append(("grounding", ("on the part" if grounding["ok"] else f"miss: {grounding.get('reason')}")

@@ -31,6 +31,13 @@ def _touched_points(outcome: dict) -> list | None:
     return None if not touched or any(pt is None for pt in touched) else touched
 
 
+def distance_text(dist, part: str) -> str | None:
+    """"0.1 / 2.3 cm from the handle" for a verdict's contact_dist_m (None when nothing was measured)."""
+    if not dist or all(d is None for d in dist):
+        return None
+    return " / ".join("–" if d is None else f"{d * 100:.1f}" for d in dist) + f" cm from the {part}"
+
+
 class PartAlignment:
     """Judges outcomes of one object against one target part (object frame, metres)."""
 
@@ -63,7 +70,7 @@ class PartAlignment:
         dist = self.distances(outcomes)
         ok = np.zeros(len(outcomes), bool)
         for k, o in enumerate(outcomes):
-            if self.target_part is None or self._part_mesh is None or _touched_points(o) is None:
+            if self._part_mesh is None or _touched_points(o) is None:     # no part, or a legacy record
                 ok[k] = fingers_on_part(o, self.target_part)
             else:
                 touched = [s for s, part in enumerate(o["finger_parts"]) if part is not None]
