@@ -61,11 +61,15 @@ def cmd_observe(args) -> None:
 
 
 def cmd_sessions_list(args) -> None:
+    from ovgrasp_studio.escape import for_terminal as t
     from ovgrasp_studio.session import SessionStore
 
-    rows = SessionStore(args.store).list()
-    payload = {"sessions": [r.__dict__ for r in rows]}
-    text = "\n".join(f"{r.id}  {r.kind:<12} {r.status:<11} {r.object or ''}  {r.instruction or ''}" for r in rows)
+    rows, problems = SessionStore(args.store).listing()
+    payload = {"sessions": [r.__dict__ for r in rows], "problems": [p.__dict__ for p in problems]}
+    # text from session folders is the user's (or someone else's): escaped, one line per session
+    text = "\n".join(f"{t(r.id)}  {t(r.kind):<12} {t(r.status):<11} {t(r.object)}  {t(r.instruction)}" for r in rows)
+    for p in problems:
+        print(f"left out {t(p.id)}: {t(p.reason)}", file=sys.stderr)
     _emit(args, payload, text or "no sessions yet")
 
 

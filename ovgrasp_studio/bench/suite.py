@@ -12,6 +12,7 @@ import difflib
 from dataclasses import asdict, dataclass, field
 
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.session.manifest import check_seed
 
 # category -> (target part, instruction); every part is one the category's objects label.
 INSTRUCTIONS: dict[str, tuple[str, str]] = {
@@ -75,10 +76,14 @@ class BenchConfig:
             _choose("category", c, INSTRUCTIONS)
         if len(set(self.categories)) != len(self.categories):
             raise InvalidInputError(f"a category is named twice in {list(self.categories)}")
-        for name in ("trials_per_category", "steps_trials", "robustness_trials"):
+        for name, lo in (("trials_per_category", 1), ("steps_trials", 0), ("robustness_trials", 0)):
             value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 100_000:
-                raise InvalidInputError(f"{name}={value!r} must be a whole number in 0..100000")
+            if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= 100_000:
+                raise InvalidInputError(f"{name}={value!r} must be a whole number in {lo}..100000",
+                                        hint="Table II needs at least one trial per category" if lo else None)
+        check_seed(self.seed)
+        check_seed(self.seed + max(self.trials_per_category, self.steps_trials, self.robustness_trials),
+                   "--seed (plus the trial count)")
         if self.sampler not in SAMPLERS:
             raise InvalidInputError(f"unknown sampler {self.sampler!r}", hint=f"samplers: {', '.join(SAMPLERS)}")
         for r in self.visible_ratios:

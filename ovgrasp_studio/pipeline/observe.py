@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ovgrasp_studio.session import Session, SessionStore
-from ovgrasp_studio.session.manifest import input_hash
+from ovgrasp_studio.session.manifest import check_seed, input_hash
 
 STAGE = "observe"
 
@@ -83,6 +83,7 @@ def observe_into_session(object_name: str, *, seed: int = 0, n_points: int = 409
     from ovgrasp_studio.objects.library import load_object
     from ovgrasp_studio.perception.observe import observe
 
+    check_seed(seed)
     obj = load_object(object_name)  # unknown names fail here, before a session exists
     store = SessionStore(store_root)
     inputs = {"object": obj.name, "seed": seed}

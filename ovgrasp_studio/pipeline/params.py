@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields, replace
 
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.session.manifest import check_seed
 from ovgrasp_studio.ranking import RankingParams
 
 SAMPLERS = ("ddpm", "ddim")
@@ -64,6 +65,7 @@ class PipelineParams:
                                     hint="0 turns the top-band proposal off; the default is 0.01")
         if not isinstance(self.waist, bool):
             raise InvalidInputError(f"waist={self.waist!r} must be true or false")
+        check_seed(self.seed)
         RankingParams(tau_s=0.0 if self.tau_s is None else self.tau_s, delta=self.delta, r_grip=self.r_grip,
                       w_sem=self.w_sem)  # validates the ranking knobs
 

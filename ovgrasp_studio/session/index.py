@@ -6,11 +6,13 @@ is missing, corrupt or from another schema, so deleting it loses nothing.
 
 from __future__ import annotations
 
-import os
 import sqlite3
 from pathlib import Path
 
-INDEX_SCHEMA = 1
+from ovgrasp_studio import atomic
+from ovgrasp_studio.errors import InvalidInputError
+
+INDEX_SCHEMA = 2          # 2: the problems table (sessions left out of the index, and why)
 
 _DDL = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
@@ -23,6 +25,7 @@ CREATE TABLE IF NOT EXISTS candidates (
     success INTEGER, reason TEXT, failure_type TEXT,
     PRIMARY KEY (session_id, idx)
 );
+CREATE TABLE IF NOT EXISTS problems (id TEXT PRIMARY KEY, reason TEXT, stamp TEXT);
 """
 
 CANDIDATE_COLUMNS = ("idx", "score_final", "score_sem", "score_geo", "success", "reason", "failure_type")
@@ -43,12 +46,15 @@ class SessionIndex:
         self.path = Path(path)
 
     def _connect(self) -> sqlite3.Connection:
+        if self.path.is_symlink():
+            raise InvalidInputError(f"{self.path} is a symbolic link; refusing to write through it",
+                                    hint="delete it: the index is rebuilt from the session folders")
         con = sqlite3.connect(self.path, timeout=30)
         con.executescript(_DDL)
         return con
 
     def is_healthy(self) -> bool:
-        if not self.path.exists():
+        if not self.path.exists() or self.path.is_symlink():
             return False
         try:
             con = sqlite3.connect(self.path, timeout=30)
@@ -66,6 +72,7 @@ class SessionIndex:
         try:
             with con:
                 con.execute("INSERT OR REPLACE INTO sessions VALUES (?,?,?,?,?,?,?,?,?)", session_row(manifest))
+                con.execute("DELETE FROM problems WHERE id = ?", (manifest["id"],))
                 if candidates is not None:
                     con.execute("DELETE FROM candidates WHERE session_id = ?", (manifest["id"],))
                     con.executemany(
@@ -81,28 +88,54 @@ class SessionIndex:
             with con:
                 con.execute("DELETE FROM sessions WHERE id = ?", (session_id,))
                 con.execute("DELETE FROM candidates WHERE session_id = ?", (session_id,))
+                con.execute("DELETE FROM problems WHERE id = ?", (session_id,))
         finally:
             con.close()
 
-    def rebuild(self, manifests: list[tuple[dict, list[dict] | None]]) -> None:
-        """Write a fresh index beside the old one, then swap it in atomically."""
-        tmp = self.path.with_name(f".{self.path.name}.tmp-{os.getpid()}")
-        tmp.unlink(missing_ok=True)
-        con = sqlite3.connect(tmp)
+    def set_problem(self, session_id: str, reason: str, stamp: str) -> None:
+        """Record a session left out of the index (``stamp``: its manifest's mtime and size)."""
+        con = self._connect()
         try:
             with con:
-                con.executescript(_DDL)
-                con.execute("INSERT INTO meta VALUES ('schema', ?)", (str(INDEX_SCHEMA),))
-                for manifest, candidates in manifests:
-                    con.execute("INSERT OR REPLACE INTO sessions VALUES (?,?,?,?,?,?,?,?,?)", session_row(manifest))
-                    for c in candidates or []:
-                        con.execute(
-                            "INSERT OR REPLACE INTO candidates VALUES (?,?,?,?,?,?,?,?)",
-                            (manifest["id"], *(c.get(k) for k in CANDIDATE_COLUMNS)),
-                        )
+                con.execute("DELETE FROM sessions WHERE id = ?", (session_id,))
+                con.execute("DELETE FROM candidates WHERE session_id = ?", (session_id,))
+                con.execute("INSERT OR REPLACE INTO problems VALUES (?,?,?)", (session_id, reason, stamp))
         finally:
             con.close()
-        os.replace(tmp, self.path)
+
+    def problems(self) -> list[dict]:
+        con = self._connect()
+        con.row_factory = sqlite3.Row
+        try:
+            return [dict(r) for r in con.execute("SELECT * FROM problems ORDER BY id")]
+        finally:
+            con.close()
+
+    def rebuild(self, manifests: list[tuple[dict, list[dict] | None]],
+                problems: list[tuple[str, str, str]] = ()) -> None:
+        """Write a fresh index beside the old one, then swap it in atomically (a failed rebuild
+        removes its temp file)."""
+        tmp = atomic.create_temp(self.path)
+        try:
+            con = sqlite3.connect(tmp)
+            try:
+                with con:
+                    con.executescript(_DDL)
+                    con.execute("INSERT INTO meta VALUES ('schema', ?)", (str(INDEX_SCHEMA),))
+                    for manifest, candidates in manifests:
+                        con.execute("INSERT OR REPLACE INTO sessions VALUES (?,?,?,?,?,?,?,?,?)", session_row(manifest))
+                        for c in candidates or []:
+                            con.execute(
+                                "INSERT OR REPLACE INTO candidates VALUES (?,?,?,?,?,?,?,?)",
+                                (manifest["id"], *(c.get(k) for k in CANDIDATE_COLUMNS)),
+                            )
+                    con.executemany("INSERT OR REPLACE INTO problems VALUES (?,?,?)", problems)
+            finally:
+                con.close()
+            atomic.commit(tmp, self.path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
 
     def sessions(self, *, kind: str | None = None, category: str | None = None) -> list[dict]:
         con = self._connect()

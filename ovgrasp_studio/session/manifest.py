@@ -83,4 +83,26 @@ def check_manifest(data, where: str) -> dict:
     for name, stage in data["stages"].items():
         if not isinstance(stage, dict) or stage.get("status") not in STAGE_STATUSES:
             raise InvalidInputError(f"{where}: stage {name!r} has no valid status")
+    # the fields the index and the listings read: one wrong type must not break them
+    for key, value in [(k, data.get(k)) for k in ("kind", "created", "updated")] + \
+            [(f"inputs.{k}", data["inputs"].get(k)) for k in ("object", "category", "instruction", "source")]:
+        if value is not None and not isinstance(value, str):
+            raise InvalidInputError(f"{where}: manifest field {key!r} is a {type(value).__name__}, not text")
+    seed = data["inputs"].get("seed")
+    if seed is not None:
+        check_seed(seed, f"{where}: inputs.seed")
+    rel = data.get("index_candidates")
+    if rel is not None and (not isinstance(rel, str) or rel.startswith("/") or ".." in rel.split("/")):
+        raise InvalidInputError(f"{where}: index_candidates {rel!r:.60} is not a path inside the session")
     return data
+
+
+MAX_SEED = 2**32 - 1     # numpy's legacy seeding and every stage's seed arithmetic stay in range
+
+
+def check_seed(seed, what: str = "--seed") -> int:
+    """A seed is an integer in [0, 2**32 - 1]; anything else is a clear error (not an overflow later)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise InvalidInputError(f"{what} {seed!r:.40} is not an integer between 0 and {MAX_SEED}",
+                                hint="e.g. --seed 0")
+    return seed

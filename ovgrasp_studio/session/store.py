@@ -8,7 +8,12 @@
 
 Only the process holding ``<id>/.lock`` (an fcntl lock, released by the OS if the process
 dies) writes a session. Every file is written atomically; temp files left by a killed
-writer are swept the next time the session is opened for writing.
+writer (its pid is in the name and dead) are swept the next time the session is opened for
+writing. No path below the store root may go through a symbolic link (safepath): a session
+folder received from someone else cannot redirect a read or a write outside the store.
+
+A session whose manifest cannot be read or trusted is left on disk, kept out of the index,
+and reported by ``listing()`` with the reason; it never breaks a listing of the others.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ovgrasp_studio import atomic, locks
+from ovgrasp_studio import atomic, locks, safepath
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
 from ovgrasp_studio.paths import sessions_dir
 from ovgrasp_studio.session.ids import new_session_id, validate_session_id
@@ -105,10 +110,14 @@ class Session:
 
     # --- paths ------------------------------------------------------------------------
     def stage_dir(self, stage: str) -> Path:
-        return self.path / "stages" / _check_name(stage)
+        return self.inside(self.path / "stages" / _check_name(stage))
 
     def file(self, stage: str, name: str) -> Path:
-        return self.stage_dir(stage) / _check_name(name)
+        return self.inside(self.stage_dir(stage) / _check_name(name))
+
+    def inside(self, path: Path) -> Path:
+        """``path`` (below this session) once no folder or file on the way is a symbolic link."""
+        return safepath.inside(self.store.root, path)
 
     def _writing(self) -> None:
         if not self.writable:
@@ -118,7 +127,7 @@ class Session:
     def save_manifest(self) -> None:
         self._writing()
         self.manifest["updated"] = now_iso()
-        atomic.write_json(self.path / MANIFEST, self.manifest)
+        atomic.write_json(self.path / MANIFEST, self.manifest, root=self.store.root)
 
     @contextmanager
     def stage(self, name: str, *, input_hash: str = "", params: dict | None = None) -> Iterator[dict]:
@@ -159,7 +168,7 @@ class Session:
     def save_array(self, stage: str, name: str, array: np.ndarray) -> Path:
         self._writing()
         path = self.file(stage, f"{name}.npy")
-        atomic.save_npy(path, array)
+        atomic.save_npy(path, array, root=self.store.root)
         return path
 
     def load_array(self, stage: str, name: str) -> np.ndarray:
@@ -172,7 +181,7 @@ class Session:
     def save_npz(self, stage: str, name: str, **arrays: np.ndarray) -> Path:
         self._writing()
         path = self.file(stage, f"{name}.npz")
-        atomic.save_npz(path, **arrays)
+        atomic.save_npz(path, root=self.store.root, **arrays)
         return path
 
     def load_npz(self, stage: str, name: str) -> dict[str, np.ndarray]:
@@ -188,7 +197,7 @@ class Session:
     def save_json(self, stage: str, name: str, obj) -> Path:
         self._writing()
         path = self.file(stage, f"{name}.json")
-        atomic.write_json(path, obj)
+        atomic.write_json(path, obj, root=self.store.root)
         return path
 
     def load_json(self, stage: str, name: str):
@@ -210,7 +219,7 @@ class Session:
         buf = io.BytesIO()
         Image.fromarray(image).save(buf, format="PNG")
         path = self.file(stage, f"{name}.png")
-        atomic.write_bytes(path, buf.getvalue())
+        atomic.write_bytes(path, buf.getvalue(), root=self.store.root)
         return path
 
     def load_png(self, stage: str, name: str) -> np.ndarray:
@@ -232,7 +241,7 @@ class Session:
         buf = pa.BufferOutputStream()
         pq.write_table(table, buf)
         path = self.file(stage, f"{name}.parquet")
-        atomic.write_bytes(path, buf.getvalue().to_pybytes())
+        atomic.write_bytes(path, buf.getvalue().to_pybytes(), root=self.store.root)
         return path
 
     def load_table(self, stage: str, name: str) -> dict[str, np.ndarray]:
@@ -258,20 +267,25 @@ class Session:
     def add_annotation(self, kind: str, data: dict, reason: str = "") -> Path:
         """Append one annotation; earlier ones are never rewritten."""
         self._writing()
-        folder = self.path / "annotations"
-        folder.mkdir(exist_ok=True)
-        number = len(list(folder.glob("[0-9]*.json"))) + 1
+        folder = self.inside(self.path / "annotations")
+        number = len(list(folder.glob("[0-9]*.json"))) + 1 if folder.is_dir() else 1
         path = folder / f"{number:04d}-{_check_name(kind)}.json"
-        if path.exists():
+        if os.path.lexists(path):
             raise OvgraspError(f"annotation {path.name} already exists; refusing to overwrite it")
-        atomic.write_json(path, {"kind": kind, "time": now_iso(), "reason": reason, "data": data})
+        atomic.write_json(path, {"kind": kind, "time": now_iso(), "reason": reason, "data": data},
+                          root=self.store.root)
         return path
 
     def annotations(self, kind: str | None = None) -> list[dict]:
-        folder = self.path / "annotations"
+        folder = self.inside(self.path / "annotations")
         out = []
-        for path in sorted(folder.glob("[0-9]*.json")) if folder.exists() else []:
-            record = json.loads(path.read_text())
+        for path in sorted(folder.glob("[0-9]*.json")) if folder.is_dir() else []:
+            try:
+                record = json.loads(self.inside(path).read_text())
+            except (ValueError, OSError) as exc:
+                raise _corrupt(path, exc) from None
+            if not isinstance(record, dict):
+                raise _corrupt(path, ValueError("an annotation is a JSON object"))
             if kind is None or record.get("kind") == kind:
                 out.append(record | {"file": path.name})
         return out
@@ -282,22 +296,15 @@ def _is_locked(path: Path) -> bool:
 
 
 def _acquire_lock(path: Path, session_id: str) -> int:
+    """The session's write lock; the lock file is never written (locks.py)."""
     fd = locks.acquire(path / ".lock")
     if fd is None:
-        holder = (path / ".lock").read_text(errors="replace")[:64].strip() or "?"
+        pid = locks.holder(path / ".lock")
         raise SessionBusyError(
-            f"session {session_id} is being written by another process (pid {holder})",
+            f"session {session_id} is being written by another process" + (f" (pid {pid})" if pid else ""),
             hint="wait for it to finish, or open the session read-only",
         ) from None
-    os.ftruncate(fd, 0)
-    os.pwrite(fd, str(os.getpid()).encode(), 0)
     return fd
-
-
-def _sweep_temp_files(path: Path) -> None:
-    """Remove half-written temp files a killed writer left behind (we hold the lock)."""
-    for tmp in path.rglob(".*.tmp-*"):
-        tmp.unlink(missing_ok=True)
 
 
 @dataclass(frozen=True)
@@ -310,6 +317,22 @@ class SessionSummary:
     instruction: str | None
 
 
+@dataclass(frozen=True)
+class SessionProblem:
+    """A session folder left out of the index, and why (corrupt, hostile, from another version)."""
+    id: str
+    reason: str
+
+
+def _stamp(folder: Path) -> str:
+    """What changes when a left-out session's manifest is fixed (its mtime and size)."""
+    try:
+        st = os.stat(folder / MANIFEST)
+    except OSError:
+        return ""
+    return f"{st.st_mtime_ns}:{st.st_size}"
+
+
 class SessionStore:
     def __init__(self, root: str | os.PathLike | None = None):
         self.root = Path(root).resolve() if root is not None else sessions_dir()
@@ -319,25 +342,31 @@ class SessionStore:
     def path_of(self, session_id: str) -> Path:
         return self.root / validate_session_id(session_id)
 
+    def _folder(self, session_id: str) -> Path:
+        """The session's folder, refused if it is a symbolic link (it would lead out of the store)."""
+        return safepath.inside(self.root, self.path_of(session_id))
+
     def create(self, kind: str, inputs: dict, params: dict, label: str | None = None,
                session_id: str | None = None) -> Session:
         session_id = validate_session_id(session_id) if session_id else new_session_id(label or kind)
         path = self.path_of(session_id)
+        # checked before the folder exists: a value the index cannot hold fails here, not later
+        manifest = check_manifest(new_manifest(session_id, kind, inputs, params), f"new session {session_id}")
         try:
             path.mkdir(parents=True)
         except FileExistsError:
             raise OvgraspError(f"session {session_id} already exists", hint="pick another id") from None
         fd = _acquire_lock(path, session_id)
-        session = Session(self, path, new_manifest(session_id, kind, inputs, params), fd)
+        session = Session(self, path, manifest, fd)
         session.save_manifest()
         self.index.upsert(session.manifest)
         return session
 
     def open(self, session_id: str, *, write: bool = False) -> Session:
-        path = self.path_of(session_id)
+        path = self._folder(session_id)
         if not (path / MANIFEST).exists():
             known = [p.name for p in self.root.iterdir() if (p / MANIFEST).exists()]
-            close = difflib.get_close_matches(session_id, known, n=3, cutoff=0.5)
+            close = difflib.get_close_matches(session_id, known, n=3, cutoff=0.8)
             raise NotFoundError(
                 f"no session {session_id!r} in {self.root}",
                 hint=(f"did you mean {', '.join(close)}? " if close else "")
@@ -347,27 +376,31 @@ class SessionStore:
         try:
             manifest = self._read_manifest(path)
             if fd is not None:
-                _sweep_temp_files(path)
+                atomic.sweep_stale_temps(path)
         except BaseException:
             if fd is not None:
                 os.close(fd)
             raise
         return Session(self, path, manifest, fd)
 
-    @staticmethod
-    def _read_manifest(path: Path) -> dict:
+    def _read_manifest(self, path: Path) -> dict:
         where = str(path / MANIFEST)
         try:
-            data = json.loads((path / MANIFEST).read_text())
+            text = safepath.inside(self.root, path / MANIFEST).read_text()
+            data = json.loads(text)
         except (ValueError, OSError) as exc:
             raise InvalidInputError(
                 f"{where} is corrupt ({exc})",
                 hint="the stage files are intact; delete the session folder or restore session.json",
             ) from None
-        return check_manifest(data, where)
+        manifest = check_manifest(data, where)
+        if manifest["id"] != path.name:
+            raise InvalidInputError(f"{where} belongs to session {manifest['id']!r}, not {path.name!r}",
+                                    hint="a session folder is named by its id: rename the folder back")
+        return manifest
 
     def delete(self, session_id: str) -> None:
-        path = self.path_of(session_id)
+        path = self._folder(session_id)
         fd = _acquire_lock(path, session_id)
         try:
             shutil.rmtree(path)
@@ -376,36 +409,96 @@ class SessionStore:
         self.index.remove(session_id)
 
     # --- listing ---------------------------------------------------------------------
-    def _folders(self) -> list[Path]:
-        return sorted(p for p in self.root.iterdir() if p.is_dir() and (p / MANIFEST).exists())
+    def _folders(self) -> dict[str, Path]:
+        return {p.name: p for p in sorted(self.root.iterdir()) if p.is_dir() and (p / MANIFEST).exists()}
+
+    def _entry(self, folder: Path) -> tuple[dict, list[dict] | None] | SessionProblem:
+        """What the index holds for one folder: its manifest and candidate rows, or the problem."""
+        try:
+            validate_session_id(folder.name)
+            manifest = self._read_manifest(safepath.inside(self.root, folder))
+            return manifest, _candidate_rows(self.root, folder, manifest)
+        except OvgraspError as exc:
+            return SessionProblem(folder.name, exc.message)
 
     def rebuild_index(self) -> int:
-        manifests = []
-        for folder in self._folders():
-            try:
-                manifest = self._read_manifest(folder)
-            except InvalidInputError:
-                continue  # a corrupt session stays on disk but out of the index
-            manifests.append((manifest, _candidate_rows(folder, manifest)))
-        self.index.rebuild(manifests)
+        manifests, problems = [], []
+        for folder in self._folders().values():
+            entry = self._entry(folder)
+            if isinstance(entry, SessionProblem):
+                problems.append((entry.id, entry.reason, _stamp(folder)))
+            else:
+                manifests.append(entry)
+        self.index.rebuild(manifests, problems)
         return len(manifests)
 
-    def list(self) -> list[SessionSummary]:
-        on_disk = {p.name for p in self._folders()}
-        if not self.index.is_healthy() or {r["id"] for r in self.index.sessions()} != on_disk:
+    def _refresh_index(self, on_disk: dict[str, Path]) -> None:
+        """Bring the index up to the folders one session at a time: new ones added, removed ones
+        dropped, a left-out one re-read only when its manifest changed (no full rebuild per listing)."""
+        indexed = {r["id"] for r in self.index.sessions()}
+        left_out = {r["id"]: r["stamp"] for r in self.index.problems()}
+        for gone in (indexed | set(left_out)) - set(on_disk):
+            self.index.remove(gone)
+        for sid, folder in on_disk.items():
+            if sid in indexed or left_out.get(sid, None) == _stamp(folder):
+                continue
+            entry = self._entry(folder)
+            if isinstance(entry, SessionProblem):
+                self.index.set_problem(entry.id, entry.reason, _stamp(folder))
+            else:
+                self.index.upsert(*entry)
+
+    def listing(self) -> tuple[list[SessionSummary], list[SessionProblem]]:
+        """Every session, and every folder left out of the index with the reason."""
+        on_disk = self._folders()
+        if self.index.is_healthy():
+            self._refresh_index(on_disk)
+        else:
             self.rebuild_index()
         out = []
         for row in self.index.sessions():
             status = row["status"]
             if status == "running" and not _is_locked(self.root / row["id"]):
-                status = "interrupted"
+                status = self._status_on_disk(row["id"])
             out.append(SessionSummary(row["id"], row["kind"], status, row["created"], row["object"], row["instruction"]))
-        return out
+        problems = [SessionProblem(r["id"], r["reason"]) for r in self.index.problems()]
+        return out, problems
+
+    def list(self) -> list[SessionSummary]:
+        return self.listing()[0]
+
+    def _status_on_disk(self, session_id: str) -> str:
+        """A "running" row whose writer is gone: the manifest decides (a rebuild that raced a
+        finishing run may hold its older status); still running there means interrupted."""
+        try:
+            status = self._read_manifest(self._folder(session_id))["status"]
+        except OvgraspError:
+            return "interrupted"
+        return "interrupted" if status == "running" else status
 
 
-def _candidate_rows(folder: Path, manifest: dict) -> list[dict] | None:
+_CANDIDATE_TYPES = {"idx": (int,), "score_final": (int, float), "score_sem": (int, float),
+                    "score_geo": (int, float), "success": (bool, int), "reason": (str,), "failure_type": (str,)}
+
+
+def _candidate_rows(root: Path, folder: Path, manifest: dict) -> list[dict] | None:
     """Per-candidate rows for the index, from the file the pipeline's manifest points at."""
     rel = manifest.get("index_candidates")
-    if not rel or not (folder / rel).exists():
+    if not rel:
         return None
-    return json.loads((folder / rel).read_text())
+    path = safepath.inside(root, folder / rel)   # check_manifest made it relative and without '..'
+    if not path.exists():
+        return None
+    try:
+        rows = json.loads(path.read_text())
+    except (ValueError, OSError) as exc:
+        raise _corrupt(path, exc) from None
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise InvalidInputError(f"{path}: candidate rows are not a list of objects")
+    for i, row in enumerate(rows):
+        for key, types in _CANDIDATE_TYPES.items():
+            value = row.get(key)
+            bad_int = isinstance(value, int) and not -2**63 <= value < 2**63
+            if value is not None and (not isinstance(value, types) or bad_int):
+                raise InvalidInputError(f"{path}: candidate row {i} has {key} = {value!r:.40}")
+    return rows

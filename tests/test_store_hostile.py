@@ -1,0 +1,278 @@
+"""A session folder received from someone else, or a careless value, never harms anything outside
+the store, and one bad session never breaks the listing of the others (issue #19)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ovgrasp_studio import atomic, locks
+from ovgrasp_studio.cli import main
+from ovgrasp_studio.errors import InvalidInputError, OvgraspError
+from ovgrasp_studio.session import SessionStore
+
+
+@pytest.fixture
+def store(tmp_path):
+    return SessionStore(tmp_path / "sessions")
+
+
+@pytest.fixture
+def victim(tmp_path):
+    """A file of the user's outside the store that a planted link points at."""
+    path = tmp_path / "home" / ".bashrc"
+    path.parent.mkdir()
+    path.write_text("export PATH=$PATH:~/bin\n")
+    return path
+
+
+def finished(store, **inputs):
+    s = store.create("observation", inputs, {})
+    s.finish()
+    s.close()
+    return s
+
+
+# --- locks ------------------------------------------------------------------------------
+@pytest.mark.parametrize("how", ["rerank", "resume", "delete"])
+def test_a_symlinked_lock_never_touches_its_target(store, victim, how):
+    s = finished(store)
+    (s.path / ".lock").unlink()
+    (s.path / ".lock").symlink_to(victim)
+    with pytest.raises(locks.UnsafeLockError, match="symbolic link"):
+        if how == "delete":
+            store.delete(s.id)
+        else:
+            store.open(s.id, write=True)
+    assert victim.read_text() == "export PATH=$PATH:~/bin\n"
+    assert store.open(s.id).status == "complete"        # readers are unaffected
+
+
+def test_a_lock_file_is_never_truncated_and_must_be_a_regular_file(store, tmp_path):
+    s = finished(store)
+    (s.path / ".lock").write_text("kept as it is")
+    store.open(s.id, write=True).close()
+    assert (s.path / ".lock").read_text() == "kept as it is"
+    (s.path / ".lock").unlink()
+    os.mkfifo(s.path / ".lock")                           # a FIFO must not hang the open
+    with pytest.raises(locks.UnsafeLockError, match="not a regular file"):
+        store.open(s.id, write=True)
+    assert not locks.held(s.path / ".lock")
+
+
+def test_the_holder_of_a_lock_is_named_from_the_kernel(store):
+    s = store.create("observation", {}, {})
+    with pytest.raises(OvgraspError, match=f"pid {os.getpid()}"):
+        store.open(s.id, write=True)
+    s.close()
+
+
+def test_the_bench_results_lock_refuses_a_symlink(tmp_path, victim):
+    from ovgrasp_studio.bench.results import ResultsFolder
+    from ovgrasp_studio.bench.suite import BenchConfig
+
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / ".lock").symlink_to(victim)
+    with pytest.raises(locks.UnsafeLockError):
+        ResultsFolder.for_run(out, BenchConfig(categories=("box",), trials_per_category=1), tmp_path / "s",
+                              command="x", machine={"date": "now"})
+    assert victim.read_text().startswith("export")
+
+
+# --- symlinked folders and files ------------------------------------------------------------
+def test_symlinked_stage_folders_and_files_are_refused(store, tmp_path, victim):
+    s = store.create("observation", {}, {})
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (s.path / "stages").mkdir()
+    (s.path / "stages" / "observe").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        s.save_array("observe", "points", np.zeros((2, 3)))
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        s.load_array("observe", "points")
+    assert list(outside.iterdir()) == []
+    (s.path / "stages" / "observe").unlink()
+    (s.path / "stages" / "observe").mkdir()
+    (s.path / "stages" / "observe" / "meta.json").symlink_to(victim)
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        s.save_json("observe", "meta", {"a": 1})
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        s.load_json("observe", "meta")
+    (s.path / "annotations").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        s.add_annotation("note", {})
+    s.close()
+    assert victim.read_text().startswith("export") and list(outside.iterdir()) == []
+
+
+def test_a_symlinked_session_folder_is_refused_and_reported(store, tmp_path, capsys):
+    real = finished(store, object="mug/003")
+    elsewhere = tmp_path / "elsewhere"
+    os.rename(real.path, elsewhere)
+    (store.root / real.id).symlink_to(elsewhere, target_is_directory=True)
+    for call in (lambda: store.open(real.id), lambda: store.open(real.id, write=True),
+                 lambda: store.delete(real.id)):
+        with pytest.raises(InvalidInputError, match="symbolic link"):
+            call()
+    sessions, problems = store.listing()
+    assert sessions == [] and [p.id for p in problems] == [real.id] and "symbolic link" in problems[0].reason
+    assert (elsewhere / "session.json").exists()
+    assert main(["sessions", "list", "--store", str(store.root)]) == 0
+    assert real.id in capsys.readouterr().err
+
+
+def test_a_symlinked_manifest_is_refused(store, victim):
+    s = finished(store)
+    (s.path / "session.json").unlink()
+    (s.path / "session.json").symlink_to(victim)
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        store.open(s.id)
+    assert victim.read_text().startswith("export")
+
+
+def test_cli_prints_error_and_hint_for_a_planted_lock(store, victim, capsys):
+    s = finished(store)
+    (s.path / ".lock").unlink()
+    (s.path / ".lock").symlink_to(victim)
+    assert main(["rerank", s.id, "--w-sem", "0.5", "--store", str(store.root)]) == 2
+    err = capsys.readouterr().err
+    assert "error: lock file" in err and "hint:" in err
+    assert victim.read_text().startswith("export")
+
+
+# --- temp files ---------------------------------------------------------------------------
+def dead_pid() -> int:
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_opening_for_writing_removes_only_provably_stale_temp_files(store):
+    s = finished(store)
+    inputs = s.path / "inputs"
+    inputs.mkdir()
+    users = [inputs / ".scan.tmp-01.ply", s.path / ".notes.tmp-x"]
+    for f in users:
+        f.write_text("mine")
+    live = atomic.temp_path(s.path / "recording.rrd")              # this (live) process's temp file
+    live.write_text("being written")
+    stale = atomic.temp_path(s.path / "session.json")
+    stale = stale.with_name(stale.name.replace(f"-{os.getpid()}-", f"-{dead_pid()}-"))
+    stale.write_text("half")
+    store.open(s.id, write=True).close()
+    assert all(f.read_text() == "mine" for f in users)
+    assert live.exists() and not stale.exists()
+
+
+def test_temp_names_carry_host_and_pid():
+    tmp = atomic.temp_path("/x/session.json")
+    assert tmp.name.startswith(".session.json.tmp-") and f"-{os.getpid()}-" in tmp.name
+    assert not atomic.is_stale_temp(tmp)                   # we are alive
+    assert not atomic.is_stale_temp("/x/.scan.tmp-01.ply")
+
+
+def test_a_failed_index_rebuild_leaves_no_temp_file(store, monkeypatch):
+    finished(store)
+    import sqlite3
+
+    def boom(*a, **k):
+        raise sqlite3.OperationalError("disk full")
+
+    monkeypatch.setattr("ovgrasp_studio.session.index.session_row", boom)
+    with pytest.raises(sqlite3.OperationalError):
+        store.rebuild_index()
+    assert [p.name for p in store.root.iterdir() if ".tmp-" in p.name] == []
+
+
+# --- one bad session never breaks the listing --------------------------------------------
+def test_a_huge_or_negative_seed_is_refused_before_a_session_exists(store, capsys):
+    for seed in ("99999999999999999999999", "-1"):
+        assert main(["observe", "--object", "mug/003", "--seed", seed, "--store", str(store.root)]) == 2
+        err = capsys.readouterr().err
+        assert "error: --seed" in err and "hint:" in err
+    assert main(["run", "--object", "mug/003", "--instruction", "grasp the mug by its handle",
+                 "--seed", "99999999999999999999999", "--store", str(store.root)]) == 2
+    assert "error: --seed" in capsys.readouterr().err
+    assert list(store.root.glob("2*")) == []
+    with pytest.raises(InvalidInputError, match="seed"):
+        store.create("observation", {"seed": 10**30}, {})
+    assert store.list() == []
+
+
+@pytest.mark.parametrize("edit, reason", [
+    (lambda m: m | {"index_candidates": ["stages/judge/index_rows.json"]}, "index_candidates"),
+    (lambda m: m | {"index_candidates": "../../etc/passwd"}, "index_candidates"),
+    (lambda m: m | {"inputs": m["inputs"] | {"object": ["mug/003"]}}, "inputs.object"),
+    (lambda m: m | {"inputs": m["inputs"] | {"seed": 10**30}}, "seed"),
+    (lambda m: m | {"inputs": m["inputs"] | {"instruction": {"a": 1}}}, "inputs.instruction"),
+    (lambda m: m | {"id": "someone-else"}, "belongs to session"),
+    (lambda m: [m], "not a JSON object"),
+])
+def test_a_manifest_with_wrong_types_is_reported_by_id_not_fatal(store, edit, reason, capsys):
+    good = finished(store, object="mug/001")
+    bad = finished(store, object="mug/002")
+    manifest = json.loads((bad.path / "session.json").read_text())
+    (bad.path / "session.json").write_text(json.dumps(edit(manifest)))
+    store.index.path.unlink()                                   # the rebuild path
+    for _ in range(2):                                          # and the incremental one
+        sessions, problems = store.listing()
+        assert [s.id for s in sessions] == [good.id]
+        assert [p.id for p in problems] == [bad.id] and reason in problems[0].reason
+    assert main(["sessions", "list", "--store", str(store.root)]) == 0
+    out = capsys.readouterr()
+    assert good.id in out.out and bad.id in out.err and reason in out.err
+    assert main(["sessions", "list", "--json", "--store", str(store.root)]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["problems"][0]["id"] == bad.id
+
+
+def test_bad_candidate_rows_are_reported(store):
+    s = store.create("pipeline", {"object": "mug/003"}, {})
+    s.save_json("judge", "index_rows", {"idx": "not a list"})
+    s.manifest["index_candidates"] = "stages/judge/index_rows.json"
+    s.finish()
+    s.close()
+    store.index.path.unlink()
+    sessions, problems = store.listing()
+    assert sessions == [] and "not a list" in problems[0].reason
+
+
+def test_a_corrupt_session_does_not_force_a_rebuild_every_listing(store, monkeypatch):
+    finished(store)
+    bad = finished(store)
+    (bad.path / "session.json").write_text("{not json")
+    assert [p.id for p in store.listing()[1]] == [bad.id]
+    rebuilds = []
+    monkeypatch.setattr(store.index, "rebuild", lambda *a, **k: rebuilds.append(1))
+    reads = []
+    real_entry = store._entry
+    monkeypatch.setattr(store, "_entry", lambda folder: reads.append(folder.name) or real_entry(folder))
+    for _ in range(3):
+        assert [p.id for p in store.listing()[1]] == [bad.id]
+    assert rebuilds == [] and reads == []
+    manifest = json.loads((store.root / store.list()[0].id / "session.json").read_text())
+    (bad.path / "session.json").write_text(json.dumps(manifest | {"id": bad.id}))   # fixed by hand
+    sessions, problems = store.listing()
+    assert problems == [] and bad.id in [s.id for s in sessions] and reads == [bad.id]
+
+
+def test_a_rebuild_racing_a_finishing_run_does_not_list_it_interrupted(store):
+    s = store.create("observation", {}, {})
+    stale = dict(s.manifest)                                    # what a racing rebuild read
+    s.finish()
+    s.close()
+    store.index.rebuild([(stale, None)])                        # ...and swapped in after finish
+    assert store.list()[0].status == "complete"
+
+
+def test_sessions_list_escapes_terminal_control_characters(store, capsys):
+    evil = "grasp\x1b[2J\x1b]0;owned\x07 the mug\u202e\nfake-session  complete"
+    finished(store, object="mug/003", instruction=evil)
+    assert main(["sessions", "list", "--store", str(store.root)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\u202e" not in out and "\x07" not in out
+    assert out.count("\n") == 1 and "\\x1b[2J" in out and "\\u202e" in out and "\\n" in out
