@@ -97,12 +97,17 @@ def _params(args):
 
 
 def _parts(specs: list[str]) -> dict[str, str]:
+    from ovgrasp_studio.pipeline.source import check_part_name
+
     parts = {}
     for spec in specs or []:
         name, sep, path = spec.partition("=")
         if not sep or not name or not path:
             raise OvgraspError(f"--part {spec!r} is not NAME=FILE", hint="e.g. --part handle=handle.stl")
-        parts[name] = path
+        if name in parts:
+            raise OvgraspError(f"--part {name} is given twice ({parts[name]} and {path})",
+                               hint="give each part once; a part made of several files: merge them into one mesh")
+        parts[check_part_name(name)] = path
     return parts
 
 

@@ -54,7 +54,7 @@ def observe_sensor_cloud(ctx) -> dict:
     from ovgrasp_studio.perception.downsample import farthest_point_sample
     from ovgrasp_studio.perception.io import read_cloud
 
-    raw = read_cloud(ctx.session.path / ctx.inputs["points_copy"])
+    raw = read_cloud(ctx.session.inside(ctx.session.path / ctx.inputs["points_copy"]))   # no link out of the store
     raw = PointCloud(points=raw.points, colors=raw.colors)          # labels from a file are not ground truth
     n = min(ctx.params.n_points, len(raw))
     cloud = farthest_point_sample(raw, n, rng=np.random.default_rng(ctx.params.seed))

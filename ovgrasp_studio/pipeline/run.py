@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -36,15 +37,21 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
     """
     models = models or default_models()
     models.parser().parse(instruction)          # an unreadable instruction fails before a session exists
-    params = params.resolved(models.scorer(params))
+    models.prefetch(params)                     # torch models load while observe, views and SAM run
+    if params.tau_s is None:
+        params = replace(params, tau_s=models.default_tau_s(params))
     store = SessionStore(store_root)
     inputs = source.inputs | {"instruction": instruction, "seed": params.seed}
     if source.kind == "object":
         inputs["category"] = inputs["object"].split("/")[0]
     session = store.create("pipeline", inputs, params.to_dict(), label=source.label)
     try:
-        source.copy_into(session)
-        session.save_manifest()
+        try:
+            source.copy_into(session)
+            session.save_manifest()
+        except BaseException:
+            session.finish("failed")       # not left "running" with half its inputs
+            raise
         return _execute(session, params, source, progress, models, stop_after)
     finally:
         session.close()
@@ -56,6 +63,8 @@ def resume(session_id: str, *, store_root=None, progress: bool = True, models=No
     session = SessionStore(store_root).open(session_id, write=True)
     try:
         params = PipelineParams.from_dict(session.manifest["params"])
+        source = Source.from_inputs(session.manifest["inputs"])
+        source.ensure_copies(session)      # a run killed while copying its inputs
         return _execute(session, params, Source.from_inputs(session.manifest["inputs"]), progress, models,
                         stop_after)
     finally:

@@ -7,22 +7,39 @@ session stays reproducible after the user's file changes or moves.
 from __future__ import annotations
 
 import hashlib
-import shutil
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from ovgrasp_studio.errors import InvalidInputError, NotFoundError
+from ovgrasp_studio import atomic
+from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
+
+# a part name becomes a file name (inputs/part-NAME.stl) and a label: no '/', no '..'
+PART_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def _existing(path) -> Path:
     path = Path(path).expanduser()
+    if path.is_dir():
+        raise InvalidInputError(f"{path} is a folder, not a file", hint="pass the mesh or cloud file inside it")
     if not path.is_file():
         raise NotFoundError(f"no such file: {path}", hint="check the path (relative paths start at the current folder)")
     return path.resolve()
+
+
+def check_part_name(name) -> str:
+    if not isinstance(name, str) or not PART_NAME.match(name):
+        raise InvalidInputError(f"part name {name!r} is not a plain name",
+                                hint="use letters, digits, '-' and '_' (e.g. --part handle=handle.stl)")
+    return name
 
 
 @dataclass(frozen=True)
@@ -59,7 +76,7 @@ class Source:
         from ovgrasp_studio.objects.importer import import_mesh
 
         mesh = _existing(path)
-        part_paths = {name: _existing(p) for name, p in (parts or {}).items()}
+        part_paths = {check_part_name(name): _existing(p) for name, p in (parts or {}).items()}
         import_mesh(mesh, scale=scale, parts=part_paths or None)   # validate now: a clear error, no session
         return cls("mesh", {"source": "mesh", "mesh": str(mesh), "scale": scale,
                             "parts": {k: str(v) for k, v in part_paths.items()},
@@ -73,22 +90,56 @@ class Source:
         read_cloud(cloud_path)   # validate now
         return cls("points", {"source": "points", "points": str(cloud_path), "sha256": _sha256(cloud_path)})
 
+    def _files(self) -> list[tuple[str, str, str, str]]:
+        """(manifest key, part name or None, original path, sha256) of every user file."""
+        sha = self.inputs.get("sha256")
+        files = [(f"{key}_copy", None, self.inputs[key], sha if isinstance(sha, str) else (sha or {}).get(key))
+                 for key in ("mesh", "points") if key in self.inputs]
+        files += [("parts_copy", name, path, (sha or {}).get(name))
+                  for name, path in (self.inputs.get("parts") or {}).items()]
+        return files
+
     def copy_into(self, session) -> None:
-        """Keep the user's files with the session; inputs then point at the copies."""
-        folder = session.path / "inputs"
-        for key in ("mesh", "points"):
-            if key in self.inputs:
-                folder.mkdir(exist_ok=True)
-                target = folder / Path(self.inputs[key]).name
-                shutil.copyfile(self.inputs[key], target)
-                session.manifest["inputs"][f"{key}_copy"] = str(target.relative_to(session.path))
-        copies = {}
-        for name, path in self.inputs.get("parts", {}).items():
-            target = folder / f"part-{name}{Path(path).suffix}"
-            shutil.copyfile(path, target)
-            copies[name] = str(target.relative_to(session.path))
-        if copies:
-            session.manifest["inputs"]["parts_copy"] = copies
+        """Keep the user's files with the session; inputs then point at the copies. Each copy is
+        atomic and checked against the sha256 taken when the file was read, so a killed copy
+        leaves no part-file and a file changed meanwhile is refused."""
+        inputs = session.manifest["inputs"]
+        for key, name, original, sha in self._files():
+            suffix = Path(original).suffix
+            rel = f"inputs/part-{check_part_name(name)}{suffix}" if name else f"inputs/{Path(original).name}"
+            target = session.path / rel
+            atomic.copy_file(original, target, root=session.store.root)
+            if sha and _sha256(target) != sha:
+                target.unlink()
+                raise InvalidInputError(f"{original} changed while this run was reading it",
+                                        hint="run again once the file is no longer being written")
+            if name:
+                inputs.setdefault("parts_copy", {})[name] = rel
+            else:
+                inputs[key] = rel
+
+    def copies_missing(self, session_path) -> list[str]:
+        """The user files whose copy in the session was never finished (a run killed while copying)."""
+        missing = []
+        for key, name, original, _ in self._files():
+            rel = (self.inputs.get(key) or {}).get(name) if name else self.inputs.get(key)
+            if not isinstance(rel, str) or not (Path(session_path) / rel).is_file():
+                missing.append(original)
+        return missing
+
+    def ensure_copies(self, session) -> None:
+        """Finish a killed run's input copies from the originals, if they are still the same files."""
+        missing = self.copies_missing(session.path)
+        if not missing:
+            return
+        changed = [p for key, name, p, sha in self._files() if p in missing
+                   and (not Path(p).is_file() or (sha and _sha256(Path(p)) != sha))]
+        if changed:
+            raise OvgraspError(f"session {session.id} has no finished copy of {changed[0]}, and that file "
+                               "is gone or has changed since the run started",
+                               hint="start a new run from the file (its copy is what a session resumes from)")
+        self.copy_into(session)
+        session.save_manifest()
 
     def object_model(self, session_path=None):
         """The ObjectModel behind the run (None for sensor clouds).
@@ -104,6 +155,10 @@ class Source:
             from ovgrasp_studio.objects.importer import import_mesh
 
             mesh, parts = self.inputs["mesh"], dict(self.inputs.get("parts") or {})
+            if session_path is not None and "mesh_copy" in self.inputs and self.copies_missing(session_path):
+                raise OvgraspError(f"the session's copies of {', '.join(self.copies_missing(session_path))} "
+                                   "were never finished (the run was killed while copying)",
+                                   hint="`ovgrasp-studio run --resume SESSION` finishes them from the originals")
             if session_path is not None and "mesh_copy" in self.inputs:
                 mesh = Path(session_path) / self.inputs["mesh_copy"]
                 parts = {k: Path(session_path) / v for k, v in self.inputs.get("parts_copy", {}).items()}

@@ -7,12 +7,12 @@ reads it back into the store (a .rrd opens only in the same or the next Rerun ve
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 
+from ovgrasp_studio import atomic
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 from ovgrasp_studio.recording import log_generation, log_grounding, log_info, log_ranking, log_rollouts, log_scene
 from ovgrasp_studio.recording.blueprint import Layout, build_blueprint, plan_layout
@@ -94,25 +94,24 @@ def write_recording(session: Session | str, path: str | os.PathLike | None = Non
     session, opened = _open(session, store_root)
     try:
         target = Path(path) if path is not None else session.path / RECORDING_NAME
-        target.parent.mkdir(parents=True, exist_ok=True)
+        # inside the session: never through a symlink; written without the lock, so its temp
+        # file carries our pid and no writer's sweep removes it while we live (atomic.py)
+        root = session.store.root if path is None else None
         data = SessionData(session)
         ranked_order = _guarded(data, "the ranking order", _ranked_order, data)
         layout = _guarded(data, "the camera framing", plan_layout, data, ranked_order) or Layout()
         blueprint = build_blueprint(layout)
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.tmp-", suffix=".rrd")
-        os.close(fd)
+        tmp = atomic.create_temp(target, root=root)
         try:
             rec = rr.RecordingStream(APPLICATION_ID, recording_id=session.id)
             rec.set_log_time_enabled(False)      # identical sessions give identical recordings
             rec.set_log_tick_enabled(False)
-            rec.save(tmp, default_blueprint=blueprint)
+            rec.save(str(tmp), default_blueprint=blueprint)
             rec.send_recording_name(session.id)
             log_session(rec, data, ranked_order)
             rec.flush()
             rec.disconnect()
-            with open(tmp, "rb") as f:
-                os.fsync(f.fileno())
-            os.replace(tmp, target)
+            atomic.commit(tmp, target)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise

@@ -1,0 +1,89 @@
+"""User input files: copied into the session atomically, finished on resume, bad part names and
+duplicates refused before a session exists (issue #19)."""
+
+import shutil
+
+import pytest
+import trimesh
+
+from ovgrasp_studio import atomic
+from ovgrasp_studio.cli import main
+from ovgrasp_studio.errors import InvalidInputError, OvgraspError
+from ovgrasp_studio.pipeline.source import Source
+from ovgrasp_studio.session import SessionStore
+
+
+@pytest.fixture
+def meshes(tmp_path):
+    body, top = tmp_path / "block.stl", tmp_path / "top.stl"
+    trimesh.creation.box((0.05, 0.06, 0.08)).export(body)
+    part = trimesh.creation.box((0.05, 0.06, 0.01))
+    part.apply_translation((0, 0, 0.035))
+    part.export(top)
+    return body, top
+
+
+def test_a_killed_copy_leaves_no_part_file(tmp_path, monkeypatch):
+    src = tmp_path / "big.bin"
+    src.write_bytes(b"x" * (3 << 20))
+
+    def killed(fsrc, fdst, length=0):
+        fdst.write(fsrc.read(1 << 20))
+        raise KeyboardInterrupt                      # what a kill looks like to the copy
+
+    monkeypatch.setattr(shutil, "copyfileobj", killed)
+    with pytest.raises(KeyboardInterrupt):
+        atomic.copy_file(src, tmp_path / "out" / "big.bin")
+    assert list((tmp_path / "out").iterdir()) == []
+
+
+def test_resume_finishes_the_copies_a_killed_run_never_made(tmp_path, meshes):
+    body, top = meshes
+    source = Source.mesh(body, {"top": str(top)})
+    store = SessionStore(tmp_path / "store")
+    with store.create("pipeline", source.inputs, {}) as session:   # killed before copy_into finished
+        pass
+    with store.open(session.id, write=True) as session:
+        resumed = Source.from_inputs(session.manifest["inputs"])
+        assert resumed.copies_missing(session.path) == [str(body), str(top)]
+        resumed.ensure_copies(session)
+        obj = Source.from_inputs(session.manifest["inputs"]).object_model(session.path)
+        assert "top" in obj.part_names                               # the parts are not dropped
+    assert SessionStore(tmp_path / "store").open(session.id).manifest["inputs"]["parts_copy"] == {
+        "top": "inputs/part-top.stl"}
+
+
+def test_a_parts_copy_that_was_never_made_is_an_error_not_a_silent_drop(tmp_path, meshes):
+    body, top = meshes
+    source = Source.mesh(body, {"top": str(top)})
+    with SessionStore(tmp_path / "store").create("pipeline", source.inputs, {}) as session:
+        source.copy_into(session)
+        del session.manifest["inputs"]["parts_copy"]                # killed between the two copies
+        with pytest.raises(OvgraspError, match="never finished"):
+            Source.from_inputs(session.manifest["inputs"]).object_model(session.path)
+        top.write_bytes(b"changed since")
+        with pytest.raises(OvgraspError, match="has changed"):
+            Source.from_inputs(session.manifest["inputs"]).ensure_copies(session)
+
+
+@pytest.mark.parametrize("parts, text", [
+    (["a/b=top.stl"], "part name 'a/b'"),
+    (["..=top.stl"], "part name '..'"),
+    (["top=top.stl", "top=block.stl"], "given twice"),
+])
+def test_bad_or_duplicate_parts_are_refused_before_a_session_exists(tmp_path, meshes, parts, text, capsys,
+                                                                     monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    store = tmp_path / "store"
+    argv = ["run", "--mesh", "block.stl", "--instruction", "grasp the block by its top", "--store", str(store)]
+    for p in parts:
+        argv += ["--part", p]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert text in err and "hint:" in err
+    assert not store.exists() or [p for p in store.iterdir() if p.is_dir()] == []
+
+
+def test_a_folder_passed_as_mesh_is_called_a_folder(tmp_path):
+    with pytest.raises(InvalidInputError, match="is a folder"):
+        Source.mesh(tmp_path)
