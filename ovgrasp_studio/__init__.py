@@ -11,4 +11,9 @@ import os
 # headless machines have no display, so default to EGL (facts: works with Debian's Mesa).
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+# Before anything can import torch: OpenMP workers that sleep instead of spinning (threads.py).
+from ovgrasp_studio import threads as _threads  # noqa: E402
+
+_threads.apply()
+
 __version__ = "0.1.0"

@@ -3,6 +3,7 @@ differentiable, dtype and device kept)."""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from ovgrasp_studio.lie._checks import check_torch_float, check_trailing
@@ -17,7 +18,8 @@ def from_rt(r: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
     """``[..., 3, 3]`` rotations and ``[..., 3]`` translations (broadcast) → ``[..., 4, 4]``."""
     _check(r, "R", (3, 3))
     _check(t, "t", (3,))
-    batch = torch.broadcast_shapes(r.shape[:-2], t.shape[:-1])
+    # numpy's shape arithmetic: torch.broadcast_shapes imports sympy on its first call (0.7 s of a cold run)
+    batch = np.broadcast_shapes(tuple(r.shape[:-2]), tuple(t.shape[:-1]))
     top = torch.cat([r.expand(*batch, 3, 3), t.expand(*batch, 3)[..., None]], dim=-1)
     bottom = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=top.dtype, device=top.device).expand(*batch, 1, 4)
     return torch.cat([top, bottom], dim=-2)

@@ -1,11 +1,14 @@
 """Models loaded once per process and shared by every run (SAM, scorer, generator, Q_geo).
 
 Latency figures are taken with models loaded, as the paper's Sec. IV-G does; loading is
-timed apart (`load_ms`).
+timed apart (`load_ms`). A cold run starts loading the torch models in a background thread
+(`prefetch`) while the torch-free stages (observe, views, SAM) run: importing torch alone is
+~2 s of a cold `run`, and SAM's onnxruntime threads leave the interpreter free meanwhile.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 
 from ovgrasp_studio.pipeline.params import PipelineParams
@@ -14,14 +17,52 @@ from ovgrasp_studio.pipeline.params import PipelineParams
 class ModelRegistry:
     def __init__(self):
         self._models: dict[tuple, object] = {}
+        self._locks: dict[tuple, threading.Lock] = {}
+        self._guard = threading.Lock()
         self.load_ms: dict[str, float] = {}
+        self.prefetched: set[str] = set()          # loaded by prefetch's thread, not on the run's path
 
     def _get(self, key: tuple, load):
-        if key not in self._models:
-            started = time.perf_counter()
-            self._models[key] = load()
-            self.load_ms[key[0]] = round((time.perf_counter() - started) * 1e3, 1)
+        if key in self._models:
+            return self._models[key]
+        with self._guard:
+            lock = self._locks.setdefault(key, threading.Lock())
+        with lock:                                 # a second caller waits for the first load, never loads twice
+            if key not in self._models:
+                started = time.perf_counter()
+                model = load()
+                self.load_ms[key[0]] = round((time.perf_counter() - started) * 1e3, 1)
+                if threading.current_thread().name == PREFETCH_THREAD:
+                    self.prefetched.add(key[0])
+                self._models[key] = model
         return self._models[key]
+
+    def default_tau_s(self, params: PipelineParams) -> float:
+        """The scorer's calibrated tau_s; the offline scorer's is read from its config (no torch)."""
+        if params.scorer == "offline":
+            from ovgrasp_studio.grounding.scorer.dual_encoder import read_config
+
+            return float(read_config(_offline_directory(params.scorer_checkpoint)).tau_s)
+        return float(self.scorer(params).default_tau_s)
+
+    def prefetch(self, params: PipelineParams) -> threading.Thread:
+        """Load the torch models (scorer, its text encoder, generator, Q_geo) and the modules the
+        later stages import (pandas for tables, rerun for the recording) in a daemon thread.
+
+        A load that fails there is simply not cached: the stage that needs the model loads it
+        again on the run's own thread and reports the error as it always does.
+        """
+        def work():
+            for load in (lambda: self.scorer(params).text_encoder, self.generator, self.qgeo,
+                         lambda: __import__("pandas"), lambda: __import__("rerun")):
+                try:
+                    load()
+                except Exception:  # noqa: BLE001 - re-raised by the stage that needs it, with its hint
+                    pass
+
+        thread = threading.Thread(target=work, name=PREFETCH_THREAD, daemon=True)
+        thread.start()
+        return thread
 
     def parser(self):
         from ovgrasp_studio.grounding.instruction import make_parser
@@ -50,6 +91,19 @@ class ModelRegistry:
         from ovgrasp_studio.generation.checkpoint import load_qgeo
 
         return self._get(("qgeo",), load_qgeo)
+
+
+PREFETCH_THREAD = "ovgrasp-prefetch"
+
+
+def _offline_directory(checkpoint):
+    """The offline scorer's folder, as make_scorer reads ``checkpoint`` (a folder or its .safetensors)."""
+    from pathlib import Path
+
+    if checkpoint is None:
+        return None
+    path = Path(checkpoint)
+    return path.parent if path.suffix == ".safetensors" else path
 
 
 _DEFAULT: ModelRegistry | None = None

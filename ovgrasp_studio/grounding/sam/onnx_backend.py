@@ -73,6 +73,37 @@ def _decoder_with_all_tokens(path) -> tuple[bytes, np.ndarray]:
     return model.SerializeToString(), token_grid
 
 
+# Bump when _decoder_with_all_tokens changes what it writes: cached edits of older code are not read.
+PRUNED_VERSION = 1
+
+
+def pruned_decoder(path) -> tuple[bytes, np.ndarray]:
+    """``_decoder_with_all_tokens(path)``, cached on disk beside the other derived data.
+
+    The edit costs ~1 s of a cold run (0.8 s of it importing ``onnx``); the cached graph and
+    token grid load in milliseconds. Keyed by the decoder file's path, size and mtime (the file
+    itself is checked by sha256 in ``sam_weights_dir``); an unreadable cache entry is rebuilt.
+    """
+    from ovgrasp_studio.atomic import save_npy, write_bytes
+    from ovgrasp_studio.paths import cache_dir
+
+    st = os.stat(path)
+    key = hashlib.sha256(f"{os.path.realpath(path)}|{st.st_size}|{st.st_mtime_ns}|{PRUNED_VERSION}".encode())
+    folder = cache_dir() / "sam-derived"
+    graph_file, grid_file = (folder / f"decoder-{key.hexdigest()[:20]}{ext}" for ext in (".onnx", ".grid.npy"))
+    try:
+        grid = np.load(grid_file, allow_pickle=False)
+        if grid.ndim == 3 and grid.shape[-1] == 2 and grid.dtype == np.float32:
+            return graph_file.read_bytes(), grid
+    except (OSError, ValueError):
+        pass
+    graph, grid = _decoder_with_all_tokens(path)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_bytes(graph_file, graph)        # the graph first: a grid file means both are whole
+    save_npy(grid_file, grid)
+    return graph, grid
+
+
 def session_options(intra_op: int):
     """onnxruntime options for both SAM sessions: ``intra_op`` threads that do not spin."""
     import onnxruntime as ort
@@ -105,7 +136,7 @@ class OnnxSamBackend(SamBackendBase):
         try:
             self.encoder = ort.InferenceSession(str(folder / "encoder.onnx"), session_options(self.threads),
                                                 providers=["CPUExecutionProvider"])
-            graph, self._token_grid = _decoder_with_all_tokens(folder / "sam.onnx")
+            graph, self._token_grid = pruned_decoder(folder / "sam.onnx")
             # One thread a decode, several decodes at once: a decode is too small to split well
             # (a tile window: 16 ms on two threads, 24 ms on one, two at once 9 ms each).
             self.parallel_decodes = parallel_decodes and self.threads > 1

@@ -145,6 +145,19 @@ def save_dual_encoder(model, config: DualEncoderConfig, directory: str | os.Path
     return weights, cfg
 
 
+def read_config(directory: str | os.PathLike | None = None) -> DualEncoderConfig:
+    """The scorer's config alone (its calibrated tau_s, crop sizes): no torch, no weights."""
+    directory = Path(directory) if directory is not None else WEIGHTS_DIR
+    cfg = directory / CONFIG_NAME
+    if not cfg.is_file():
+        raise NotFoundError(f"offline scorer file not found: {cfg}", hint=TRAIN_HINT)
+    try:
+        return DualEncoderConfig.from_dict(json.loads(cfg.read_text()))
+    except (ValueError, OSError, TypeError, AttributeError) as e:
+        raise InvalidInputError(f"could not read the offline scorer config {cfg}: {e}".split("\n")[0],
+                                hint=f"delete the folder's files and {TRAIN_HINT}") from e
+
+
 def load_dual_encoder(directory: str | os.PathLike | None = None):
     """(model in eval mode, config) from a folder holding dual_encoder.safetensors + .json."""
     from safetensors.torch import load_file
