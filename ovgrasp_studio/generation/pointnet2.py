@@ -6,6 +6,17 @@ encoder runs on any CPU. Inputs are clouds in the normalised object-centred fram
 
 The encoder returns a global context vector (the paper's ``c``) and the last local level's
 tokens (centres + features), which the denoiser attends to: grasp quality is local.
+
+Training speed (docs/generation.md, benchmarks/bench_training_speed.py): on a CPU a step is
+bound by memory traffic, not arithmetic. The grouped activations of one batch (16 clouds x
+512 centres x 32 neighbours x 64 channels) are 30-70 MB a tensor, larger than the caches, so
+``grouped_max`` runs each cloud's MLP under activation checkpointing (its forward is redone in
+backward while it is still in cache), pools with ``max(dim)`` (whose backward is a scatter,
+where ``amax`` builds and divides tie masks of the whole tensor) and ``ball_query`` works on
+cache-sized blocks of centres. The result is the same network on the same inputs: indices are
+bit-identical, activations too, gradients equal up to float summation order.
+``SetAbstraction.reference = True`` (``PointNet2Encoder.use_reference_ops``) restores the
+original one-shot code, the benchmark's baseline.
 """
 
 from __future__ import annotations
@@ -14,6 +25,7 @@ from dataclasses import dataclass
 
 import torch
 from torch import nn
+from torch.utils.checkpoint import checkpoint
 
 from ovgrasp_studio.errors import InvalidInputError
 
@@ -47,8 +59,8 @@ def gather_points(points: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     return out.reshape(*idx.shape, points.shape[-1])
 
 
-def ball_query(xyz: torch.Tensor, centres: torch.Tensor, radius: float, max_samples: int) -> torch.Tensor:
-    """(B, S, max_samples) indices of points within ``radius`` of each centre.
+def ball_query_dense(xyz: torch.Tensor, centres: torch.Tensor, radius: float, max_samples: int) -> torch.Tensor:
+    """(B, S, max_samples) indices of points within ``radius`` of each centre, in one shot.
 
     Like the reference CUDA kernel: the first ``max_samples`` in-radius points in index
     order, the empty slots padded with the first one found. FPS centres are cloud points, so
@@ -71,12 +83,49 @@ def ball_query(xyz: torch.Tensor, centres: torch.Tensor, radius: float, max_samp
     return idx
 
 
+# Rows of centres per distance block: a (rows, N) float32 block of ~1 MB stays in a core's L2.
+_BLOCK_ELEMENTS = 1 << 18
+
+
+def ball_query(xyz: torch.Tensor, centres: torch.Tensor, radius: float, max_samples: int) -> torch.Tensor:
+    """``ball_query_dense`` on blocks of centres: the same indices, bit for bit (tested).
+
+    One cloud and ~256k distances at a time, so each block's distances, keys and top-k run in
+    cache instead of streaming four (B, S, N) tensors (134 MB each at 16 x 512 x 4096) through
+    memory. Each block computes the same cdist entries, so the in-radius decisions agree.
+    """
+    b, s, _ = centres.shape
+    rows = max(1, _BLOCK_ELEMENTS // max(xyz.shape[1], 1))
+    if b * s <= rows:
+        return ball_query_dense(xyz, centres, radius, max_samples)
+    return torch.cat([torch.cat([ball_query_dense(xyz[i : i + 1], centres[i : i + 1, j : j + rows], radius, max_samples)
+                                 for j in range(0, s, rows)], 1) for i in range(b)], 0)
+
+
 def shared_mlp(channels: list[int]) -> nn.Sequential:
     """Pointwise MLP (Linear + LayerNorm + ReLU) over the last dimension."""
     layers: list[nn.Module] = []
     for c_in, c_out in zip(channels[:-1], channels[1:]):
         layers += [nn.Linear(c_in, c_out), nn.LayerNorm(c_out), nn.ReLU(inplace=True)]
     return nn.Sequential(*layers)
+
+
+def _mlp_max(mlp: nn.Module, grouped: torch.Tensor) -> torch.Tensor:
+    return mlp(grouped).max(dim=2).values
+
+
+def grouped_max(mlp: nn.Module, grouped: torch.Tensor) -> torch.Tensor:
+    """(B, S, k, C) groups -> (B, S, C_out): ``mlp(grouped).amax(dim=2)``, computed for speed.
+
+    With autograd recording, one cloud at a time under activation checkpointing: only the
+    pooled output is kept, and backward recomputes that cloud's activations (~4-17 MB, in
+    cache) right before it needs them. ``max(dim)`` sends a tied maximum's gradient to one of
+    the tied entries where ``amax`` splits it; ties come from padded or repeated neighbours
+    (identical inputs, identical paths), so the summed gradients agree.
+    """
+    if not torch.is_grad_enabled() or grouped.shape[0] == 1:
+        return _mlp_max(mlp, grouped)
+    return torch.cat([checkpoint(_mlp_max, mlp, g, use_reentrant=False) for g in grouped.split(1)], 0)
 
 
 class SetAbstraction(nn.Module):
@@ -87,16 +136,20 @@ class SetAbstraction(nn.Module):
         self.num_centres, self.radius, self.max_samples = num_centres, radius, max_samples
         self.mlp = shared_mlp([in_features + 3, *mlp])
         self.out_features = mlp[-1]
+        self.reference = False   # True: the original one-shot ops (the benchmark's baseline), same math
 
     def forward(self, xyz: torch.Tensor, features: torch.Tensor | None):
         centre_idx = farthest_point_sample(xyz, min(self.num_centres, xyz.shape[1]))
         centres = gather_points(xyz, centre_idx)                              # (B, S, 3)
-        group_idx = ball_query(xyz, centres, self.radius, self.max_samples)   # (B, S, k)
+        query = ball_query_dense if self.reference else ball_query
+        group_idx = query(xyz, centres, self.radius, self.max_samples)        # (B, S, k)
         # Relative coordinates divided by the radius: every level sees offsets in [-1, 1].
         grouped = (gather_points(xyz, group_idx) - centres.unsqueeze(2)) / self.radius
         if features is not None:
             grouped = torch.cat([grouped, gather_points(features, group_idx)], -1)
-        return centres, self.mlp(grouped).amax(dim=2)
+        if self.reference:
+            return centres, self.mlp(grouped).amax(dim=2)
+        return centres, grouped_max(self.mlp, grouped)
 
 
 class GlobalSetAbstraction(nn.Module):
@@ -155,6 +208,11 @@ class PointNet2Encoder(nn.Module):
         self.sa2 = SetAbstraction(config.sa2_centres, config.sa2_radius_m / frame_scale_m, config.sa2_samples,
                                   self.sa1.out_features, list(config.sa2_mlp))
         self.sa3 = GlobalSetAbstraction(self.sa2.out_features, list(config.global_mlp))
+
+    def use_reference_ops(self, on: bool = True) -> "PointNet2Encoder":
+        """Run the original one-shot ball query and pooling (the training benchmark's "before")."""
+        self.sa1.reference = self.sa2.reference = bool(on)
+        return self
 
     def forward(self, xyz: torch.Tensor) -> CloudEncoding:
         if xyz.ndim != 3 or xyz.shape[-1] != 3:

@@ -158,17 +158,15 @@ def _history_arrays(history: dict[str, list[float]]) -> dict[str, np.ndarray]:
     return {k: np.asarray(v, np.float32) for k, v in history.items()}
 
 
-def _run(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg: TrainConfig, total: int,
-         progress: bool, desc: str, on_checkpoint=None) -> TrainResult:
+def _steps(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg: TrainConfig, total: int):
+    """The optimisation itself, one step per ``next``: yields the growing history after each step."""
     rng = np.random.default_rng(cfg.seed)
     generator = torch.Generator().manual_seed(cfg.seed)
     model.to(cfg.device).train()
     opt, sched = _optimiser(model, cfg, total)
     history: dict[str, list[float]] = {"loss": [], "lr": []}
-    start = time.perf_counter()
     batches = _batches(idx, cfg.batch_size, rng, dataset)
-    bar = tqdm(range(total), desc=desc, disable=not progress, dynamic_ncols=True)
-    for step in bar:
+    for _ in range(total):
         batch_idx = next(batches)
         samples = [dataset[int(i)] for i in batch_idx]
         for i, s in zip(batch_idx, samples):
@@ -184,16 +182,42 @@ def _run(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg:
         history["loss"].append(float(loss.detach()))
         for k, v in parts.items():
             history.setdefault(k, []).append(float(v))
+        yield history
+
+
+def _run(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg: TrainConfig, total: int,
+         progress: bool, desc: str, on_checkpoint=None) -> TrainResult:
+    start = time.perf_counter()
+    history: dict[str, list[float]] = {"loss": [], "lr": []}
+    bar = tqdm(total=total, desc=desc, disable=not progress, dynamic_ncols=True)
+    for done, history in enumerate(_steps(model, loss_fn, dataset, idx, cfg, total), start=1):
+        bar.update(1)
         bar.set_postfix(loss=f"{history['loss'][-1]:.4f}", refresh=False)
-        done = step + 1
         if on_checkpoint is not None and cfg.checkpoint_every and done % cfg.checkpoint_every == 0 and done < total:
             model.eval()   # an interrupted run still leaves usable weights behind
             on_checkpoint(TrainResult(model=model, history=_history_arrays(history), steps=done,
                                       seconds=time.perf_counter() - start, config=cfg))
             model.train()
+    bar.close()
     model.eval()
     return TrainResult(model=model, history=_history_arrays(history),
                        steps=total, seconds=time.perf_counter() - start, config=cfg)
+
+
+def _generator_setup(dataset: GraspDataset, config: GeneratorConfig | None, train: TrainConfig,
+                     steps: int | None, epochs: float | None, model: GraspDiffusionModel | None):
+    torch.manual_seed(train.seed)
+    model = model if model is not None else GraspDiffusionModel(config or GeneratorConfig())
+    idx = _indices(dataset, positives_only=True)
+    total = _total_steps(len(idx), train.batch_size, steps, epochs)
+    device = torch.device(train.device)
+
+    def loss_fn(samples, rng, generator):
+        clouds, poses = generator_batch(samples, model.config, rng, train.augment_yaw, train.grasps_per_cloud)
+        return diffusion_loss(model, clouds.to(device), poses.to(device), generator,
+                              rotation_weighting=train.rotation_weighting)
+
+    return model, loss_fn, idx, total
 
 
 def train_generator(dataset: GraspDataset, config: GeneratorConfig | None = None, train: TrainConfig = TrainConfig(),
@@ -206,18 +230,18 @@ def train_generator(dataset: GraspDataset, config: GeneratorConfig | None = None
     is built from ``config`` (default architecture) with torch seeded by ``train.seed``.
     ``on_checkpoint(partial_result)`` runs every ``train.checkpoint_every`` steps.
     """
-    torch.manual_seed(train.seed)
-    model = model if model is not None else GraspDiffusionModel(config or GeneratorConfig())
-    idx = _indices(dataset, positives_only=True)
-    total = _total_steps(len(idx), train.batch_size, steps, epochs)
-    device = torch.device(train.device)
-
-    def loss_fn(samples, rng, generator):
-        clouds, poses = generator_batch(samples, model.config, rng, train.augment_yaw, train.grasps_per_cloud)
-        return diffusion_loss(model, clouds.to(device), poses.to(device), generator,
-                              rotation_weighting=train.rotation_weighting)
-
+    model, loss_fn, idx, total = _generator_setup(dataset, config, train, steps, epochs, model)
     return _run(model, loss_fn, dataset, idx, train, total, progress, "train generator", on_checkpoint)
+
+
+def generator_steps(dataset: GraspDataset, config: GeneratorConfig | None = None, train: TrainConfig = TrainConfig(),
+                    *, steps: int | None = None, epochs: float | None = None,
+                    model: GraspDiffusionModel | None = None):
+    """``train_generator`` one step per ``next``, yielding the history so far: lets a benchmark run
+    two trainings in lockstep, so a busy machine slows both alike. Same seeds, same steps."""
+    model, loss_fn, idx, total = _generator_setup(dataset, config, train, steps, epochs, model)
+    yield from _steps(model, loss_fn, dataset, idx, train, total)
+    model.eval()
 
 
 def qgeo_batch(samples: list[GraspSample], config: QGeoConfig, generator: torch.Generator,
