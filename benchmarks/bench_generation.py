@@ -28,6 +28,8 @@ Writes benchmarks/results/generation.json and generation.md.
 
 from __future__ import annotations
 
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
 import argparse
 import math
 import statistics

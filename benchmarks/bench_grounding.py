@@ -21,6 +21,8 @@ Also a tau_s sweep and both lift modes (re-fusion only), to justify the defaults
 
 from __future__ import annotations
 
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
 import argparse
 import datetime
 import json

@@ -19,6 +19,8 @@ Writes benchmarks/results/latency.json and latency.md.
 
 from __future__ import annotations
 
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
 import argparse
 import json
 import statistics

@@ -10,6 +10,8 @@ Writes benchmarks/results/ranking.json and ranking.md.
 
 from __future__ import annotations
 
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
 import argparse
 import statistics
 import sys

@@ -14,6 +14,8 @@ Timings are from one run on one machine, so compare them as a ratio.
 
 from __future__ import annotations
 
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
 import argparse
 import datetime
 import json

@@ -9,6 +9,8 @@ noisy: compare the ratios measured within one run (serial vs batch), not across 
 
 from __future__ import annotations
 
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
 import argparse
 import datetime as dt
 import os

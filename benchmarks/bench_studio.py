@@ -21,6 +21,8 @@ Writes benchmarks/results/studio.json and studio.md.
 
 from __future__ import annotations
 
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
 import argparse
 import json
 import shutil

@@ -75,8 +75,12 @@ def cmd_sessions_list(args) -> None:
 
 def cmd_demo(args) -> None:
     from ovgrasp_studio.pipeline.demo import run_demo
+    from ovgrasp_studio.process_clock import age_ms
 
+    started_ms = age_ms()
     result = run_demo(store_root=args.store, progress=not args.json)
+    if "timings_ms" in result:
+        _add_process_times(result, started_ms)
     text = result.pop("_text", None)
     _emit(args, result, text or format_result(result))
 
@@ -137,8 +141,13 @@ def format_result(result: dict) -> str:
         lines.append(f"grounding    |P_target| {g.get('target_points', 0)}, on the part: precision {g['precision']:.2f}, "
                      f"IoU {g['iou']:.2f}")
     t = result["timings_ms"]
-    shown = [f"{k} {v:.0f}" for k, v in t.items() if v is not None and k != "total"]
+    apart = ("total", "record", "load", "import", "wall")
+    shown = [f"{k} {v:.0f}" for k, v in t.items() if v is not None and k not in apart]
     lines.append("timings ms   " + ", ".join(shown) + (f"; total {t['total']:.0f}" if t.get("total") else ""))
+    around = [f"{label} {t[k]:.0f}" for k, label in (("import", "imports"), ("load", "model loading"),
+                                                     ("record", "recording"), ("wall", "wall")) if t.get(k) is not None]
+    if around:
+        lines.append("around ms    " + ", ".join(around))
     lines.append(f"session      {result['path']}")
     lines.append(f"recording    {result['recording'] or 'not written (ovgrasp-studio record SESSION)'}")
     return "\n".join(lines)
@@ -147,6 +156,9 @@ def format_result(result: dict) -> str:
 def cmd_run(args) -> None:
     from ovgrasp_studio.pipeline.run import resume, run_pipeline
     from ovgrasp_studio.pipeline.source import Source
+    from ovgrasp_studio.process_clock import age_ms
+
+    started_ms = age_ms()                       # the interpreter and the pipeline's modules are loaded
 
     if args.resume:
         result = resume(args.resume, store_root=args.store, progress=not args.json)
@@ -164,7 +176,18 @@ def cmd_run(args) -> None:
         else:
             source = Source.points(args.points)
         result = run_pipeline(source, args.instruction, _params(args), store_root=args.store, progress=not args.json)
+    _add_process_times(result, started_ms)
     _emit(args, result, format_result(result))
+
+
+def _add_process_times(result: dict, started_ms: float | None) -> None:
+    """The user's stopwatch: interpreter start -> the run's first line (imports), and -> now (wall)."""
+    from ovgrasp_studio.process_clock import age_ms
+
+    now = age_ms()
+    if started_ms is not None and now is not None:
+        result["timings_ms"]["import"] = started_ms
+        result["timings_ms"]["wall"] = now
 
 
 def cmd_rerank(args) -> None:
@@ -278,14 +301,20 @@ def cmd_bench_run(args) -> None:
     from ovgrasp_studio.bench.executor import make_executor
     from ovgrasp_studio.bench.machine import command_line
     from ovgrasp_studio.bench.methods import resolve_methods
+    from ovgrasp_studio.bench.results import new_out
     from ovgrasp_studio.bench.run import run_bench
 
     config = _bench_config(args)
     methods = resolve_methods(args.methods)
-    executor = make_executor(args.executor, workers=args.workers, ray_address=args.ray_address)
+    executor = make_executor(args.executor, workers=args.workers, ray_address=args.ray_address,
+                             ray_local=args.ray_local)
+    command = command_line(prog="ovgrasp-studio")
+    if args.out is None:                     # a new folder; the resume command names it
+        args.out = str(new_out())
+        command += f" --out {args.out}"
     try:
         result = run_bench(config, args.out, store_root=args.store, executor=executor, methods=methods,
-                           command=command_line(prog="ovgrasp-studio"), progress=not args.json)
+                           command=command, progress=not args.json)
     except KeyboardInterrupt:
         print(f"interrupted; finished trials are kept in {args.out} (the same command resumes, skipping them)",
               file=sys.stderr)
@@ -470,7 +499,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="the paper's benchmark (Sec. IV) on the suite; docs/bench.md").add_subparsers(
         dest="bench_cmd", required=True)
     p = command("run", cmd_bench_run, "run (or resume) the benchmark's trials, then write its tables and plots", bench)
-    p.add_argument("--out", default="benchmarks/results/bench", help="results folder (default benchmarks/results/bench)")
+    p.add_argument("--out", help="results folder (default: a new one, runs/bench-<UTC time>); an existing run "
+                                 "resumes only with its own configuration")
     p.add_argument("--suite", help="object split: test (held-out, default) or train")
     p.add_argument("--categories", help="comma-separated (default all 10)")
     p.add_argument("--trials-per-category", type=int, help="Table II/III trials per category (default 100, as the paper)")
@@ -492,7 +522,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--executor", default="local", choices=["local", "serial", "ray"],
                    help="local processes (default), this process, or Ray tasks")
     p.add_argument("--workers", type=int, help="local worker processes (default: every core)")
-    p.add_argument("--ray-address", help="ray.init(address=...) (default: start a local Ray)")
+    p.add_argument("--ray-address", help="the Ray cluster to run on, HOST:PORT or ray://HOST:PORT (must answer within 10 s)")
+    p.add_argument("--ray-local", action="store_true",
+                   help="without --ray-address: start a local Ray, with token authentication (its ports listen on "
+                        "every interface; the token keeps others out), stopped at the end")
     p.add_argument("--store")
     p = command("tables", cmd_bench_tables, "(re)write the tables and plots of a finished run", bench)
     p.add_argument("run", help="results folder (or its run.json)")

@@ -1,5 +1,6 @@
 """Fixtures shared by several test modules."""
 
+import ovgrasp_studio  # noqa: F401  (its thread policy must reach libgomp before torch loads it)
 import pytest
 import torch
 

@@ -55,6 +55,9 @@ def test_demo_json_reports_the_top_grasp_its_outcome_and_the_recording(tmp_path)
     assert best["score_final"] == pytest.approx(w * best["score_sem"] + (1 - w) * best["score_geo"], abs=1e-6)
     assert isinstance(best["outcome"]["success"], bool) and best["outcome"]["reason"]
     assert set(TIMINGS) <= set(out["timings_ms"]) and all(out["timings_ms"][k] is not None for k in TIMINGS)
+    t = out["timings_ms"]                      # a cold process: loading and imports reported apart
+    assert t["load"] > 0 and t["import"] > 0 and t["record"] > 0
+    assert t["wall"] >= t["import"] + t["total"]
     rrd = out["recording"]
     assert rrd and os.path.getsize(rrd) < 20e6
     assert SessionStore(tmp_path).open(out["session"]).status == "complete"

@@ -74,11 +74,12 @@ def _run(spec: dict, store_root: str) -> dict:
     ratio = spec.get("level", {}).get("visible_ratio")
     if ratio is None or ratio >= 1.0:
         return run_pipeline(source, spec["instruction"], params, store_root=store_root, progress=False,
-                            models=models())
+                            models=models(), keep_sam_embeddings=False)
     partial = run_pipeline(source, spec["instruction"], params, store_root=store_root, progress=False,
-                           models=models(), stop_after="parse")
+                           models=models(), stop_after="parse", keep_sam_embeddings=False)
     occlusion = occlude_session(partial["session"], store_root, ratio, seed=params.seed)
-    result = resume(partial["session"], store_root=store_root, progress=False, models=models())
+    result = resume(partial["session"], store_root=store_root, progress=False, models=models(),
+                    keep_sam_embeddings=False)
     return result | {"occlusion": occlusion}
 
 

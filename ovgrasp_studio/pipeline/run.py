@@ -29,13 +29,17 @@ def _context(session: Session, params: PipelineParams, source: Source, progress:
 
 
 def run_pipeline(source: Source, instruction: str, params: PipelineParams = PipelineParams(), *,
-                 store_root=None, progress: bool = True, models=None, stop_after: str | None = None) -> dict:
+                 store_root=None, progress: bool = True, models=None, stop_after: str | None = None,
+                 keep_sam_embeddings: bool = True) -> dict:
     """A new session from ``source`` and ``instruction``, every stage run and stored.
 
     ``stop_after`` runs the graph up to and including that stage and leaves the session
     "partial": `run --resume` continues it later (e.g. once the generator is trained).
+    ``keep_sam_embeddings=False`` does not keep SAM's embeddings in the session (4 MB each;
+    pipeline/sam_embeddings.py), for runs that will not be re-segmented (bench trials).
     """
     models = models or default_models()
+    loaded_before = frozenset(models.load_ms)   # a warm process reports no load time for this run
     models.parser().parse(instruction)          # an unreadable instruction fails before a session exists
     models.prefetch(params)                     # torch models load while observe, views and SAM run
     if params.tau_s is None:
@@ -52,28 +56,33 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
         except BaseException:
             session.finish("failed")       # not left "running" with half its inputs
             raise
-        return _execute(session, params, source, progress, models, stop_after)
+        return _execute(session, params, source, progress, models, stop_after, loaded_before,
+                        keep_sam_embeddings)
     finally:
         session.close()
 
 
 def resume(session_id: str, *, store_root=None, progress: bool = True, models=None,
-           stop_after: str | None = None) -> dict:
+           stop_after: str | None = None, keep_sam_embeddings: bool = True) -> dict:
     """Continue an interrupted (or re-run a changed) session from its last current stage."""
+    models = models or default_models()
+    loaded_before = frozenset(models.load_ms)
     session = SessionStore(store_root).open(session_id, write=True)
     try:
         params = PipelineParams.from_dict(session.manifest["params"])
         source = Source.from_inputs(session.manifest["inputs"])
         source.ensure_copies(session)      # a run killed while copying its inputs
         return _execute(session, params, Source.from_inputs(session.manifest["inputs"]), progress, models,
-                        stop_after)
+                        stop_after, loaded_before, keep_sam_embeddings)
     finally:
         session.close()
 
 
 def _execute(session: Session, params: PipelineParams, source: Source, progress: bool, models,
-             stop_after: str | None = None) -> dict:
+             stop_after: str | None = None, loaded_before: frozenset = frozenset(),
+             keep_sam_embeddings: bool = True) -> dict:
     ctx = _context(session, params, source, progress, models)
+    ctx.memo.update(loaded_before=loaded_before, keep_sam_embeddings=keep_sam_embeddings)
     session.manifest["status"] = "running"
     session.save_manifest()
     stages = STAGES
@@ -93,7 +102,7 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
     if stop_after is not None and stages is not STAGES:
         session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms, "stopped_after": stop_after}
         session.finish("partial")
-        write_recording_quietly(session, progress)
+        _record_timed(ctx, progress)
         return partial_record(session, ctx)
     session.manifest["index_candidates"] = "stages/judge/index_rows.json" if source.has_ground_truth else None
     if "index_rows" in ctx.memo:
@@ -101,8 +110,14 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
     session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms,
                                     "load_ms": dict(ctx.models.load_ms)}
     session.finish("complete", candidates=ctx.memo.get("index_rows"))
-    write_recording_quietly(session, progress)
+    _record_timed(ctx, progress)
     return result_record(session, ctx)
+
+
+def _record_timed(ctx: RunContext, progress: bool) -> None:
+    started = time.perf_counter()
+    write_recording_quietly(ctx.session, progress)
+    ctx.time("record", started)
 
 
 def write_recording_quietly(session: Session, progress: bool) -> None:
@@ -144,6 +159,10 @@ def _timings(session: Session, ctx: RunContext | None) -> dict:
             out[key] = record.get("duration_ms") if record.get("status") == "complete" else None
     if ctx is not None:
         out["total"] = ctx.timings_ms.get("total")
+        out["record"] = ctx.timings_ms.get("record")        # the .rrd, written after the stages
+        # models loaded by this run (in prefetch's thread or on the way), apart from the stages
+        before = ctx.memo.get("loaded_before", frozenset())
+        out["load"] = round(sum(ms for name, ms in ctx.models.load_ms.items() if name not in before), 1)
     return out
 
 

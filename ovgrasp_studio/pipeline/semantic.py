@@ -69,12 +69,14 @@ def load_views(ctx: RunContext) -> list:
 def run_segment(ctx: RunContext) -> dict:
     from ovgrasp_studio.grounding.proposals import with_geometry_proposals
     from ovgrasp_studio.grounding.sam import segment_views_everything, segment_views_fast
+    from ovgrasp_studio.pipeline.sam_embeddings import kept_in
 
     views, sam, points = load_views(ctx), ctx.models.sam(ctx.params), cloud(ctx).points
-    if ctx.params.sam_mode == "fast":
-        per_view = segment_views_fast(sam, views, points)
-    else:
-        per_view = segment_views_everything(sam, views)
+    with kept_in(sam, ctx.session, keep=ctx.memo.get("keep_sam_embeddings", True)):
+        if ctx.params.sam_mode == "fast":
+            per_view = segment_views_fast(sam, views, points)
+        else:
+            per_view = segment_views_everything(sam, views)
     per_view = with_geometry_proposals(per_view, views, points, ctx.params.top_band_m, ctx.params.waist)
     for i, masks in enumerate(per_view):
         ctx.session.save_npz("segment", f"masks_{i}", **masks.to_arrays())

@@ -152,6 +152,8 @@ class OnnxSamBackend(SamBackendBase):
         self._cache: OrderedDict[str, np.ndarray] = OrderedDict()
         self._embedding: np.ndarray | None = None
         self._hw: tuple[int, int] | None = None
+        # optional persistent cache (load(name) -> array | None, save(name, array)), e.g. the session's
+        self.embedding_store = None
         self.encoder_runs = 0                       # images really encoded (not served from the cache)
         self.decoder_runs = 0
 
@@ -161,8 +163,14 @@ class OnnxSamBackend(SamBackendBase):
         if key in self._cache:
             self._cache.move_to_end(key)
         else:
-            self._cache[key] = self.encoder.run(None, {"input": encoder_input(rgb)})[0]
-            self.encoder_runs += 1
+            store, name = self.embedding_store, f"{self.name}-{key}"
+            embedding = store.load(name) if store is not None else None
+            if embedding is None:
+                embedding = self.encoder.run(None, {"input": encoder_input(rgb)})[0]
+                self.encoder_runs += 1
+                if store is not None:
+                    store.save(name, embedding)
+            self._cache[key] = embedding
             while len(self._cache) > self.cache_size:
                 self._cache.popitem(last=False)
         self._embedding, self._hw = self._cache[key], tuple(rgb.shape[:2])
