@@ -6,9 +6,13 @@
   the trial it held: that trial is recorded as an error with the exit code, and a fresh
   worker takes the next trial. Processes are spawned, never forked (torch and OpenMP state
   do not survive a fork safely).
-- ``ray``: the same trial function as Ray tasks (``ray.init(address=...)``; no address
-  starts a local Ray). One CPU per task, no retries: a lost task is its trial's error. On a
-  cluster every node needs this package and the session store on a shared path.
+- ``ray``: the same trial function as Ray tasks (``ray.init(address=...)``; no address is
+  refused unless ``allow_local``, which starts a local Ray with token authentication and
+  stops it at the end: bench/ray_setup.py). One CPU per task, no retries: a lost task is its
+  trial's error. On a cluster every node needs this package and the session store on a shared path.
+
+Local workers die with the bench (PR_SET_PDEATHSIG), so a killed `bench run` leaves none
+finishing trials into sessions that no run references.
 
 Trial specs and records are plain JSON-able dicts; results are stored as JSON by the caller.
 """
@@ -17,11 +21,13 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import time
 from collections import deque
 from multiprocessing.connection import wait
 from typing import Callable, Iterable, Iterator
 
+from ovgrasp_studio.bench import ray_setup
 from ovgrasp_studio.bench.trial import error_record, run_trial
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.simulation.batch import WORKERS_ENV
@@ -39,7 +45,21 @@ class SerialExecutor:
             yield fn(spec, store_root)
 
 
-def _worker_main(conn, fn: TrialFn, store_root: str, threads: int) -> None:
+def _die_with_parent(parent_pid: int) -> None:
+    """Ask Linux to SIGKILL this worker when the bench process dies, however it dies."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):                                    # not Linux: pipes still close
+        pass
+    if os.getppid() != parent_pid:                                       # it died before we asked
+        os._exit(1)
+
+
+def _worker_main(conn, fn: TrialFn, store_root: str, threads: int, parent_pid: int | None = None) -> None:
+    if parent_pid is not None:
+        _die_with_parent(parent_pid)
     os.environ["OMP_NUM_THREADS"] = str(threads)
     import torch
 
@@ -62,7 +82,7 @@ class LocalExecutor:
 
     def _start(self, ctx, fn, store_root):
         parent, child = ctx.Pipe()
-        proc = ctx.Process(target=_worker_main, args=(child, fn, store_root, self.threads), daemon=True)
+        proc = ctx.Process(target=_worker_main, args=(child, fn, store_root, self.threads, os.getpid()), daemon=True)
         proc.start()
         child.close()
         return proc, parent
@@ -124,23 +144,50 @@ class LocalExecutor:
                 conn.close()
 
 
+def _ray_initialized() -> bool:
+    import sys
+
+    return "ray" in sys.modules and sys.modules["ray"].is_initialized()
+
+
 class RayExecutor:
     name = "ray"
 
-    def __init__(self, address: str | None = None, **init_kwargs):
+    def __init__(self, address: str | None = None, *, allow_local: bool = False, **init_kwargs):
         self.address = address
+        self.allow_local = allow_local
         self.init_kwargs = init_kwargs
         self.workers = None
+        # decided now, so a refusal (no address, an unreachable one) comes before any results folder
+        self.plan = None if _ray_initialized() else ray_setup.plan(address, allow_local)
 
     def map(self, specs: Iterable[dict], store_root: str, fn: TrialFn = run_trial) -> Iterator[dict]:
+        plan = None
+        if not _ray_initialized():                                       # a Ray the caller started is used as is
+            plan = self.plan or ray_setup.plan(self.address, self.allow_local)
+        saved = {k: os.environ.get(k) for k in (plan.env if plan else {})}
+        os.environ.update(plan.env if plan else {})                     # read when Ray starts its processes
         try:
-            import ray
-        except ImportError:
-            raise InvalidInputError("--executor ray needs the ray package",
-                                    hint="pip install -r requirements.lock (it pins ray)") from None
-        if not ray.is_initialized():
-            kwargs = {"include_dashboard": False, "log_to_driver": False} | self.init_kwargs
-            ray.init(address=self.address, **kwargs)
+            try:
+                import ray
+            except ImportError:
+                raise InvalidInputError("--executor ray needs the ray package",
+                                        hint="pip install -r requirements.lock (it pins ray)") from None
+            if plan is not None:
+                ray.init(**(plan.init | self.init_kwargs))
+            try:
+                yield from self._map(ray, specs, store_root, fn)
+            finally:
+                if plan is not None and plan.owns_cluster:
+                    ray.shutdown()                                       # the local Ray ends with the bench
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+
+    def _map(self, ray, specs: Iterable[dict], store_root: str, fn: TrialFn) -> Iterator[dict]:
         self.workers = int(ray.cluster_resources().get("CPU", 1))
         # A Ray worker is multi-threaded: a fork there (run_trials' pool) can deadlock the child
         # on a lock another thread held (seen in a fresh-clone test), so its trials run in-process.
@@ -159,11 +206,15 @@ class RayExecutor:
                 yield record
 
 
-def make_executor(name: str = "local", *, workers: int | None = None, ray_address: str | None = None, **ray_kwargs):
+def make_executor(name: str = "local", *, workers: int | None = None, ray_address: str | None = None,
+                  ray_local: bool = False, **ray_kwargs):
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InvalidInputError(f"--workers {workers!r} must be a whole number of at least 1",
+                                hint="omit it for one worker per core")
     if name == "local":
         return LocalExecutor(workers)
     if name == "serial":
         return SerialExecutor()
     if name == "ray":
-        return RayExecutor(ray_address, **ray_kwargs)
+        return RayExecutor(ray_address, allow_local=ray_local, **ray_kwargs)
     raise InvalidInputError(f"unknown executor {name!r}", hint=f"executors: {', '.join(EXECUTORS)}")

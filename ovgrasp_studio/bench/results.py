@@ -4,11 +4,16 @@ A run holds a lock file while it writes (``.lock``, flock): a second ``bench run
 folder gets a clear error, and a run.json that says "running" while nobody holds the lock
 belongs to an interrupted run. Resuming re-runs only the trials without an "ok" record (those
 that errored, or never finished), and each trial id has one file, so nothing is counted twice.
+
+A folder is resumed only by the configuration that made it: another one (fewer categories or
+trials too) is refused, so a careless command never shrinks or rewrites a finished run; and
+the default folder is a new one (``new_out``), never the committed results.
 """
 
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 from ovgrasp_studio import locks
@@ -18,7 +23,17 @@ from ovgrasp_studio.bench.suite import BenchConfig, Trial, build_trials
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
 
 LOCK_FILE = ".lock"
-DEFAULT_OUT = Path("benchmarks/results/bench")
+RUNS_DIR = Path("runs")                  # where runs go without --out (ignored by git)
+
+
+def new_out(now: float | None = None) -> Path:
+    """A results folder no run has used yet: runs/bench-<UTC time>[-n]."""
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime(now if now is not None else time.time()))
+    path, n = RUNS_DIR / f"bench-{stamp}", 1
+    while path.exists():
+        n += 1
+        path = RUNS_DIR / f"bench-{stamp}-{n}"
+    return path
 
 
 class RunIncompleteError(OvgraspError):
@@ -124,6 +139,15 @@ class ResultsFolder:
                         f"{path} holds a run with other settings ({', '.join(changed)} differ)",
                         hint="resume with the same settings (only the trial counts and categories may change), "
                              "or pick a new --out")
+                if old_config.to_dict() != config.to_dict():
+                    old_d, new_d = old_config.to_dict(), config.to_dict()
+                    changed = ", ".join(f"{k} {old_d[k]!r} -> {new_d[k]!r}" for k in sorted(new_d)
+                                        if old_d.get(k) != new_d[k])
+                    raise InvalidInputError(
+                        f"{path} holds a {old.get('status', 'running')} run of another configuration ({changed}); "
+                        "refusing to rewrite it",
+                        hint=f"resume it with its own command ({old.get('resume_command') or 'see its run.json'}), "
+                             "or give a new --out for this configuration")
                 if str(Path(store_root).resolve()) != old["store"]:
                     raise InvalidInputError(f"{path}'s sessions are in {old['store']}, not {store_root}",
                                             hint=f"resume with --store {old['store']}")

@@ -11,19 +11,20 @@ from ovgrasp_studio.bench import markdown, plots, tables
 from ovgrasp_studio.bench.executor import make_executor
 from ovgrasp_studio.bench.machine import command_line, machine_info
 from ovgrasp_studio.bench.methods import METHODS, method_verdicts, resolve_methods
-from ovgrasp_studio.bench.results import DEFAULT_OUT, ResultsFolder
+from ovgrasp_studio.bench.results import ResultsFolder, new_out
 from ovgrasp_studio.bench.suite import BenchConfig
 from ovgrasp_studio.bench.trial import run_trial
 from ovgrasp_studio.errors import OvgraspError
 
 
-def run_bench(config: BenchConfig, out=DEFAULT_OUT, *, store_root=None, executor=None, methods=None,
+def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, methods=None,
               command: str | None = None, progress: bool = True, trial_fn=run_trial,
               whatif_timing: bool = True) -> dict:
     """Run every trial of ``config`` not yet finished in ``out``, then write the outputs."""
     from ovgrasp_studio.session import SessionStore
 
     methods = resolve_methods(methods)
+    out = new_out() if out is None else out
     store = SessionStore(store_root).root
     executor = executor or make_executor("local")
     folder = ResultsFolder.for_run(out, config, store, command=command or command_line(prog="ovgrasp-studio"),
