@@ -28,10 +28,29 @@ CHOSEN_RADIUS = 0.0025
 DENOISE_TIMELINE = "denoise_step"
 
 
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def is_local_asset(asset: str) -> bool:
+    """``inline``, ``serve-local``, or an http(s) URL whose host (parsed, not a prefix:
+    ``http://127.0.0.1.evil.example/`` and ``http://127.0.0.1@evil.example/`` are not local)
+    is this machine's loopback."""
+    if asset in ("inline", "serve-local"):
+        return True
+    from urllib.parse import urlsplit
+
+    try:
+        url = urlsplit(asset)
+        host = url.hostname
+        url.port                                         # a malformed port raises ValueError
+    except ValueError:
+        return False
+    return url.scheme in ("http", "https") and host in LOCAL_HOSTS
+
+
 def _import_notebook_viewer():
     asset = os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")
-    if not (asset in ("inline", "serve-local") or asset.startswith("http://127.0.0.1")
-            or asset.startswith("http://localhost")):
+    if not is_local_asset(asset):
         raise OvgraspError(f"RERUN_NOTEBOOK_ASSET={asset!r} would load the viewer from the internet",
                            hint="unset it (the studio then uses 'inline') or set it to 'serve-local'")
     try:

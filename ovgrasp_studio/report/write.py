@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ovgrasp_studio import atomic
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
+from ovgrasp_studio.escape import without_local_paths
 from ovgrasp_studio.report import build, page
 from ovgrasp_studio.report.cases import TOP_GRASPS, Case, resolve_targets
 from ovgrasp_studio.session import SessionStore
@@ -36,7 +37,8 @@ def collect_cases(target, *, store_root=None, params=None, failures_only: bool =
         try:
             case = Case.load(open_live(sid, store_root), params, top)
         except OvgraspError as exc:
-            problems.append(f"{sid}: {exc}")
+            # reports are sent to others: where a file lies here is not theirs to read
+            problems.append(without_local_paths(f"{sid}: {exc}", SessionStore(store_root).root))
             continue
         if failures_only and case.failure_type == "success":
             continue

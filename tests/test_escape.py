@@ -1,0 +1,65 @@
+"""User text escaped for the terminal, local paths kept out of reports, and the notebook asset
+guard parsing the URL's host (issue #19)."""
+
+import pytest
+
+from ovgrasp_studio.escape import for_terminal, without_local_paths
+from ovgrasp_studio.notebook.viewer import _import_notebook_viewer, is_local_asset
+from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.session import SessionStore
+
+
+@pytest.mark.parametrize("raw, shown", [
+    ("grasp the mug", "grasp the mug"),
+    ("\x1b[2Jclear", "\\x1b[2Jclear"),
+    ("\x1b]0;title\x07", "\\x1b]0;title\\x07"),
+    ("abc\u202edef", "abc\\u202edef"),
+    ("two\nlines\r", "two\\nlines\\r"),
+    ("zero\u200bwidth \u2066isolate\u2069", "zero\\u200bwidth \\u2066isolate\\u2069"),
+    ("tasse à café", "tasse à café"),
+    (None, ""),
+])
+def test_for_terminal_escapes_every_control_character(raw, shown):
+    assert for_terminal(raw) == shown
+
+
+def test_without_local_paths(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    store = tmp_path / "store"
+    text = (f"{store}/abc/session.json is corrupt; {tmp_path}/x.ply; /etc/secret/file.json missing; "
+            "see https://example.org/a/b")
+    out = without_local_paths(text, store)
+    assert str(tmp_path) not in out and "/etc/secret" not in out
+    assert "<store>/abc/session.json" in out and "./x.ply" in out and ".../file.json" in out
+    assert "https://example.org/a/b" in out
+
+
+def test_a_reports_left_out_list_names_no_local_path(tmp_path):
+    from ovgrasp_studio.report.write import collect_cases
+
+    store = SessionStore(tmp_path / "sessions")
+    s = store.create("pipeline", {}, {})
+    s.close()
+    (s.path / "session.json").write_text("{not json")
+    cases, problems = collect_cases([s.id], store_root=store.root)
+    assert cases == [] and len(problems) == 1
+    assert s.id in problems[0] and "corrupt" in problems[0]
+    assert str(tmp_path) not in problems[0] and "<store>" in problems[0]
+
+
+@pytest.mark.parametrize("asset, local", [
+    ("inline", True), ("serve-local", True),
+    ("http://127.0.0.1:8080/widget.js", True), ("http://localhost/x.js", True), ("https://[::1]:9/x", True),
+    ("http://127.0.0.1.evil.example/widget.js", False),
+    ("http://127.0.0.1@evil.example/widget.js", False),
+    ("http://localhost.evil.example/", False),
+    ("https://cdn.example.org/rerun.js", False),
+    ("http://127.0.0.1:notaport/", False),
+    ("file:///etc/passwd", False), ("", False),
+])
+def test_the_notebook_asset_guard_parses_the_host(asset, local, monkeypatch):
+    assert is_local_asset(asset) is local
+    if not local:
+        monkeypatch.setenv("RERUN_NOTEBOOK_ASSET", asset)
+        with pytest.raises(OvgraspError, match="from the internet"):
+            _import_notebook_viewer()
