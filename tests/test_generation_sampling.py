@@ -70,7 +70,7 @@ def test_schedulers_with_exact_scores_land_on_both_modes(name, steps):
     gen = torch.Generator().manual_seed(1)
     x = scheduler.init_sample(300, gen)
     for i in scheduler.timesteps:
-        x = scheduler.step(oracle(x, scheduler.time(i)), i, x, gen)
+        x = scheduler.step(oracle(x, scheduler.time(i)), i, x, gen).prev_sample
     err_t = torch.stack([(x[:, :3, 3] - oracle.t[j]).norm(dim=-1) for j in range(2)], -1)
     mode = err_t.argmin(-1)
     err_r = torch.stack([rotation_angle(oracle.rot[j].T @ x[:, :3, :3]) for j in range(2)], -1)
@@ -90,7 +90,7 @@ def test_ddpm_temperature_scales_only_the_injected_noise():
         sched = make_scheduler("ddpm", schedule, temperature=temp)
         sched.set_timesteps(10)
         eps = oracle(x, sched.time(7))
-        steps[temp] = sched.step(eps, 7, x, torch.Generator().manual_seed(4))
+        steps[temp] = sched.step(eps, 7, x, torch.Generator().manual_seed(4)).prev_sample
     def offset(temp):
         d_t = steps[temp][:, :3, 3] - steps[0.0][:, :3, 3]
         return d_t, log(steps[0.0][:, :3, :3].transpose(1, 2) @ steps[temp][:, :3, :3])
@@ -249,3 +249,37 @@ def test_the_table_check_drops_hands_that_reach_through_the_table():
     through = lowest_z(free.poses) < 0.0
     assert through.any() and (~through).any()
     np.testing.assert_array_equal(tabled.kept, free.kept & ~through)
+
+
+def test_each_step_also_returns_the_denoisers_clean_guess(model):
+    res = sample_grasps(model, box_cloud(), num_candidates=6, num_steps=4, seed=3)
+    assert res.pred_original.shape == (4, 6, 4, 4)
+    rot = res.pred_original[..., :3, :3]
+    np.testing.assert_allclose(rot @ np.swapaxes(rot, -1, -2), np.broadcast_to(np.eye(3), rot.shape), atol=1e-4)
+    # the last ancestral step lands on its own guess (no noise at s -> 0, sigma_R -> 0)
+    np.testing.assert_allclose(res.pred_original[-1], res.poses, atol=1e-5)
+    assert not np.allclose(res.pred_original[0], res.poses, atol=1e-3)   # the first guess is still rough
+    kept = res.filtered()
+    assert kept.pred_original.shape[1] == int(res.kept.sum())
+
+
+def test_the_clean_guess_changes_nothing_that_is_sampled(model):
+    """x̂₀ is computed beside the update and draws no random numbers: the poses are those of a
+    loop that only updates the sample."""
+    from ovgrasp_studio.generation.frames import NormalisedFrame
+    from ovgrasp_studio.generation.clouds import resample_cloud
+
+    res = sample_grasps(model, box_cloud(), num_candidates=5, num_steps=3, seed=7)
+    cfg = model.config
+    frame = NormalisedFrame.from_cloud(box_cloud(), cfg.scale_m, cfg.canonical_yaw)
+    cloud_n = torch.from_numpy(frame.points_to_normalised(resample_cloud(box_cloud(), cfg.num_points,
+                                                                         np.random.default_rng(7))))
+    scheduler = make_scheduler("ddpm", model.schedule)
+    scheduler.set_timesteps(3)
+    generator = torch.Generator().manual_seed(7)
+    with torch.inference_mode():
+        ctx = model.encode(cloud_n[None])
+        x = scheduler.init_sample(5, generator)
+        for i in scheduler.timesteps:
+            x = scheduler._step(model.denoise(x[None], scheduler.time(i), ctx)[0], i, x, generator)
+    np.testing.assert_allclose(frame.poses_to_world(x).numpy(), res.poses, atol=1e-6)

@@ -114,6 +114,19 @@ def test_trajectory_is_one_batched_entity_per_denoise_step(rec, session):
     np.testing.assert_allclose(traj[T], session.load_array("generate", "poses"), atol=1e-6)
 
 
+def test_the_denoisers_guess_is_shown_at_each_step_beside_the_sample(rec, session):
+    df = frame(rec, "/world/generation/predicted_clean", index="denoise_step")
+    strips_col = "/world/generation/predicted_clean:LineStrips3D:strips"
+    df = df[df[strips_col].notna()]
+    assert sorted(df["denoise_step"].astype(int)) == list(range(T))     # a guess per step, none at T
+    guesses = session.load_npz("generate", "trajectory")["pred_original"]
+    for step in (0, T - 1):
+        strips = cell(df, strips_col, int(np.flatnonzero(df["denoise_step"].to_numpy() == step)[0]))
+        assert len(strips) == K * STRIPS_PER_GRASP
+        for got, want in zip(strips, grasp_strips(guesses[step])):
+            np.testing.assert_allclose(np.stack(got), want, atol=1e-5)
+
+
 def test_trajectory_colours_mark_the_dropped_candidate(rec):
     from ovgrasp_studio.recording.colors import DROPPED as DROPPED_RGB, KEPT
 

@@ -133,7 +133,9 @@ def fake_generate(ctx):
     sigma = np.linspace(1.0, 0.0, T + 1, dtype=np.float32)
     norms = rng.uniform(0.5, 1.5, (3, T, K)).astype(np.float32) * sigma[:T, None]
     ctx.session.save_array("generate", "poses", poses)
-    ctx.session.save_npz("generate", "trajectory", trajectory=traj, sigma_t=sigma, sigma_r=1.5 * sigma,
+    guesses = traj[1:].copy()                          # x̂₀ at step s: a guess as good as the next sample
+    ctx.session.save_npz("generate", "trajectory", trajectory=traj, pred_original=guesses, sigma_t=sigma,
+                         sigma_r=1.5 * sigma,
                          eps_t_norm=norms[0], eps_r_norm=norms[1], score_r_norm=norms[2], kept=kept,
                          penetration=np.where(kept, 0, 12))
     return {"candidates": K}

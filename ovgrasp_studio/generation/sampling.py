@@ -28,7 +28,8 @@ class SampleResult:
     """Candidates and their history; every pose is a (4, 4) float32 world-frame hand pose.
 
     ``trajectory[0]`` is the prior sample, ``trajectory[k]`` the poses after k steps and
-    ``trajectory[-1] == poses``. ``sigma_t``/``sigma_r`` are the noise levels of each
+    ``trajectory[-1] == poses``. ``pred_original`` (T, K, 4, 4) is the denoiser's guess x̂₀ of the
+    clean pose made at each step from ``trajectory[k]`` (schedulers.SE3SchedulerOutput). ``sigma_t``/``sigma_r`` are the noise levels of each
     trajectory entry (T+1,), ending at 0. ``eps_t_norm``/``eps_r_norm``/``score_r_norm``
     (T, K) are the norms of the prediction made at each step (the one that produced
     trajectory[k+1]). ``penetration`` (K,) counts observed points inside the hand and
@@ -37,6 +38,7 @@ class SampleResult:
 
     poses: np.ndarray
     trajectory: np.ndarray
+    pred_original: np.ndarray
     sigma_t: np.ndarray
     sigma_r: np.ndarray
     eps_t_norm: np.ndarray
@@ -61,7 +63,8 @@ class SampleResult:
     def filtered(self) -> "SampleResult":
         """The same result restricted to the kept candidates (trajectory and norms too)."""
         k = self.kept
-        return replace(self, poses=self.poses[k], trajectory=self.trajectory[:, k], eps_t_norm=self.eps_t_norm[:, k],
+        return replace(self, poses=self.poses[k], trajectory=self.trajectory[:, k],
+                       pred_original=self.pred_original[:, k], eps_t_norm=self.eps_t_norm[:, k],
                        eps_r_norm=self.eps_r_norm[:, k], score_r_norm=self.score_r_norm[:, k],
                        kept=self.kept[k], penetration=self.penetration[k])
 
@@ -111,18 +114,21 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
     t_encoded = time.perf_counter()
 
     x = scheduler.init_sample(k, generator)
-    steps = [x]
+    steps, guesses = [x], []
     norms = np.zeros((3, scheduler.num_steps, k), np.float32)
     for n, i in enumerate(scheduler.timesteps):
         eps = model.denoise(x[None], scheduler.time(i), ctx)[0]
         norms[0, n] = eps[:, :3].norm(dim=-1).numpy()
         norms[1, n] = eps[:, 3:].norm(dim=-1).numpy()
         norms[2, n] = scheduler.predicted_score(eps, i).norm(dim=-1).numpy()
-        x = scheduler.step(eps, i, x, generator)
+        out = scheduler.step(eps, i, x, generator)
+        x = out.prev_sample
         steps.append(x)
+        guesses.append(out.pred_original_sample)
     t_denoised = time.perf_counter()
 
     trajectory = frame.poses_to_world(torch.stack(steps)).numpy().astype(np.float32)
+    pred_original = frame.poses_to_world(torch.stack(guesses)).numpy().astype(np.float32)
     poses = trajectory[-1]
     penetration = np.zeros(k, np.int64)
     kept = np.ones(k, bool)
@@ -140,7 +146,7 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
     levels = np.array([scheduler.noise_levels(i) for i in range(scheduler.num_steps, -1, -1)], np.float32)
     done = time.perf_counter()
     return SampleResult(
-        poses=poses, trajectory=trajectory, sigma_t=levels[:, 0], sigma_r=levels[:, 1],
+        poses=poses, trajectory=trajectory, pred_original=pred_original, sigma_t=levels[:, 0], sigma_r=levels[:, 1],
         eps_t_norm=norms[0], eps_r_norm=norms[1], score_r_norm=norms[2], kept=kept, penetration=penetration,
         sampler=sampler, temperature=float(temperature), num_steps=scheduler.num_steps, seed=int(seed),
         frame_centre=frame.centre.astype(np.float32), frame_scale=frame.scale,

@@ -7,7 +7,8 @@ runs it::
     x = scheduler.init_sample(K, generator)     # (K, 4, 4) normalised TCP poses at s = 1
     for i in scheduler.timesteps:
         eps = model.denoise(x[None], scheduler.time(i), ctx)[0]
-        x = scheduler.step(eps, i, x, generator)
+        out = scheduler.step(eps, i, x, generator)
+        x = out.prev_sample                     # out.pred_original_sample: the denoiser's x̂₀ guess
 
 Step ``i`` moves from s = i/T to s = (i-1)/T; the last step lands on the clean pose (s = 0,
 sigma_R = 0). The prior is N(0, I) for the translation and Haar-uniform for the rotation,
@@ -35,6 +36,8 @@ stays on SO(3) by construction.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 
 from ovgrasp_studio.errors import InvalidInputError
@@ -45,6 +48,17 @@ from ovgrasp_studio.lie.so3_torch import random_rotations, retract_right
 
 MAX_STEPS = 1000
 DEFAULT_TEMPERATURE = 0.5     # DDPM noise scale (module docstring: measured, not guessed)
+
+
+@dataclass(frozen=True)
+class SE3SchedulerOutput:
+    """One step's result, as diffusers' ``DDPMSchedulerOutput``: the next sample and the clean
+    pose the model's prediction stands for (x̂₀: t̂₀, and the rotation moved by sigma_R² times the
+    predicted score, which is where the step to sigma = 0 lands). x̂₀ is what to look at when a
+    trajectory goes wrong: it shows where the denoiser is heading before the noise clears."""
+
+    prev_sample: torch.Tensor              # (..., 4, 4)
+    pred_original_sample: torch.Tensor     # (..., 4, 4)
 
 
 class SE3Scheduler:
@@ -99,8 +113,18 @@ class SE3Scheduler:
         """Rotation score (K, 3) that model_output's eps_R stands for at step i."""
         return score_from_eps(self.table, model_output[..., 3:], self.schedule.sigma_r(self.time(i)))
 
+    def pred_original(self, model_output: torch.Tensor, timestep: int, sample: torch.Tensor) -> torch.Tensor:
+        """x̂₀ of ``sample`` at step ``timestep``: (clipped) t̂₀ and R exp(sigma_R² score_hat)."""
+        abar, _, sig, _ = self._levels(timestep)
+        t0 = self._t0_hat(sample[..., :3, 3], model_output[..., :3], abar)
+        return from_rt(retract_right(sample[..., :3, :3], sig**2 * self.predicted_score(model_output, timestep)), t0)
+
     def step(self, model_output: torch.Tensor, timestep: int, sample: torch.Tensor,
-             generator: torch.Generator | None = None) -> torch.Tensor:
+             generator: torch.Generator | None = None) -> SE3SchedulerOutput:
+        return SE3SchedulerOutput(self._step(model_output, timestep, sample, generator),
+                                  self.pred_original(model_output, timestep, sample))
+
+    def _step(self, model_output, timestep, sample, generator) -> torch.Tensor:
         raise NotImplementedError
 
 
@@ -111,7 +135,7 @@ class DDPMScheduler(SE3Scheduler):
         super().__init__(schedule, clip_t)
         self.temperature = check_temperature(temperature)
 
-    def step(self, model_output, timestep, sample, generator=None):
+    def _step(self, model_output, timestep, sample, generator=None):
         abar, abar_prev, sig, sig_prev = self._levels(timestep)
         t, rot = sample[..., :3, 3], sample[..., :3, :3]
         eps_t = model_output[..., :3]
@@ -134,7 +158,7 @@ class DDPMScheduler(SE3Scheduler):
 class DDIMScheduler(SE3Scheduler):
     name = "ddim"
 
-    def step(self, model_output, timestep, sample, generator=None):
+    def _step(self, model_output, timestep, sample, generator=None):
         abar, abar_prev, sig, sig_prev = self._levels(timestep)
         t, rot = sample[..., :3, 3], sample[..., :3, :3]
         t0 = self._t0_hat(t, model_output[..., :3], abar)

@@ -2,6 +2,7 @@
 
 Files (``stages/<stage>/``):
   generate  poses.npy (K,4,4) world hand poses; trajectory.npz: trajectory (T+1,K,4,4),
+            pred_original (T,K,4,4) the denoiser's x̂₀ at each step (absent in older sessions),
             sigma_t/sigma_r (T+1,), eps_t_norm/eps_r_norm/score_r_norm (T,K), kept/penetration (K,)
   assess    q_geo.npy (K,) Score_geo in [0, 1]
   contacts  contact_dist.npy (K,N) float16: distance from each cloud point to each candidate's
@@ -17,8 +18,8 @@ import numpy as np
 from ovgrasp_studio.pipeline.graph import RunContext
 from ovgrasp_studio.pipeline.semantic import cloud
 
-TRAJECTORY_FIELDS = ("trajectory", "sigma_t", "sigma_r", "eps_t_norm", "eps_r_norm", "score_r_norm", "kept",
-                     "penetration")
+TRAJECTORY_FIELDS = ("trajectory", "pred_original", "sigma_t", "sigma_r", "eps_t_norm", "eps_r_norm",
+                     "score_r_norm", "kept", "penetration")
 
 
 def run_generate(ctx: RunContext) -> dict:

@@ -8,6 +8,7 @@ NO_SCORE = (150, 150, 150)        # points in no view's chosen mask (S(p) = −i
 TARGET = (255, 40, 200)           # P_target = {p | S(p) > tau_s}
 KEPT = (70, 140, 245)             # diffusion candidates the collision filter kept
 DROPPED = (170, 90, 210)          # ... and those it dropped
+PREDICTED_CLEAN = (250, 200, 60)  # the denoiser's guess x̂₀ at the current denoise_step
 DISCARDED = (170, 170, 170)       # final candidates with Score_sem = 0 (Eq. 9 never picks them)
 BEST = (255, 255, 255)            # g*: white, thick and labelled, above the ranked colours
 CONTACTS = (0, 230, 230)          # C(g*), the cloud points within r_grip of g*'s fingers

@@ -2,9 +2,11 @@
 
 Step s shows trajectory[s] (s = 0: the prior sample, s = T: the final candidates) as ONE
 LineStrips3D batch holding all K grasps (Rerun slows down with many entities), coloured by
-whether the collision filter kept the candidate. The noise levels sigma_t/sigma_r (T + 1)
-and the norms of the prediction made at step s (mean over the K candidates) are plotted
-on the same timeline.
+whether the collision filter kept the candidate. Beside it, ``predicted_clean`` shows the
+denoiser's guess x̂₀ made at step s (thin, in its own colour): where each candidate is
+heading while the sample is still noisy — the first thing to look at when a trajectory ends
+somewhere wrong. The noise levels sigma_t/sigma_r (T + 1) and the norms of the prediction made
+at step s (mean over the K candidates) are plotted on the same timeline.
 """
 
 from __future__ import annotations
@@ -18,7 +20,9 @@ from ovgrasp_studio.recording.wireframe import STRIPS_PER_GRASP, grasp_strips, p
 
 TIMELINE = "denoise_step"
 CANDIDATES = "/world/generation/candidates"
+PREDICTED_CLEAN = "/world/generation/predicted_clean"
 STRIP_RADIUS = 0.0004
+GUESS_RADIUS = 0.00025
 ALPHA = 170                  # a little see-through: K candidates read as one cloud of grasps
 NORM_SERIES = {"eps_t_norm": "‖ε_t‖ (translation noise)", "eps_r_norm": "‖ε_r‖ (rotation noise)",
                "score_r_norm": "‖score_r‖ (rotation score)"}
@@ -49,6 +53,21 @@ def log_trajectory(rec: rr.RecordingStream, data: SessionData) -> None:
                                          np.full((k, 1), ALPHA)], axis=1).astype(np.uint8)),
         radii=STRIP_RADIUS, labels=per_strip(np.asarray(labels)), show_labels=False))
     rec.log(CANDIDATES, rr.AnyValues(candidates=k, kept=int(kept.sum()), steps=steps - 1))
+    rec.reset_time()
+    if "pred_original" in traj:
+        log_predicted_clean(rec, np.asarray(traj["pred_original"], np.float32))
+
+
+def log_predicted_clean(rec: rr.RecordingStream, guesses: np.ndarray) -> None:
+    """x̂₀ (T, K, 4, 4): the guess made at step s is shown at step s; the last one stays at T."""
+    steps, k = guesses.shape[:2]
+    strips = [s for step in guesses for s in grasp_strips(step)]
+    rec.send_columns(PREDICTED_CLEAN, indexes=[rr.TimeColumn(TIMELINE, sequence=np.arange(steps))],
+                     columns=rr.LineStrips3D.columns(strips=strips).partition([k * STRIPS_PER_GRASP] * steps))
+    rec.set_time(TIMELINE, sequence=0)
+    rec.log(PREDICTED_CLEAN, rr.LineStrips3D.from_fields(
+        colors=np.array([*colors.PREDICTED_CLEAN, 110], np.uint8), radii=GUESS_RADIUS,
+        labels=per_strip(np.asarray([f"x̂₀ of candidate {i}" for i in range(k)])), show_labels=False))
     rec.reset_time()
 
 
