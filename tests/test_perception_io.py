@@ -119,3 +119,16 @@ def test_npz_round_trip_and_refusals(tmp_path):
         read_npz(tmp_path / "missing.npz")
     write_npz(tmp_path / "again.npz", pc)
     assert_same(read_npz(tmp_path / "again.npz"), pc)
+
+
+def test_ascii_rows_with_the_wrong_number_of_values_are_refused(tmp_path):
+    """A short row and a long one add up to the right total: every coordinate between them would
+    shift silently (issue #19)."""
+    rows = ["0 0 0"] * 200
+    rows[10], rows[20] = "1 2", "3 4 5 6"
+    path = tmp_path / "shifted.ply"
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 200\nproperty float x\nproperty float y\n"
+                    "property float z\nend_header\n" + "\n".join(rows) + "\n")
+    with pytest.raises(InvalidInputError, match="vertex row 11 holds 2 values, the header declares 3") as e:
+        read_ply(path)
+    assert e.value.hint

@@ -92,11 +92,17 @@ def _read_vertex_table(path, data: bytes) -> dict[str, np.ndarray]:
             if name == "vertex":
                 if any(isinstance(t, tuple) for _, t in props):
                     raise _bad(path, "list properties on vertices are not supported")
-                rows = [ln for ln in lines[row:row + count]]
+                rows = [ln.split() for ln in lines[row:row + count]]
                 if len(rows) < count:
                     raise _bad(path, f"file ends early: {len(rows)} of {count} vertices")
+                # row by row: a short row and a long one would otherwise add up to the right
+                # total and shift every coordinate in between
+                wrong = next((i for i, r in enumerate(rows) if len(r) != len(props)), None)
+                if wrong is not None:
+                    raise _bad(path, f"vertex row {wrong + 1} holds {len(rows[wrong])} values, the header "
+                                     f"declares {len(props)} properties ({' '.join(p for p, _ in props)})")
                 try:
-                    table = np.array(" ".join(rows).split(), dtype=np.float64).reshape(count, len(props))
+                    table = np.array(rows, dtype=np.float64).reshape(count, len(props))
                 except ValueError:
                     raise _bad(path, "vertex rows do not hold one number per property") from None
                 return {p: table[:, i].astype(t) for i, (p, t) in enumerate(props)}
