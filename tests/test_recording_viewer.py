@@ -112,3 +112,25 @@ def test_the_served_stream_renders_in_a_headless_viewer(root, tmp_path_factory):
     with start_viewer(full, store_root=root) as server:
         out = tmp_path_factory.mktemp("screenshots") / "served.png"
         assert_screenshot_shows_scene(f"rerun+http://127.0.0.1:{server.grpc_port}/proxy", out)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_stop_the_viewer_too(rrd, sig):
+    """A closed terminal or a `kill` of `view` leaves no rerun server listening (issue #19)."""
+    code = ("from ovgrasp_studio.recording import serve_viewer; import sys; "
+            f"serve_viewer({str(rrd)!r}, out=lambda s: print(s, flush=True))")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        lines = [proc.stdout.readline() for _ in range(2)]
+        url = lines[1].strip()
+        web_port = int(url.split("127.0.0.1:")[1].split("/")[0])
+        grpc_port = int(url.split("127.0.0.1%3A")[1].split("%2F")[0])
+        assert _port_open(web_port) and _port_open(grpc_port)
+        proc.send_signal(sig)
+        assert proc.wait(timeout=20) == 0
+        assert not _port_open(web_port) and not _port_open(grpc_port)
+        assert listening(web_port) == [] and listening(grpc_port) == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

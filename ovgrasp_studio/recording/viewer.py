@@ -2,7 +2,9 @@
 
 The viewer runs as a `rerun --web-viewer` subprocess bound to 127.0.0.1 (never 0.0.0.0) on
 two free ports: one serves the viewer's HTML/wasm, the other the gRPC stream of the .rrd.
-It is started in its own process group, so Ctrl-C reaches us first and we stop it by pid.
+It is started in its own process group, so Ctrl-C reaches us first and we stop it by pid;
+SIGTERM and SIGHUP (a closed terminal, `kill`) are turned into the same orderly stop, so no
+viewer is ever left listening after `view` ends.
 """
 
 from __future__ import annotations
@@ -12,7 +14,9 @@ import shutil
 import signal
 import socket
 import subprocess
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import quote
@@ -137,27 +141,58 @@ def start_viewer(session_or_rrd, *, port: int | None = None, web_port: int | Non
             log.close()
     server = ViewerServer(process, viewer_url(web_port, grpc_port), web_port, grpc_port, rrd)
     deadline = time.monotonic() + timeout
-    while not (_port_open(web_port) and _port_open(grpc_port)):
-        if process.poll() is not None:
-            raise OvgraspError(f"the Rerun web viewer exited at start (status {process.returncode})",
-                               hint=f"run it by hand to see why: {' '.join(cmd)}")
-        if time.monotonic() > deadline:
-            server.stop()
-            raise OvgraspError(f"the Rerun web viewer did not answer on {HOST}:{web_port} within {timeout:.0f} s")
-        time.sleep(0.1)
+    try:
+        while not (_port_open(web_port) and _port_open(grpc_port)):
+            if process.poll() is not None:
+                raise OvgraspError(f"the Rerun web viewer exited at start (status {process.returncode})",
+                                   hint=f"run it by hand to see why: {' '.join(cmd)}")
+            if time.monotonic() > deadline:
+                raise OvgraspError(f"the Rerun web viewer did not answer on {HOST}:{web_port} within {timeout:.0f} s")
+            time.sleep(0.1)
+    except BaseException:          # an error, Ctrl-C or a stop signal while it starts: it must not outlive us
+        server.stop()
+        raise
     return server
+
+
+class StopSignal(BaseException):
+    """SIGTERM or SIGHUP arrived: stop as on Ctrl-C."""
+
+
+def _raise_stop(signum, frame):
+    raise StopSignal(signum)
+
+
+@contextmanager
+def stop_on_signals(signals=(signal.SIGTERM, signal.SIGHUP)):
+    """Within the block, the given signals raise StopSignal (so `finally` clauses run) instead of
+    killing the process outright; the previous handlers are restored after. Signals can only be
+    caught on the main thread; elsewhere the block runs unchanged."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, _raise_stop) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def serve_viewer(session_or_rrd, *, port: int | None = None, web_port: int | None = None, store_root=None,
                  out=print) -> str:
-    """Serve until Ctrl-C (or the viewer exits); prints and returns the URL."""
-    server = start_viewer(session_or_rrd, port=port, web_port=web_port, store_root=store_root)
-    try:
-        out(f"Rerun web viewer for {server.recording}\n  {server.url}\n(Ctrl-C stops it)")
-        while server.running():
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        server.stop()
+    """Serve until Ctrl-C, SIGTERM or SIGHUP (or the viewer exits); prints and returns the URL."""
+    with stop_on_signals():
+        try:
+            server = start_viewer(session_or_rrd, port=port, web_port=web_port, store_root=store_root)
+        except (KeyboardInterrupt, StopSignal):
+            raise KeyboardInterrupt from None       # stopped while starting: start_viewer ended it
+        try:
+            out(f"Rerun web viewer for {server.recording}\n  {server.url}\n(Ctrl-C stops it)")
+            while server.running():
+                time.sleep(0.5)
+        except (KeyboardInterrupt, StopSignal):
+            pass
+        finally:
+            server.stop()
     return server.url
