@@ -74,15 +74,16 @@ def cmd_sessions_list(args) -> None:
 
 
 def cmd_demo(args) -> None:
-    from ovgrasp_studio.pipeline.demo import run_demo
+    from ovgrasp_studio.pipeline.demo import partial_text, run_demo
     from ovgrasp_studio.process_clock import age_ms
+    from ovgrasp_studio.recording import record_result
 
     started_ms = age_ms()
-    result = run_demo(store_root=args.store, progress=not args.json)
-    if "timings_ms" in result:
-        _add_process_times(result, started_ms)
-    text = result.pop("_text", None)
-    _emit(args, result, text or format_result(result))
+    result = record_result(run_demo(store_root=args.store, progress=not args.json), store_root=args.store,
+                           progress=not args.json)
+    _add_process_times(result, started_ms)
+    missing = result.get("missing_weights")
+    _emit(args, result, partial_text(result, missing) if missing else format_result(result))
 
 
 # --- run / rerank ------------------------------------------------------------------------
@@ -157,6 +158,7 @@ def cmd_run(args) -> None:
     from ovgrasp_studio.pipeline.run import resume, run_pipeline
     from ovgrasp_studio.pipeline.source import Source
     from ovgrasp_studio.process_clock import age_ms
+    from ovgrasp_studio.recording import record_result
 
     started_ms = age_ms()                       # the interpreter and the pipeline's modules are loaded
 
@@ -176,6 +178,7 @@ def cmd_run(args) -> None:
         else:
             source = Source.points(args.points)
         result = run_pipeline(source, args.instruction, _params(args), store_root=args.store, progress=not args.json)
+    record_result(result, store_root=args.store, progress=not args.json)
     _add_process_times(result, started_ms)
     _emit(args, result, format_result(result))
 
@@ -192,9 +195,11 @@ def _add_process_times(result: dict, started_ms: float | None) -> None:
 
 def cmd_rerank(args) -> None:
     from ovgrasp_studio.pipeline.run import rerank
+    from ovgrasp_studio.recording import record_result
 
     result = rerank(args.session, variant=args.name, store_root=args.store, tau_s=args.tau_s, delta=args.delta,
                     r_grip=args.r_grip, w_sem=args.w_sem)
+    record_result(result, store_root=args.store, progress=False)
     rows = ["rank  idx  Score_final  Score_sem  Score_geo"] + [
         f"{r['rank']:>4} {r['idx']:>4}  {r['score_final']:>11.3f}  {r['score_sem']:>9.3f}  {r['score_geo']:>9.3f}"
         for r in result["ranking"] if r["rank"] is not None]

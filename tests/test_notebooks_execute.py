@@ -24,7 +24,7 @@ TESTS = Path(__file__).resolve().parent
 
 def pipeline_fuse_honours_corrections(root, session_id) -> bool:
     """Does the real fuse stage run on this session? (It needs grounding.fusion's API.)"""
-    from ovgrasp_studio.notebook.sessions import open_live
+    from ovgrasp_studio.pipeline.sessions import open_live
     from ovgrasp_studio.pipeline import semantic
 
     try:

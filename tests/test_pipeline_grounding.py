@@ -8,6 +8,7 @@ import pytest
 from ovgrasp_studio.pipeline.params import PipelineParams
 from ovgrasp_studio.pipeline.run import resume, run_pipeline
 from ovgrasp_studio.pipeline.source import Source
+from ovgrasp_studio.recording import record_result
 from ovgrasp_studio.session import SessionStore
 
 
@@ -16,7 +17,7 @@ def partial(tmp_path_factory):
     store = tmp_path_factory.mktemp("sessions")
     result = run_pipeline(Source.library("mug/003"), "grasp the mug by its handle", PipelineParams(),
                           store_root=store, progress=False, stop_after="fuse")
-    return store, result
+    return store, record_result(result, store_root=store, progress=False)     # as the CLI does after a run
 
 
 @pytest.mark.slow

@@ -15,6 +15,7 @@ import pytest
 from ovgrasp_studio.pipeline.params import PipelineParams
 from ovgrasp_studio.pipeline.run import rerank, run_pipeline
 from ovgrasp_studio.pipeline.source import Source
+from ovgrasp_studio.recording import record_result
 from ovgrasp_studio.session import SessionStore
 
 pytestmark = pytest.mark.slow
@@ -36,8 +37,8 @@ def store(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def small(store):
-    return run_pipeline(Source.library("mug/003"), "grasp the mug by its handle", SMALL, store_root=store,
-                        progress=False)
+    return record_result(run_pipeline(Source.library("mug/003"), "grasp the mug by its handle", SMALL,
+                                      store_root=store, progress=False), store_root=store, progress=False)
 
 
 def test_demo_json_reports_the_top_grasp_its_outcome_and_the_recording(tmp_path):

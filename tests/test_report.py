@@ -89,7 +89,7 @@ def test_a_report_of_nothing_openable_is_an_error(studio_store, tmp_path):
 
 
 def test_grasp_render_shows_the_hands_and_the_target_part(studio_store):
-    from ovgrasp_studio.notebook.sessions import open_live
+    from ovgrasp_studio.pipeline.sessions import open_live
     from ovgrasp_studio.recording import colors
     from ovgrasp_studio.report.cases import Case
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ovgrasp_studio.notebook.whatif import CURVE_W_SEM
+from ovgrasp_studio.pipeline.whatif import CURVE_W_SEM
 from ovgrasp_studio.ranking import RankingParams
 
 

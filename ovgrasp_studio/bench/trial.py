@@ -68,18 +68,20 @@ def _run(spec: dict, store_root: str) -> dict:
     from ovgrasp_studio.pipeline.params import PipelineParams
     from ovgrasp_studio.pipeline.run import resume, run_pipeline
     from ovgrasp_studio.pipeline.source import Source
+    from ovgrasp_studio.recording import record_result
 
     params = PipelineParams.from_dict(spec["params"])
     source = Source.library(spec["object"])
     ratio = spec.get("level", {}).get("visible_ratio")
     if ratio is None or ratio >= 1.0:
-        return run_pipeline(source, spec["instruction"], params, store_root=store_root, progress=False,
-                            models=models(), keep_sam_embeddings=False)
+        return record_result(run_pipeline(source, spec["instruction"], params, store_root=store_root,
+                                          progress=False, models=models(), keep_sam_embeddings=False),
+                             store_root=store_root, progress=False)
     partial = run_pipeline(source, spec["instruction"], params, store_root=store_root, progress=False,
                            models=models(), stop_after="parse", keep_sam_embeddings=False)
     occlusion = occlude_session(partial["session"], store_root, ratio, seed=params.seed)
-    result = resume(partial["session"], store_root=store_root, progress=False, models=models(),
-                    keep_sam_embeddings=False)
+    result = record_result(resume(partial["session"], store_root=store_root, progress=False, models=models(),
+                                  keep_sam_embeddings=False), store_root=store_root, progress=False)
     return result | {"occlusion": occlusion}
 
 

@@ -1,5 +1,5 @@
 """What-ifs over a finished run, from cached outcomes: the studio's BatchEngine
-(notebook/whatif.py) over the run's main trials; no re-sampling, no re-simulation.
+(pipeline/whatif.py) over the run's main trials; no re-sampling, no re-simulation.
 
 ``time_whatif`` measures re-scoring 1000 trials. A run with fewer trials is replicated to
 1000 for the timing: each replica shares its session's read-only arrays but has its own
@@ -18,7 +18,7 @@ from ovgrasp_studio.errors import InvalidInputError
 
 
 def load_engine(folder, progress: bool = False):
-    from ovgrasp_studio.notebook.whatif import BatchEngine, SessionEngine
+    from ovgrasp_studio.pipeline.whatif import BatchEngine, SessionEngine
     from ovgrasp_studio.pipeline.live import LiveSession
 
     records = folder.ok_records("main")
@@ -62,7 +62,7 @@ def _replica(engine):
 def time_whatif(engine, n: int = 1000, moves=None) -> dict:
     """Milliseconds to re-score n trials for each of a sequence of parameter moves (each knob
     changes at least once, r_grip on and off the slider grid, so contacts are rebuilt)."""
-    from ovgrasp_studio.notebook.whatif import BatchEngine
+    from ovgrasp_studio.pipeline.whatif import BatchEngine
 
     distinct = len(engine.engines)
     batch = BatchEngine([_replica(engine.engines[i % distinct]) for i in range(n)])

@@ -6,14 +6,12 @@
     FailureBrowser.open(session_ids)       # filter failures by type, category, parameter set
     MaskEditor.open(session_id, view=0)    # fix a grounding mask → re-fuse, re-rank, re-judge
 
-Widgets and the engine are separate: notebook.whatif and notebook.sessions hold no widgets.
+Only widgets live here; their engines are the library's (pipeline.live, pipeline.whatif,
+pipeline.sessions), so the CLI, the report and the bench never import ipywidgets. Importing
+this package changes nothing in the environment: the embedded viewer sets its local asset
+mode (RERUN_NOTEBOOK_ASSET) itself, just before rerun-notebook loads (notebook/viewer.py).
 """
 
-import os
-
-# rerun-notebook reads this at import: keep its JavaScript local (facts.md), unless set.
-os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")
-
-from ovgrasp_studio.notebook.tuning import BatchPanel, SessionPanel, tuning_panel  # noqa: E402
+from ovgrasp_studio.notebook.tuning import BatchPanel, SessionPanel, tuning_panel
 
 __all__ = ["BatchPanel", "SessionPanel", "tuning_panel"]

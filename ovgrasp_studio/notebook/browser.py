@@ -18,7 +18,7 @@ import ipywidgets as W
 
 from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.notebook import html as H
-from ovgrasp_studio.notebook.sessions import open_many
+from ovgrasp_studio.pipeline.sessions import open_many
 from ovgrasp_studio.ranking import RankingParams
 
 AS_RUN = "as run"

@@ -54,7 +54,7 @@ class RankingSliders:
     @property
     def params(self) -> RankingParams:
         # A browser sends min + k·step in floating point (0.030000000000000002): metres are
-        # rounded back to the µm so r_grip lands on the engine's 1 mm grid (notebook.whatif).
+        # rounded back to the µm so r_grip lands on the engine's 1 mm grid (pipeline.whatif).
         return RankingParams(tau_s=float(self.tau_s.value), delta=round(float(self.delta.value), 6),
                              r_grip=round(float(self.r_grip.value), 6), w_sem=float(self.w_sem.value))
 

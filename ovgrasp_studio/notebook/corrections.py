@@ -183,7 +183,7 @@ def _record_and_rerun(session_id, view, mask, reason, details, store_root, rerun
 def revert_last(session_id: str, view: int, *, reason: str = "revert", store_root=None, rerun=None) -> dict:
     """Undo the view's latest applied correction with one more annotation that restores the mask
     before it (an earlier correction, or m_v*). Earlier annotations stay as they are."""
-    from ovgrasp_studio.notebook.sessions import open_live
+    from ovgrasp_studio.pipeline.sessions import open_live
 
     live = open_live(session_id, store_root)
     notes = view_corrections(live.session, view)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.notebook.sessions import complete_session_ids
+from ovgrasp_studio.pipeline.sessions import complete_session_ids
 
 ENV = "OVGRASP_STUDIO_SESSIONS"
 
@@ -26,9 +26,11 @@ def example_sessions(count: int = 1, store_root=None, *, run_missing: bool = Tru
         from ovgrasp_studio.pipeline.params import PipelineParams
         from ovgrasp_studio.pipeline.run import run_pipeline
         from ovgrasp_studio.pipeline.source import Source
+        from ovgrasp_studio.recording import record_result
 
         for seed in range(len(ids), count):
-            record = run_pipeline(Source.library(DEFAULT_OBJECT), DEFAULT_INSTRUCTION, PipelineParams(seed=seed),
-                                  store_root=store_root, progress=False)
+            record = record_result(run_pipeline(Source.library(DEFAULT_OBJECT), DEFAULT_INSTRUCTION,
+                                                PipelineParams(seed=seed), store_root=store_root, progress=False),
+                                   store_root=store_root, progress=False)
             ids.append(record["session"])
     return ids

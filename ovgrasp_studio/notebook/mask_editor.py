@@ -23,7 +23,7 @@ from ovgrasp_studio.notebook import corrections
 from ovgrasp_studio.notebook import html as H
 from ovgrasp_studio.notebook.canvas import ImageCanvas
 from ovgrasp_studio.notebook.editing import EditableMask
-from ovgrasp_studio.notebook.sessions import open_live
+from ovgrasp_studio.pipeline.sessions import open_live
 from ovgrasp_studio.pipeline import semantic
 from ovgrasp_studio.report import figures
 

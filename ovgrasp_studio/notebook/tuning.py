@@ -6,7 +6,7 @@ MuJoCo outcome (one session) or GSR / SAR / H-Mean and the GSR–SAR curve (a ba
     panel.sliders.w_sem.value = 0.8                             # the same as dragging it
 
 Nothing is re-sampled, re-segmented or re-simulated: every move ranks from the session's
-caches (pipeline.live, notebook.whatif). Each move's wall time is kept in ``last_update_ms``.
+caches (pipeline.live, pipeline.whatif). Each move's wall time is kept in ``last_update_ms``.
 A session that is missing, corrupt or still running shows a message in the panel instead.
 """
 
@@ -20,8 +20,8 @@ from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.notebook import html as H
 from ovgrasp_studio.notebook.controls import RankingSliders
 from ovgrasp_studio.notebook.denoise import DenoiseStepper
-from ovgrasp_studio.notebook.sessions import open_live, open_many
-from ovgrasp_studio.notebook.whatif import BatchEngine, BatchResult
+from ovgrasp_studio.pipeline.sessions import open_live, open_many
+from ovgrasp_studio.pipeline.whatif import BatchEngine, BatchResult
 from ovgrasp_studio.pipeline import evaluation
 from ovgrasp_studio.pipeline.alignment import distance_text
 from ovgrasp_studio.ranking import Ranking, RankingParams
@@ -159,10 +159,12 @@ class SessionPanel:
     def save_variant(self, name: str | None = None) -> dict | None:
         """Store the sliders' ranking as a named variant of the session (the original stays)."""
         from ovgrasp_studio.pipeline.run import rerank
+        from ovgrasp_studio.recording import record_result
 
         try:
             record = rerank(self.live.id, variant=name, store_root=self.live.session.store.root,
                             **self.sliders.params.to_dict())
+            record_result(record, store_root=self.live.session.store.root, progress=False)
         except OvgraspError as exc:
             self.message.value = H.message("error", exc.message, exc.hint)
             return None

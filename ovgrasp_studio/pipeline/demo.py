@@ -29,7 +29,6 @@ def run_demo(store_root=None, progress: bool = True) -> dict:
                           store_root=store_root, progress=progress, stop_after="fuse" if missing else None)
     if missing:
         result["missing_weights"] = missing
-        result["_text"] = partial_text(result, missing)
     return result
 
 

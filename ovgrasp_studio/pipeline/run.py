@@ -102,7 +102,6 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
     if stop_after is not None and stages is not STAGES:
         session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms, "stopped_after": stop_after}
         session.finish("partial")
-        _record_timed(ctx, progress)
         return partial_record(session, ctx)
     session.manifest["index_candidates"] = "stages/judge/index_rows.json" if source.has_ground_truth else None
     if "index_rows" in ctx.memo:
@@ -110,28 +109,7 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
     session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms,
                                     "load_ms": dict(ctx.models.load_ms)}
     session.finish("complete", candidates=ctx.memo.get("index_rows"))
-    _record_timed(ctx, progress)
     return result_record(session, ctx)
-
-
-def _record_timed(ctx: RunContext, progress: bool) -> None:
-    started = time.perf_counter()
-    write_recording_quietly(ctx.session, progress)
-    ctx.time("record", started)
-
-
-def write_recording_quietly(session: Session, progress: bool) -> None:
-    """The .rrd is derived: a failure to write it is reported, never fatal to the run."""
-    from ovgrasp_studio.recording import write_recording
-
-    notes: list = []
-    try:
-        write_recording(session, notes=notes)
-    except Exception as exc:  # the session is complete and intact either way
-        _say(True, f"warning: recording not written ({type(exc).__name__}: {exc}); "
-                   f"retry with `ovgrasp-studio record {session.id}`")
-    for note in notes:
-        _say(progress, f"recording: {getattr(note, 'level', 'NOTE')}: {getattr(note, 'text', note)}")
 
 
 def partial_record(session: Session, ctx: RunContext) -> dict:
@@ -159,7 +137,6 @@ def _timings(session: Session, ctx: RunContext | None) -> dict:
             out[key] = record.get("duration_ms") if record.get("status") == "complete" else None
     if ctx is not None:
         out["total"] = ctx.timings_ms.get("total")
-        out["record"] = ctx.timings_ms.get("record")        # the .rrd, written after the stages
         # models loaded by this run (in prefetch's thread or on the way), apart from the stages
         before = ctx.memo.get("loaded_before", frozenset())
         out["load"] = round(sum(ms for name, ms in ctx.models.load_ms.items() if name not in before), 1)
@@ -239,7 +216,6 @@ def rerank(session_id: str, *, variant: str | None = None, store_root=None, **ch
         session.manifest["variants"][name] = {"params": params.ranking.to_dict(), "rank_stage": rank_stage,
                                               "judge_stage": judge_stage if source.has_ground_truth else None}
         session.save_manifest()
-        write_recording_quietly(session, progress=False)
         record = result_record(session, None, stage=rank_stage, judge_stage=judge_stage)
         record["variant"] = name
         record["timings_ms"] = {"rank": ctx.timings_ms["rank"]}

@@ -7,6 +7,8 @@ reads it back into the store (a .rrd opens only in the same or the next Rerun ve
 from __future__ import annotations
 
 import os
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -121,3 +123,25 @@ def write_recording(session: Session | str, path: str | os.PathLike | None = Non
     finally:
         if opened:
             session.close()
+
+
+def record_result(result: dict, *, store_root=None, progress: bool = True) -> dict:
+    """Write the recording of the session a run, a resume or a re-rank just returned, and say so in
+    ``result`` (``recording``, ``timings_ms.record``). The pipeline never writes recordings itself
+    (it knows nothing above it); its callers do, through this.
+
+    The .rrd is derived: a failure to write it is reported on stderr, never fatal to the run, and
+    ``ovgrasp-studio record SESSION`` retries it.
+    """
+    started = time.perf_counter()
+    notes: list[Note] = []
+    try:
+        result["recording"] = str(write_recording(result["session"], store_root=store_root, notes=notes))
+    except Exception as exc:  # noqa: BLE001 - the session is complete and intact either way
+        print(f"warning: recording not written ({type(exc).__name__}: {exc}); "
+              f"retry with `ovgrasp-studio record {result['session']}`", file=sys.stderr, flush=True)
+    if progress:
+        for note in notes:
+            print(f"recording: {note.level}: {note.text}", file=sys.stderr, flush=True)
+    result.setdefault("timings_ms", {})["record"] = round((time.perf_counter() - started) * 1e3, 3)
+    return result

@@ -30,7 +30,7 @@ def html_figures(figs: dict, width: int | None = None) -> dict:
 
 def collect_cases(target, *, store_root=None, params=None, failures_only: bool = False,
                   top: int = TOP_GRASPS) -> tuple[list[Case], list[str]]:
-    from ovgrasp_studio.notebook.sessions import open_live
+    from ovgrasp_studio.pipeline.sessions import open_live
 
     cases, problems = [], []
     for sid in resolve_targets(target):

@@ -10,8 +10,8 @@ import pytest
 from test_notebook_helpers import copy_session
 
 from ovgrasp_studio.errors import OvgraspError
-from ovgrasp_studio.notebook.sessions import complete_session_ids, open_live, open_many
-from ovgrasp_studio.notebook.whatif import BatchEngine, SessionEngine, metrics_from
+from ovgrasp_studio.pipeline.sessions import complete_session_ids, open_live, open_many
+from ovgrasp_studio.pipeline.whatif import BatchEngine, SessionEngine, metrics_from
 from ovgrasp_studio.pipeline.live import BatchMetrics, LiveSession, batch_whatif
 from ovgrasp_studio.ranking import RankingParams
 
@@ -50,7 +50,7 @@ def test_the_curve_over_w_sem_is_batch_whatif_at_each_w_sem(studio_store):
 
 
 def test_the_grid_contact_set_is_the_exact_one(studio_store):
-    from ovgrasp_studio.notebook.whatif import grid_index
+    from ovgrasp_studio.pipeline.whatif import grid_index
 
     root, ids = studio_store
     engine = SessionEngine(LiveSession.load(ids["success"], root))
