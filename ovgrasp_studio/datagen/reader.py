@@ -8,7 +8,8 @@ step sees several modes of the object for one encoding. Clouds come from the Vie
 (rendered on first use); each sample then gets its own online augmentation from
 perception.augment (yaw + small tilt, dropout, a planar crop, noise), seeded by (seed, index,
 epoch), and the grasp is moved by the same rigid transform. ``part_balance`` (per_view only)
-gives the grasps of a view draw weights that even out the parts under the fingers. Clouds are
+gives the grasps of a view draw weights that even out the parts under the fingers; ``exclude``
+leaves instances out by name. Clouds are
 resampled back to ``n_points`` so every sample has the same shape.
 """
 
@@ -68,7 +69,7 @@ class GraspViewDataset:
     def __init__(self, root, split: str = "train", *, views_per_instance: int = 4, positives_only: bool = False,
                  augment: AugmentConfig | None = ONLINE_AUGMENT, categories=None, seed: int = 0,
                  n_points: int = N_POINTS, cache: ViewCache | None = None, memory_views: int = 4096,
-                 per_view: bool = False, part_balance: float = 0.0):
+                 per_view: bool = False, part_balance: float = 0.0, exclude=()):
         check_split(split)
         if views_per_instance < 1 or n_points < 1:
             raise InvalidInputError("views_per_instance and n_points must be positive")
@@ -82,7 +83,7 @@ class GraspViewDataset:
                                     hint="use datagen.reader.ONLINE_AUGMENT or AugmentConfig(random_view=False, ...)")
         manifest = read_manifest(root)
         names = [e["name"] for e in manifest["instances"] if e["split"] == split
-                 and (categories is None or e["name"].split("/")[0] in categories)]
+                 and (categories is None or e["name"].split("/")[0] in categories) and e["name"] not in set(exclude)]
         if not names:
             raise NotFoundError(f"the dataset at {root} has no {split} instances"
                                 + (f" of {', '.join(categories)}" if categories else ""),
@@ -160,12 +161,20 @@ class GraspViewDataset:
         weight = self._weights[inst] if self.per_view else None
         return GraspSample(cloud=cloud, grasp=grasp.astype(np.float32), label=labels, weight=weight)
 
-    def prerender(self, workers: int | None = None, progress: bool = True) -> int:
+    def prerender(self, workers: int | None = None, progress: bool = True, skip_stale: bool = False) -> int:
         """Render every view of this split into the disk cache now, on ``workers`` processes
-        (default all cores); returns how many had to be rendered."""
+        (default all cores); returns how many had to be rendered. ``skip_stale``: see
+        ``unrendered_instances``."""
         tasks = [(g.name, view_seed(g.name, v, self.seed), g.record["mesh_hash"])
                  for g in self.instances for v in range(self.views_per_instance)]
-        return prerender(tasks, self.cache, workers=workers, progress=progress)
+        return prerender(tasks, self.cache, workers=workers, progress=progress, skip_stale=skip_stale)
+
+    def unrendered_instances(self) -> list[str]:
+        """Instances with a view missing from the disk cache: after ``prerender(skip_stale=True)``,
+        those whose library mesh changed since labelling (pass them as ``exclude``)."""
+        return [g.name for g in self.instances
+                if not all(self.cache.path(g.name, view_seed(g.name, v, self.seed)).exists()
+                           for v in range(self.views_per_instance))]
 
 
 def load_split(root, split: str = "train", **kwargs) -> GraspViewDataset:

@@ -145,20 +145,26 @@ class ViewCache:
         return _to_view(grasps, seed, *self.cloud(grasps.name, seed, grasps.record["mesh_hash"]))
 
 
-def _render_task(task: tuple[str, int, str, str, RenderSettings]) -> bool:
-    name, seed, mesh_hash, root, settings = task
+def _render_task(task: tuple[str, int, str, str, RenderSettings, bool]) -> bool:
+    name, seed, mesh_hash, root, settings, skip_stale = task
     cache = ViewCache(root, settings)
     existed = cache.path(name, seed).exists()
-    cache.cloud(name, seed, mesh_hash)
+    try:
+        cache.cloud(name, seed, mesh_hash)
+    except InvalidInputError:
+        if not skip_stale:
+            raise
+        return False   # the library mesh changed since labelling: no file, the caller sees it missing
     return not existed
 
 
 def prerender(tasks: list[tuple[str, int, str]], cache: ViewCache | None = None, workers: int | None = None,
-              progress: bool = True) -> int:
+              progress: bool = True, skip_stale: bool = False) -> int:
     """Render (name, view seed, mesh hash) views missing from the cache on ``workers`` processes;
     returns how many were rendered. Workers are spawned, not forked (a renderer forked from a
     process that has rendered hangs on its EGL context), so a calling script needs the usual
-    ``if __name__ == "__main__":`` guard."""
+    ``if __name__ == "__main__":`` guard. ``skip_stale`` leaves out views whose library mesh no
+    longer matches the labels instead of failing (their cache files stay absent)."""
     import multiprocessing as mp
     import os
     import sys
@@ -167,7 +173,8 @@ def prerender(tasks: list[tuple[str, int, str]], cache: ViewCache | None = None,
 
     cache = cache or ViewCache()
     # files already there are left to the loader's mesh-hash check: spawning workers costs seconds
-    jobs = [(n, int(s), h, str(cache.root), cache.settings) for n, s, h in tasks if not cache.path(n, s).exists()]
+    jobs = [(n, int(s), h, str(cache.root), cache.settings, bool(skip_stale)) for n, s, h in tasks
+            if not cache.path(n, s).exists()]
     if not jobs:
         return 0
     workers = max(1, min(len(os.sched_getaffinity(0)) if workers is None else int(workers), len(jobs)))
