@@ -4,8 +4,8 @@ import ovgrasp_studio  # noqa: F401  (its thread policy must reach libgomp befor
 import pytest
 import torch
 
-from test_notebook_helpers import copy_session, fail_best_grasp, hold_by_wrong_part
-from test_recording_session import PARAMS, build_session
+from support.studio import copy_session, fail_best_grasp, hold_by_wrong_part
+from support.synthetic import PARAMS, build_session
 
 from ovgrasp_studio.session import SessionStore
 

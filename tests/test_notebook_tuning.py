@@ -8,8 +8,8 @@ import re
 import ipywidgets as W
 import pytest
 
-from test_notebook_helpers import copy_session
-from test_recording_session import PARAMS
+from support.studio import copy_session
+from support.synthetic import PARAMS
 
 from ovgrasp_studio.notebook import BatchPanel, SessionPanel, tuning_panel
 from ovgrasp_studio.pipeline.live import LiveSession

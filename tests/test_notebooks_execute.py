@@ -1,10 +1,10 @@
 """The five walkthrough notebooks run top to bottom (nbclient, widget state not stored) and
 print what they promise.
 
-They run against a store of small synthetic sessions (test_notebook_helpers) named through
+They run against a store of small synthetic sessions (support/studio.py) named through
 $OVGRASP_STUDIO_SESSIONS, so they finish in seconds each; without it they would run the real
-pipeline on the default object. Until the pipeline's own fuse stage re-fuses with mask
-corrections (pipeline.semantic.fuse_from), notebook 04's apply re-runs the synthetic stage graph.
+pipeline on the default object. Notebook 04's apply runs the pipeline's own resume: the real
+re-fuse with the correction, re-rank and re-judge (no stand-in: a broken path fails here).
 """
 
 from __future__ import annotations
@@ -16,22 +16,10 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-from test_notebook_helpers import copy_session
+from support.studio import copy_session
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 TESTS = Path(__file__).resolve().parent
-
-
-def pipeline_fuse_honours_corrections(root, session_id) -> bool:
-    """Does the real fuse stage run on this session? (It needs grounding.fusion's API.)"""
-    from ovgrasp_studio.pipeline.sessions import open_live
-    from ovgrasp_studio.pipeline import semantic
-
-    try:
-        semantic.fuse_from(open_live(session_id, root).ctx)
-    except Exception:  # noqa: BLE001 — any failure means: use the synthetic stage graph
-        return False
-    return True
 
 
 def outputs_text(book) -> str:
@@ -46,10 +34,8 @@ def outputs_text(book) -> str:
     return "\n".join(parts)
 
 
-def run_notebook(name: str, env: dict, prelude: str = "") -> tuple[nbformat.NotebookNode, str]:
+def run_notebook(name: str, env: dict) -> tuple[nbformat.NotebookNode, str]:
     book = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)
-    if prelude:
-        book.cells.insert(0, nbformat.v4.new_code_cell(prelude))
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)
     try:
@@ -71,11 +57,7 @@ def notebook_env(studio_store, tmp_path_factory):
     env = {"OVGRASP_SESSIONS": str(root), "OVGRASP_STUDIO_SESSIONS": ",".join(order),
            "RERUN_NOTEBOOK_ASSET": "serve-local", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
            "PYTHONPATH": os.pathsep.join(filter(None, [str(TESTS), os.environ.get("PYTHONPATH")]))}
-    prelude = "" if pipeline_fuse_honours_corrections(root, order[0]) else (
-        "import ovgrasp_studio.pipeline.run as _run\n"
-        "from test_notebook_helpers import synthetic_resume\n"
-        "_run.resume = synthetic_resume   # the test's stand-in until the pipeline's fuse honours corrections")
-    return root, order, env, prelude
+    return root, order, env
 
 
 def assert_clean(text: str) -> None:
@@ -84,7 +66,7 @@ def assert_clean(text: str) -> None:
 
 @pytest.mark.slow
 def test_01_quickstart(notebook_env):
-    root, ids, env, _ = notebook_env
+    root, ids, env = notebook_env
     book, text = run_notebook("01_quickstart", env)
     assert_clean(text)
     assert f"session      {ids[0]}" in text and "target       mug / handle" in text
@@ -94,7 +76,7 @@ def test_01_quickstart(notebook_env):
 
 @pytest.mark.slow
 def test_02_step_through_denoising(notebook_env):
-    _, _, env, _ = notebook_env
+    _, _, env = notebook_env
     book, text = run_notebook("02_step_through_denoising", env)
     assert_clean(text)
     assert "T = 5 steps, K = 8 candidates (7 kept" in text
@@ -104,7 +86,7 @@ def test_02_step_through_denoising(notebook_env):
 
 @pytest.mark.slow
 def test_03_tune_and_inspect_failures(notebook_env):
-    _, _, env, _ = notebook_env
+    _, _, env = notebook_env
     book, text = run_notebook("03_tune_and_inspect_failures", env)
     assert_clean(text)
     assert "3 sessions: GSR 66.7%, SAR 50.0%, H-Mean 57.1%" in text
@@ -114,8 +96,8 @@ def test_03_tune_and_inspect_failures(notebook_env):
 
 @pytest.mark.slow
 def test_04_correct_grounding_masks(notebook_env):
-    root, ids, env, prelude = notebook_env
-    book, text = run_notebook("04_correct_grounding_masks", env, prelude)
+    root, ids, env = notebook_env
+    book, text = run_notebook("04_correct_grounding_masks", env)
     assert_clean(text)
     assert "the brush stroke lies entirely off" in text and "after undo:" in text
     assert "recorded 0001-mask_correction.json" in text and "reverted with 0002-mask_correction.json" in text
@@ -125,7 +107,7 @@ def test_04_correct_grounding_masks(notebook_env):
 
 @pytest.mark.slow
 def test_05_failure_report(notebook_env):
-    root, ids, env, _ = notebook_env
+    root, ids, env = notebook_env
     book, text = run_notebook("05_failure_report", env)
     assert_clean(text)
     assert "wrote " in text and ".pdf in" in text and "failure type" in text

@@ -8,7 +8,7 @@ from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.perception.augment import AugmentConfig
 from ovgrasp_studio.perception.camera import Intrinsics, default_view
 from ovgrasp_studio.perception.observe import Observation, observe
-from test_perception_toys import toy_box, toy_mug
+from support.toys import toy_box, toy_mug
 
 SMALL = (320, 240)
 

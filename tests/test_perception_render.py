@@ -13,7 +13,7 @@ from ovgrasp_studio.perception.backproject import backproject, depth_to_points
 from ovgrasp_studio.perception.camera import Camera, Intrinsics, default_view
 from ovgrasp_studio.perception.render import SceneRenderer, render_views
 from ovgrasp_studio.perception.scene import BACKGROUND_ID, TABLE_ID, build_scene, place_on_table
-from test_perception_toys import toy_box, toy_mug
+from support.toys import toy_box, toy_mug
 
 SIZE = (320, 240)
 
@@ -135,7 +135,7 @@ def test_missing_opengl_gives_an_actionable_error():
         from ovgrasp_studio.errors import OvgraspError
         from ovgrasp_studio.perception.render import SceneRenderer
         from ovgrasp_studio.perception.scene import build_scene
-        from test_perception_toys import toy_mug
+        from support.toys import toy_mug
         try:
             SceneRenderer(build_scene([toy_mug()], [np.eye(4)]), (64, 48))
         except OvgraspError as e:

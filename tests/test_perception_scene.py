@@ -6,7 +6,7 @@ import pytest
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.perception.scene import (BACKGROUND_ID, TABLE_ID, TableSpec, build_scene, footprint_radius,
                                              part_colors, place_on_table, upright_pose)
-from test_perception_toys import toy_box, toy_mug
+from support.toys import toy_box, toy_mug
 
 
 def test_scene_tags_every_part_geom_with_its_object_and_part():

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from test_notebook_helpers import copy_session
+from support.studio import copy_session
 
 from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.pipeline.sessions import complete_session_ids, open_live, open_many

@@ -8,7 +8,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from test_recording_session import DROPPED, K, T, VIEWS, build_session
+from support.synthetic import DROPPED, K, T, VIEWS, build_session
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.recording import write_recording
@@ -207,7 +207,9 @@ def test_masks_are_a_segmentation_image_named_by_clip_score(rec, session):
 
 
 def test_rollouts_are_on_sim_time(rec, session):
-    for path in session.stage_dir("rollouts").glob("rollout_*.npz"):
+    rollouts = sorted(session.stage_dir("rollouts").glob("rollout_*.npz"))
+    assert len(rollouts) == session.manifest["params"]["record_rollouts"]     # the loop below cannot be empty
+    for path in rollouts:
         k = int(path.stem.split("_")[1])
         r = session.load_npz("rollouts", path.stem)
         entity = f"/world/rollouts/grasp_{k}/hand"
@@ -335,7 +337,7 @@ def test_the_recording_never_feeds_back_into_the_session(root, sid, rrd):
 
 @pytest.mark.slow
 def test_the_headless_viewer_draws_the_scene(rrd, tmp_path_factory):
-    from test_recording_session import assert_screenshot_shows_scene
+    from support.synthetic import assert_screenshot_shows_scene
 
     out = tmp_path_factory.mktemp("screenshots") / "recording.png"
     assert_screenshot_shows_scene(str(rrd), out)
@@ -369,7 +371,7 @@ def test_a_hand_corrected_mask_is_the_one_shown(tmp_path, root, sid):
 
 @pytest.mark.slow
 def test_a_demo_sized_recording_stays_under_20_mb(tmp_path):
-    from test_recording_session import DEMO_PARAMS
+    from support.synthetic import DEMO_PARAMS
 
     sid = build_session(tmp_path, params=DEMO_PARAMS, variant=False)
     path = write_recording(sid, store_root=tmp_path)

@@ -10,7 +10,7 @@ import time
 import urllib.request
 
 import pytest
-from test_recording_session import build_session
+from support.synthetic import build_session
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
 from ovgrasp_studio.recording import start_viewer, write_recording
@@ -106,7 +106,7 @@ def test_ctrl_c_stops_the_viewer(rrd):
 @pytest.mark.slow
 def test_the_served_stream_renders_in_a_headless_viewer(root, tmp_path_factory):
     """What a browser would get: connect a headless native viewer to the served gRPC stream."""
-    from test_recording_session import assert_screenshot_shows_scene
+    from support.synthetic import assert_screenshot_shows_scene
 
     full = build_session(root, variant=False)
     with start_viewer(full, store_root=root) as server:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from test_notebook_helpers import copy_session
+from support.studio import copy_session
 
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 from ovgrasp_studio.report import collect_cases, write_report
