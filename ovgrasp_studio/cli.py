@@ -292,13 +292,15 @@ def _csv(text, cast=str, what="value") -> tuple | None:
 def _bench_config(args):
     from ovgrasp_studio.bench.suite import BenchConfig
 
+    pipeline = {"candidates": args.candidates, "steps": args.steps, "sampler": args.sampler,
+                "temperature": args.temperature, "n_views": args.views, "top_band_m": args.top_band,
+                "waist": args.waist}
     given = {"suite": args.suite, "categories": _csv(args.categories, what="category"),
-             "trials_per_category": args.trials_per_category, "seed": args.seed, "candidates": args.candidates,
-             "steps": args.steps, "sampler": args.sampler, "temperature": args.temperature, "n_views": args.views,
-             "top_band_m": args.top_band, "waist": args.waist, "steps_trials": args.steps_trials,
+             "trials_per_category": args.trials_per_category, "seed": args.seed, "steps_trials": args.steps_trials,
              "steps_grid": _csv(args.steps_grid, int, "integer"), "robustness_trials": args.robustness_trials,
              "visible_ratios": _csv(args.visible_ratios, float, "number"),
-             "densities": _csv(args.densities, int, "integer")}
+             "densities": _csv(args.densities, int, "integer"),
+             "pipeline": BenchConfig().pipeline_params(**{k: v for k, v in pipeline.items() if v is not None})}
     return BenchConfig(**{k: v for k, v in given.items() if v is not None})
 
 

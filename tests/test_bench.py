@@ -16,7 +16,8 @@ from ovgrasp_studio.bench.sweep import pareto
 from ovgrasp_studio.bench.tables import paired_t
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
-TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1, candidates=8, steps=3, n_views=2,
+TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1,
+                   pipeline=BenchConfig().pipeline_params(candidates=8, steps=3, n_views=2),
                    steps_trials=1, steps_grid=(3,), robustness_trials=1, visible_ratios=(0.5,), densities=())
 
 
@@ -54,11 +55,13 @@ def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
 @pytest.mark.parametrize("bad, text", [(dict(categories=("mugg",)), "did you mean mug"),
                                        (dict(suite="paper"), "unknown suite"),
                                        (dict(trials_per_category=-1), "trials_per_category"),
-                                       (dict(candidates=0), "candidates"),
-                                       (dict(sampler="euler"), "unknown sampler")])
+                                       (dict(pipeline={"candidates": 0}), "candidates"),
+                                       (dict(pipeline={"sampler": "euler"}), "unknown sampler"),
+                                       (dict(pipeline={"colour": "red"}), "unknown keys"),
+                                       (dict(candidates=8), "unknown keys")])
 def test_bad_settings_are_clear_errors(bad, text):
     with pytest.raises(InvalidInputError, match=text):
-        BenchConfig(**bad)
+        BenchConfig.from_dict(bad)
 
 
 def test_methods_are_validated_and_ours_comes_first():
@@ -198,8 +201,7 @@ def test_an_interrupted_or_older_or_different_run_is_a_clear_error(tiny_run, tmp
     assert "resume" in info.value.hint
     assert ResultsFolder.open(copy, allow_partial=True).status() == "interrupted"
     with pytest.raises(InvalidInputError, match="other settings.*candidates"):
-        run_bench(BenchConfig(**(TINY.to_dict() | {"candidates": 16, "categories": ("hammer", "box"),
-                                                    "steps_grid": (3,), "visible_ratios": (0.5,), "densities": ()})),
+        run_bench(BenchConfig.from_dict(TINY.to_dict() | {"pipeline": TINY.to_dict()["pipeline"] | {"candidates": 16}}),
                   copy, store_root=store, executor=SerialExecutor(), progress=False)
     held = ResultsFolder.for_run(copy, TINY, store, command="x", machine={"date": "now"})
     try:

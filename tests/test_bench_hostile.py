@@ -21,7 +21,8 @@ from ovgrasp_studio.bench.suite import BenchConfig
 from ovgrasp_studio.cli import build_parser, main
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
-TINY = BenchConfig(categories=("box", "mug"), trials_per_category=2, candidates=8, steps=3, n_views=2)
+TINY = BenchConfig(categories=("box", "mug"), trials_per_category=2,
+                   pipeline=BenchConfig().pipeline_params(candidates=8, steps=3, n_views=2))
 
 
 # --- Ray ---------------------------------------------------------------------------------
@@ -121,7 +122,7 @@ def test_another_configuration_never_rewrites_a_run(tmp_path, change):
     folder.finish()
     folder.release()
     before = (out / "run.json").read_bytes()
-    other = BenchConfig(**(TINY.to_dict() | change))
+    other = BenchConfig.from_dict(TINY.to_dict() | change)
     with pytest.raises(InvalidInputError, match="another configuration") as info:
         ResultsFolder.for_run(out, other, store, command="x", machine={"date": "later"})
     assert "new --out" in info.value.hint and "ovgrasp-studio bench run --out run" in info.value.hint

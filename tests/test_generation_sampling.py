@@ -111,6 +111,7 @@ def test_ddpm_temperature_scales_only_the_injected_noise():
 def test_temperature_is_checked_and_old_records_read_as_exact_sampling():
     from ovgrasp_studio.bench.suite import BenchConfig
     from ovgrasp_studio.generation.schedulers import DEFAULT_TEMPERATURE
+    from support.configs import schema1_bench
     from ovgrasp_studio.pipeline.params import PipelineParams
 
     for bad in (-0.1, 2.5, "hot", True):
@@ -118,14 +119,15 @@ def test_temperature_is_checked_and_old_records_read_as_exact_sampling():
             make_scheduler("ddpm", NoiseSchedule(), temperature=bad)
         with pytest.raises(InvalidInputError, match="temperature"):
             PipelineParams(temperature=bad)
-    assert PipelineParams().temperature == BenchConfig().temperature == DEFAULT_TEMPERATURE
+    assert PipelineParams().temperature == BenchConfig().pipeline.temperature == DEFAULT_TEMPERATURE
     old = PipelineParams().to_dict()
     del old["temperature"]
-    assert PipelineParams.from_dict(old).temperature == 1.0
+    assert PipelineParams.from_dict(old, version=1).temperature == 1.0      # schema 1: before temperature
+    assert PipelineParams.from_dict(old).temperature == DEFAULT_TEMPERATURE  # today's schema: today's default
     assert PipelineParams.from_dict(PipelineParams(temperature=0.3).to_dict()).temperature == 0.3
-    old_bench = BenchConfig().to_dict()
+    old_bench = schema1_bench()
     del old_bench["temperature"]
-    assert BenchConfig.from_dict(old_bench).temperature == 1.0
+    assert BenchConfig.from_dict(old_bench, version=1).pipeline.temperature == 1.0
 
 
 def test_scheduler_rejects_bad_step_counts_and_names():

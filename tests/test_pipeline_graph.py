@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import pytest
 
+from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.pipeline.graph import RunContext, Stage, run_stages
 from ovgrasp_studio.pipeline.params import PipelineParams
 from ovgrasp_studio.pipeline.stages import STAGES
@@ -100,3 +101,23 @@ def test_params_validate_and_only_ranking_knobs_change_in_rerank():
     with pytest.raises(Exception):
         PipelineParams().with_ranking(steps=5)
     assert PipelineParams.from_dict(replace(PipelineParams(), seed=4).to_dict()).seed == 4
+
+
+def test_an_empty_record_is_todays_defaults_and_schema_1_migrates():
+    """One serialiser (configs.py): {} means today's defaults; legacy defaults live in the migration."""
+    from ovgrasp_studio.bench.suite import BenchConfig
+
+    assert PipelineParams.from_dict({}) == PipelineParams()
+    assert BenchConfig.from_dict({}) == BenchConfig()
+    assert PipelineParams.from_dict({}, version=1).temperature == 1.0
+    assert PipelineParams.from_dict(PipelineParams(seed=3).to_dict(), version=1) == PipelineParams(seed=3)
+    assert BenchConfig.from_dict(BenchConfig(seed=5).to_dict()) == BenchConfig(seed=5)
+
+
+def test_a_session_says_which_schema_its_params_have():
+    manifest = {"params": PipelineParams().to_dict(), "params_version": 2}
+    assert PipelineParams.of_session(manifest) == PipelineParams()
+    older = {"params": {k: v for k, v in PipelineParams().to_dict().items() if k != "waist"}}
+    assert PipelineParams.of_session(older).waist is False        # no params_version: schema 1
+    with pytest.raises(InvalidInputError, match="schema version 3"):
+        PipelineParams.from_dict({}, version=3)

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from support.configs import schema1_bench
+
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.mask_sources import GEOMETRY_SEGMENT, WAIST_SEGMENT
 from ovgrasp_studio.grounding.proposals import proposal_masks, top_band, waist, with_geometry_proposals
@@ -102,14 +104,15 @@ def test_the_proposals_are_pipeline_and_bench_parameters_old_records_read_withou
     from ovgrasp_studio.bench.suite import BenchConfig
     from ovgrasp_studio.pipeline.params import PipelineParams
 
-    assert PipelineParams().top_band_m == BenchConfig().top_band_m == 0.01
-    assert PipelineParams().waist and BenchConfig().waist
-    assert BenchConfig(top_band_m=0.02).pipeline_params().top_band_m == 0.02
-    assert not BenchConfig(waist=False).pipeline_params().waist
-    old, old_bench = PipelineParams().to_dict(), BenchConfig().to_dict()
+    assert PipelineParams().top_band_m == BenchConfig().pipeline.top_band_m == 0.01
+    assert PipelineParams().waist and BenchConfig().pipeline.waist
+    old, old_bench = PipelineParams().to_dict(), schema1_bench()
     del old["top_band_m"], old_bench["top_band_m"], old["waist"], old_bench["waist"]
-    assert PipelineParams.from_dict(old).top_band_m == BenchConfig.from_dict(old_bench).top_band_m == 0.0
-    assert not PipelineParams.from_dict(old).waist and not BenchConfig.from_dict(old_bench).waist
+    assert PipelineParams.from_dict(old, version=1).top_band_m == 0.0
+    assert BenchConfig.from_dict(old_bench, version=1).pipeline.top_band_m == 0.0
+    assert not PipelineParams.from_dict(old, version=1).waist
+    assert not BenchConfig.from_dict(old_bench, version=1).pipeline.waist
+    assert PipelineParams.from_dict(old).waist            # a record of today's schema: today's defaults
     for bad in (-0.01, 0.5, True, "1cm"):
         with pytest.raises(InvalidInputError, match="top_band_m"):
             PipelineParams(top_band_m=bad)

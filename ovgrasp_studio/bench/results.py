@@ -86,7 +86,7 @@ class ResultsFolder:
 
     @property
     def config(self) -> BenchConfig:
-        return BenchConfig.from_dict(self.run["config"])
+        return BenchConfig.from_dict(self.run["config"], version=self.run.get("config_version", 1))
 
     @property
     def store_root(self) -> str:
@@ -131,7 +131,7 @@ class ResultsFolder:
         try:
             if run_file.exists():
                 old = read_json(run_file, "benchmark run file")
-                old_config = BenchConfig.from_dict(old["config"])
+                old_config = BenchConfig.from_dict(old["config"], version=old.get("config_version", 1))
                 if old_config.run_settings() != config.run_settings():
                     old_settings = old_config.run_settings()
                     changed = sorted(k for k, v in config.run_settings().items() if old_settings.get(k) != v)
@@ -140,7 +140,7 @@ class ResultsFolder:
                         hint="resume with the same settings (only the trial counts and categories may change), "
                              "or pick a new --out")
                 if old_config.to_dict() != config.to_dict():
-                    old_d, new_d = old_config.to_dict(), config.to_dict()
+                    old_d, new_d = old_config.flat(), config.flat()
                     changed = ", ".join(f"{k} {old_d[k]!r} -> {new_d[k]!r}" for k in sorted(new_d)
                                         if old_d.get(k) != new_d[k])
                     raise InvalidInputError(
@@ -151,9 +151,11 @@ class ResultsFolder:
                 if str(Path(store_root).resolve()) != old["store"]:
                     raise InvalidInputError(f"{path}'s sessions are in {old['store']}, not {store_root}",
                                             hint=f"resume with --store {old['store']}")
-                run = old | {"config": config.to_dict(), "resumed": old.get("resumed", 0) + 1}
+                run = old | {"config": config.to_dict(), "config_version": BenchConfig.SCHEMA_VERSION,
+                             "resumed": old.get("resumed", 0) + 1}
             else:
-                run = {"schema": SCHEMA, "config": config.to_dict(), "store": str(Path(store_root).resolve()),
+                run = {"schema": SCHEMA, "config": config.to_dict(), "config_version": BenchConfig.SCHEMA_VERSION,
+                       "store": str(Path(store_root).resolve()),
                        "sessions": [], "started": machine["date"]}
             history = run.get("commands", [run["command"]] if "command" in run else [])
             run |= {"status": "running", "command": command, "commands": history + [command], "machine": machine,

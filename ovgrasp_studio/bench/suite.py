@@ -9,9 +9,11 @@ the same (object, seed) at every level of their grid, so the levels are paired.
 from __future__ import annotations
 
 import difflib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
+from ovgrasp_studio import configs
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.pipeline.params import SAMPLERS, PipelineParams
 from ovgrasp_studio.session.manifest import check_seed
 
 # category -> (target part, instruction); every part is one the category's objects label.
@@ -30,7 +32,6 @@ INSTRUCTIONS: dict[str, tuple[str, str]] = {
 # suite -> the object split its instances come from
 SUITES = {"test": "test", "train": "train"}
 STEPS_GRID = (5, 10, 25, 50, 100)                # Table IV
-SAMPLERS = ("ddpm", "ddim")
 VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the observed surface kept
 DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
 KINDS = ("main", "steps", "visible", "density")
@@ -44,23 +45,31 @@ def _choose(kind: str, name: str, known) -> str:
                             hint=f"{kind if kind != 'category' else 'categorie'}s: {', '.join(known)}")
 
 
+# The pipeline fields a schema-1 record kept flat beside the suite's own.
+_FLAT_PIPELINE = ("candidates", "steps", "sampler", "temperature", "n_views", "top_band_m", "waist", "record_rollouts")
+
+
+def _nest_pipeline(data: dict) -> dict:
+    """Schema 1 -> 2: the flat pipeline fields move into ``pipeline``; runs made before these
+    existed sampled the exact reverse process and used SAM's masks only."""
+    flat = {"temperature": 1.0, "top_band_m": 0.0, "waist": False, "record_rollouts": 1} | \
+        {k: data.pop(k) for k in _FLAT_PIPELINE if k in data}
+    return data | {"pipeline": flat}
+
+
 @dataclass(frozen=True)
 class BenchConfig:
     """Everything that decides which trials exist and how each is run."""
+
+    SCHEMA_VERSION = 2              # run.json's "config_version"; older records migrate (configs.py)
+    MIGRATIONS = {1: _nest_pipeline}
 
     suite: str = "test"
     categories: tuple[str, ...] = tuple(INSTRUCTIONS)
     trials_per_category: int = 100       # Table II (the paper: 100)
     seed: int = 0
-    # the pipeline of every trial (PipelineParams fields)
-    candidates: int = 100
-    steps: int = 25
-    sampler: str = "ddpm"
-    temperature: float = 0.5             # DDPM noise scale (PipelineParams.temperature)
-    n_views: int = 6
-    top_band_m: float = 0.01             # the top-band mask proposal (PipelineParams.top_band_m)
-    waist: bool = True                   # the waist mask proposal (PipelineParams.waist)
-    record_rollouts: int = 1             # g*'s rollout, so a failure replays in the studio
+    # the pipeline of every trial; its seed is each trial's own (suite seed + trial index)
+    pipeline: PipelineParams = PipelineParams(record_rollouts=1)   # g*'s rollout, so a failure replays
     # optional parts
     steps_trials: int = 0                # Table IV: trials per (T, sampler) cell
     steps_grid: tuple[int, ...] = STEPS_GRID
@@ -84,35 +93,31 @@ class BenchConfig:
         check_seed(self.seed)
         check_seed(self.seed + max(self.trials_per_category, self.steps_trials, self.robustness_trials),
                    "--seed (plus the trial count)")
-        if self.sampler not in SAMPLERS:
-            raise InvalidInputError(f"unknown sampler {self.sampler!r}", hint=f"samplers: {', '.join(SAMPLERS)}")
+        if not isinstance(self.pipeline, PipelineParams):
+            raise InvalidInputError(f"pipeline={self.pipeline!r} is not a PipelineParams")
         for r in self.visible_ratios:
             if not 0.05 <= r <= 1.0:
                 raise InvalidInputError(f"visible ratio {r} must lie in [0.05, 1]")
-        self.pipeline_params()                                   # validates K, T, views
 
-    def pipeline_params(self, **changes):
-        from ovgrasp_studio.pipeline.params import PipelineParams
-
-        base = {"candidates": self.candidates, "steps": self.steps, "sampler": self.sampler,
-                "temperature": self.temperature, "n_views": self.n_views, "top_band_m": self.top_band_m,
-                "waist": self.waist, "record_rollouts": self.record_rollouts}
-        return PipelineParams(**(base | changes))
+    def pipeline_params(self, **changes) -> PipelineParams:
+        return replace(self.pipeline, **changes)
 
     def to_dict(self) -> dict:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        return configs.to_dict(self)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "BenchConfig":
-        from ovgrasp_studio.generation.config import config_from_dict
+    def from_dict(cls, data: dict, version: int | None = None) -> "BenchConfig":
+        """``data`` as stored at schema ``version`` (None: today's; run.json's ``config_version``)."""
+        return configs.from_dict(cls, data, "benchmark settings", version=version)
 
-        # runs made before these existed sampled the exact reverse process and used SAM's masks only
-        legacy = {"temperature": 1.0, "top_band_m": 0.0, "waist": False} if isinstance(data, dict) else {}
-        return config_from_dict(cls, legacy | data, "benchmark settings")
+    def flat(self) -> dict:
+        """to_dict with the pipeline's fields as ``pipeline.<name>`` (for messages that say what differs)."""
+        d = self.to_dict()
+        return d | {f"pipeline.{k}": v for k, v in d.pop("pipeline").items()}
 
     def run_settings(self) -> dict:
-        """The settings a resumed run must share with the first (counts may grow)."""
-        d = self.to_dict()
+        """The settings a resumed run must share with the first (counts may grow), flat."""
+        d = self.flat()
         for k in ("categories", "trials_per_category", "steps_trials", "robustness_trials"):
             d.pop(k)
         return d

@@ -11,35 +11,33 @@
     training   train.py, dataset.py   seeded AdamW + cosine loops over any GraspDataset
     plots      plots.py        loss-curve PNG of a training history
 
+The public names below load on first use (as in ``perception``), so importing a torch-free
+module of this package (``temperature``) does not import torch.
+
 Design notes: docs/generation.md.
 """
 
-from ovgrasp_studio.generation.checkpoint import (
-    default_checkpoint,
-    load_checkpoint,
-    load_generator,
-    load_qgeo,
-    save_checkpoint,
-)
-from ovgrasp_studio.generation.dataset import GraspDataset, GraspSample, InMemoryGraspDataset
-from ovgrasp_studio.generation.diffusion import add_noise, diffusion_loss
-from ovgrasp_studio.generation.model import GeneratorConfig, GraspDiffusionModel
-from ovgrasp_studio.generation.plots import save_loss_curve
-from ovgrasp_studio.generation.qgeo import QGeo, QGeoConfig, qgeo_loss, score_grasps
-from ovgrasp_studio.generation.sampling import SampleResult, sample_grasps
-from ovgrasp_studio.generation.schedulers import DDIMScheduler, DDPMScheduler, make_scheduler
-from ovgrasp_studio.generation.train import (
-    TrainConfig,
-    TrainResult,
-    evaluate_qgeo,
-    train_discriminator,
-    train_generator,
-)
+_EXPORTS = {
+    "default_checkpoint": "checkpoint", "load_checkpoint": "checkpoint", "load_generator": "checkpoint",
+    "load_qgeo": "checkpoint", "save_checkpoint": "checkpoint",
+    "GraspDataset": "dataset", "GraspSample": "dataset", "InMemoryGraspDataset": "dataset",
+    "add_noise": "diffusion", "diffusion_loss": "diffusion",
+    "GeneratorConfig": "model", "GraspDiffusionModel": "model",
+    "save_loss_curve": "plots",
+    "QGeo": "qgeo", "QGeoConfig": "qgeo", "qgeo_loss": "qgeo", "score_grasps": "qgeo",
+    "SampleResult": "sampling", "sample_grasps": "sampling",
+    "DDIMScheduler": "schedulers", "DDPMScheduler": "schedulers", "make_scheduler": "schedulers",
+    "TrainConfig": "train", "TrainResult": "train", "evaluate_qgeo": "train", "train_discriminator": "train",
+    "train_generator": "train",
+}
+__all__ = sorted(_EXPORTS)
 
-__all__ = [
-    "DDIMScheduler", "DDPMScheduler", "GeneratorConfig", "GraspDataset", "GraspDiffusionModel", "GraspSample",
-    "InMemoryGraspDataset", "QGeo", "QGeoConfig", "SampleResult", "TrainConfig", "TrainResult", "add_noise",
-    "default_checkpoint", "diffusion_loss", "evaluate_qgeo", "load_checkpoint", "load_generator", "load_qgeo",
-    "make_scheduler", "qgeo_loss", "sample_grasps", "save_checkpoint", "save_loss_curve", "score_grasps", "train_discriminator",
-    "train_generator",
-]
+
+def __getattr__(name):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'ovgrasp_studio.generation' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"ovgrasp_studio.generation.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value

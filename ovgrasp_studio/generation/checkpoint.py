@@ -27,7 +27,7 @@ from torch import nn
 
 from ovgrasp_studio.atomic import write_bytes, write_json
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError
-from ovgrasp_studio.generation.config import config_from_dict, config_to_dict
+from ovgrasp_studio.configs import from_dict as config_from_dict, to_dict as config_to_dict
 from ovgrasp_studio.generation.model import GeneratorConfig, GraspDiffusionModel, parameter_count
 from ovgrasp_studio.generation.qgeo import QGeo, QGeoConfig
 from ovgrasp_studio.paths import ASSETS_DIR

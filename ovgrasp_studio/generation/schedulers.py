@@ -43,11 +43,11 @@ import torch
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation.diffusion import score_from_eps
 from ovgrasp_studio.generation.schedule import NoiseSchedule, table_for
+from ovgrasp_studio.generation.temperature import DEFAULT_TEMPERATURE, check_temperature
 from ovgrasp_studio.lie.se3_torch import from_rt
 from ovgrasp_studio.lie.so3_torch import random_rotations, retract_right
 
 MAX_STEPS = 1000
-DEFAULT_TEMPERATURE = 0.5     # DDPM noise scale (module docstring: measured, not guessed)
 
 
 @dataclass(frozen=True)
@@ -169,17 +169,6 @@ class DDIMScheduler(SE3Scheduler):
 
 
 SCHEDULERS: dict[str, type[SE3Scheduler]] = {"ddpm": DDPMScheduler, "ddim": DDIMScheduler}
-
-
-def check_temperature(value) -> float:
-    try:
-        ok = not isinstance(value, bool) and 0.0 <= float(value) <= 2.0
-    except (TypeError, ValueError):
-        ok = False
-    if not ok:
-        raise InvalidInputError(f"temperature = {value!r} is not a number in 0..2",
-                                f"1 samples the exact reverse process, {DEFAULT_TEMPERATURE} is the default")
-    return float(value)
 
 
 def make_scheduler(name: str, schedule: NoiseSchedule, temperature: float = DEFAULT_TEMPERATURE) -> SE3Scheduler:

@@ -2,22 +2,36 @@
 
 The stage graph hashes only the fields each stage declares, so changing w_sem invalidates
 rank and judge but never generation or simulation.
+
+Stored in each session's manifest (``params``, at schema ``params_version``); a record of an
+older schema is migrated by ``MIGRATIONS`` (configs.py), never guessed from missing keys.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, replace
 
+from ovgrasp_studio import configs
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.session.manifest import check_seed
+from ovgrasp_studio.generation.temperature import DEFAULT_TEMPERATURE, check_temperature
 from ovgrasp_studio.ranking import RankingParams
+from ovgrasp_studio.session.manifest import check_seed
 
 SAMPLERS = ("ddpm", "ddim")
 SAM_MODES = ("fast", "everything")
 
 
+def _legacy_defaults(data: dict) -> dict:
+    """Schema 1 -> 2: records written before these fields existed sampled the exact reverse
+    process and segmented with SAM's masks only (no top band, no waist)."""
+    return {"temperature": 1.0, "top_band_m": 0.0, "waist": False} | data
+
+
 @dataclass(frozen=True)
 class PipelineParams:
+    SCHEMA_VERSION = 2              # class constants (no annotation): not fields, not stored
+    MIGRATIONS = {1: _legacy_defaults}
+
     seed: int = 0
     n_points: int = 4096            # Sec. III-D: P downsampled to 4096
     # Branch B
@@ -34,7 +48,7 @@ class PipelineParams:
     candidates: int = 100           # K (Sec. IV-G)
     steps: int = 25                 # T
     sampler: str = "ddpm"
-    temperature: float = 0.5        # DDPM noise scale; = schedulers.DEFAULT_TEMPERATURE (why 0.5), kept torch-free
+    temperature: float = DEFAULT_TEMPERATURE    # DDPM noise scale (generation/temperature.py says why)
     collision_filter: bool = True   # Sec. III-A: "lightweight collision-aware filtering"
     # ranking (post-hoc, Eq. 4-9)
     tau_s: float | None = None      # None: the scorer's own default (its cosine range differs)
@@ -55,10 +69,10 @@ class PipelineParams:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= hi:
                 raise InvalidInputError(f"{name}={value!r} must be an integer in {lo}..{hi}")
-        if isinstance(self.temperature, bool) or not isinstance(self.temperature, (int, float)) \
-                or not 0.0 <= self.temperature <= 2.0:
-            raise InvalidInputError(f"temperature={self.temperature!r} must be a number in 0..2",
-                                    hint="1 samples the exact reverse process; the default is 0.5")
+        if not isinstance(self.temperature, (int, float)):
+            raise InvalidInputError(f"temperature={self.temperature!r} must be a number",
+                                    hint=f"1 samples the exact reverse process; the default is {DEFAULT_TEMPERATURE}")
+        check_temperature(self.temperature)
         if isinstance(self.top_band_m, bool) or not isinstance(self.top_band_m, (int, float)) \
                 or not 0.0 <= self.top_band_m <= 0.1:
             raise InvalidInputError(f"top_band_m={self.top_band_m!r} must be a number of metres in 0..0.1",
@@ -80,17 +94,17 @@ class PipelineParams:
         return self if self.tau_s is not None else replace(self, tau_s=float(scorer.default_tau_s))
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return configs.to_dict(self)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "PipelineParams":
-        known = {f.name for f in fields(cls)}
-        unknown = set(data) - known
-        if unknown:
-            raise InvalidInputError(f"unknown pipeline parameters {sorted(unknown)}")
-        # sessions written before these existed sampled the exact reverse process and segmented
-        # with SAM's masks only
-        return cls(**{"temperature": 1.0, "top_band_m": 0.0, "waist": False, **data})
+    def from_dict(cls, data: dict, version: int | None = None) -> "PipelineParams":
+        """``data`` as stored at schema ``version`` (None: today's; a session's manifest says which)."""
+        return configs.from_dict(cls, data, "pipeline parameters", version=version)
+
+    @classmethod
+    def of_session(cls, manifest: dict) -> "PipelineParams":
+        """A session's parameters; manifests without ``params_version`` predate it (schema 1)."""
+        return cls.from_dict(manifest["params"], version=manifest.get("params_version", 1))
 
     def with_ranking(self, **changes) -> "PipelineParams":
         allowed = {"tau_s", "delta", "r_grip", "w_sem"}
