@@ -19,6 +19,7 @@ import re
 import secrets
 import shutil
 import socket
+import zipfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
@@ -153,6 +154,22 @@ def save_npz(path: str | os.PathLike, *, root=None, **arrays: np.ndarray) -> Non
 
 
 def load_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Load every array of an .npz eagerly, never unpickling."""
-    with np.load(path, allow_pickle=False) as data:
-        return {k: data[k] for k in data.files}
+    """Load every array of an .npz eagerly, never unpickling. A damaged archive is a
+    zipfile.BadZipFile, whichever layer noticed (zlib, zipfile, struct)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile):   # refused pickles are ValueErrors
+        raise
+    except Exception as exc:        # zlib, struct, a member's header that does not parse, ...
+        raise zipfile.BadZipFile(f"damaged archive ({type(exc).__name__}: {exc})") from None
+
+
+def load_npy(path: str | os.PathLike) -> np.ndarray:
+    """Load an .npy, never unpickling; anything wrong with the file is a ValueError."""
+    try:
+        return np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError):
+        raise
+    except Exception as exc:        # numpy parses the header with ast: SyntaxError, TokenError, MemoryError
+        raise ValueError(f"unreadable .npy header or data ({type(exc).__name__}: {exc})") from None

@@ -67,6 +67,8 @@ def _parse_header(path, data: bytes):
         elif words[0] == "property":
             if not elements:
                 raise _bad(path, "property before any element")
+            if words[-1] in [name for name, _ in elements[-1][2]]:
+                raise _bad(path, f"element {elements[-1][0]!r} declares property {words[-1]!r} twice")
             if len(words) == 5 and words[1] == "list" and words[2] in PLY_TYPES and words[3] in PLY_TYPES:
                 elements[-1][2].append((words[4], (PLY_TYPES[words[2]], PLY_TYPES[words[3]])))
             elif len(words) == 3 and words[1] in PLY_TYPES:

@@ -198,6 +198,10 @@ def rerank(session_id: str, *, variant: str | None = None, store_root=None, **ch
             raise OvgraspError(f"session {session_id} is {session.status}, not complete",
                                hint=f"finish it first: ovgrasp-studio run --resume {session_id}")
         base = PipelineParams.from_dict(session.manifest["params"])
+        if session.manifest.get("kind") != "pipeline" or base.tau_s is None:
+            raise OvgraspError(f"session {session_id} is not a finished pipeline run (kind "
+                               f"{session.manifest.get('kind')!r}, tau_s {base.tau_s!r}): nothing to re-rank",
+                               hint="re-rank a session made by `ovgrasp-studio run`")
         params = base.with_ranking(**changes)
         name = variant or "-".join(f"{k}{getattr(params, k):g}" for k in ("tau_s", "delta", "r_grip", "w_sem"))
         rank_stage, judge_stage = f"rank@{name}", f"judge@{name}"

@@ -174,7 +174,7 @@ class Session:
     def load_array(self, stage: str, name: str) -> np.ndarray:
         path = self._existing(stage, f"{name}.npy")
         try:
-            return np.load(path, allow_pickle=False)
+            return atomic.load_npy(path)
         except (ValueError, OSError, EOFError) as exc:
             raise _corrupt(path, exc) from None
 
