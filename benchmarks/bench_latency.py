@@ -37,12 +37,10 @@ from common import RESULTS, command_line, machine_info  # noqa: E402
 
 from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
 from ovgrasp_studio.pipeline import evaluation  # noqa: E402
-from ovgrasp_studio.pipeline.geometric import load_poses  # noqa: E402
 from ovgrasp_studio.pipeline.live import LiveSession  # noqa: E402
 from ovgrasp_studio.pipeline.models import ModelRegistry  # noqa: E402
 from ovgrasp_studio.pipeline.params import PipelineParams  # noqa: E402
 from ovgrasp_studio.pipeline.run import run_pipeline  # noqa: E402
-from ovgrasp_studio.pipeline.semantic import cloud  # noqa: E402
 from ovgrasp_studio.pipeline.source import Source  # noqa: E402
 from ovgrasp_studio.pipeline.stages import TIMING_STAGE  # noqa: E402
 from ovgrasp_studio.ranking import contact_distances, rank_naive  # noqa: E402
@@ -75,7 +73,7 @@ def rerank_pair(live: LiveSession, repeats: int) -> tuple[float, float]:
         live.rank(params)
         fast.append((time.perf_counter() - t) * 1e3)
     _, geo, scores = evaluation.ranking_inputs(live.ctx)
-    points, poses = cloud(live.ctx).points, load_poses(live.ctx)
+    points, poses = live.files.cloud().points, live.files.poses()
     naive = []
     for _ in range(max(1, repeats // 20)):
         t = time.perf_counter()
@@ -114,7 +112,7 @@ def side_by_side(live: LiveSession, models: ModelRegistry, repeats: int = 20) ->
 
     from ovgrasp_studio.grounding.sam.weights import sam_weights_dir
 
-    points, poses = cloud(live.ctx).points, load_poses(live.ctx)
+    points, poses = live.files.cloud().points, live.files.poses()
     # same distances to 0.1 mm (both expand |p - f|^2, whose rounding differs near zero)
     assert np.allclose(contact_distances(points, poses), contact_distances_einsum(points, poses), atol=1e-4)
     sam = models.sam(PipelineParams())

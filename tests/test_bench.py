@@ -140,7 +140,6 @@ def test_the_occluded_trial_saw_the_cut_cloud(tiny_run):
 
 @pytest.mark.slow
 def test_methods_are_re_rankings_of_the_same_session(tiny_run):
-    from ovgrasp_studio.pipeline.geometric import load_kept, load_q_geo
     from ovgrasp_studio.pipeline.live import LiveSession
 
     out, store, _ = tiny_run
@@ -150,7 +149,7 @@ def test_methods_are_re_rankings_of_the_same_session(tiny_run):
         ours = row["methods"]["ours"]                           # = the pipeline's own judge stage
         assert ours["failure_type"] == record["failure_type"] and ours["best"] == record["best"]
         live = LiveSession.load(row["session"], store)
-        kept, q = load_kept(live.ctx), load_q_geo(live.ctx)
+        kept, q = live.files.kept(), live.files.q_geo()
         geo = method_ranking(live, "geometry-only")
         assert geo.best == int(np.flatnonzero(kept)[np.argmax(q[kept])])
         assert method_ranking(live, "no-opt").best == int(np.flatnonzero(kept)[0])

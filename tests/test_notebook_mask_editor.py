@@ -12,7 +12,6 @@ from PIL import Image
 from support.studio import copy_session
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.pipeline import semantic
 from ovgrasp_studio.notebook import corrections, rle
 from ovgrasp_studio.notebook.editing import EditableMask, stroke_mask
 from ovgrasp_studio.notebook.mask_editor import MaskEditor
@@ -126,7 +125,7 @@ def test_apply_records_the_correction_and_reruns_fuse_rank_judge(editable):
         assert notes[1]["data"]["revert"] is True and "mask_file" not in notes[1]["data"]
     # back to m_v* with its own score s_v*, not a correction with the corrected score of 1
     reverted = LiveSession.load(sid, root)
-    assert semantic.corrections(reverted.ctx) is None
+    assert reverted.files.corrections() == {}
     assert reverted.rank().target_size < after.target_size
 
 

@@ -58,12 +58,11 @@ def resolve_methods(names) -> tuple[str, ...]:
 def method_ranking(live, method: str, params=None):
     """The Ranking by which ``method`` chooses g* in a LiveSession (params: the session's own)."""
     from ovgrasp_studio.pipeline import evaluation
-    from ovgrasp_studio.pipeline.geometric import load_kept
     from ovgrasp_studio.ranking import rank
 
     params = params or live.ranking_params()
     cache, geo, scores = evaluation.ranking_inputs(live.ctx)
-    kept = load_kept(live.ctx)
+    kept = live.files.kept()
     if method == "ours":
         return rank(cache, geo, params, scores, eligible=kept)
     if method == "geometry-only":

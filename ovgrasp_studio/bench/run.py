@@ -57,7 +57,6 @@ def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, 
 def main_rows(folder: ResultsFolder, methods, progress: bool = False,
               ranking_changes: dict | None = None) -> tuple[list[dict], dict]:
     """Per main trial: every method's verdict; and Q_geo's predictions against MuJoCo."""
-    from ovgrasp_studio.pipeline.geometric import load_q_geo
     from ovgrasp_studio.pipeline.live import LiveSession
 
     records = folder.ok_records("main")
@@ -80,7 +79,7 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
             from ovgrasp_studio.simulation.table import BELOW_TABLE
 
             judged = [i for i, o in enumerate(live.outcomes) if o.get("detail") != BELOW_TABLE]
-            q_all.append(np.asarray(load_q_geo(live.ctx))[judged])
+            q_all.append(np.asarray(live.files.q_geo())[judged])
             s_all.append(np.array([bool(live.outcomes[i]["success"]) for i in judged]))
     q = np.concatenate(q_all) if q_all else np.zeros(0)
     s = np.concatenate(s_all) if s_all else np.zeros(0, bool)

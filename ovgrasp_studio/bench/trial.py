@@ -87,23 +87,22 @@ def _run(spec: dict, store_root: str) -> dict:
 
 def occlude_session(session_id: str, store_root, ratio: float, seed: int) -> dict:
     """Keep ``ratio`` of the observed points: those below a random plane (ground truth kept with them)."""
+    from ovgrasp_studio.pipeline.files import StageFiles
     from ovgrasp_studio.session import SessionStore
 
     session = SessionStore(store_root).open(session_id, write=True)
     try:
-        points = session.load_array("observe", "points")
+        files = StageFiles(session)
+        points = files.points()
         rng = np.random.default_rng([seed, 7_001])
         direction = rng.normal(size=3)
         direction[2] = abs(direction[2]) * 0.25          # mostly sideways cuts, as a nearby occluder makes
         direction /= np.linalg.norm(direction)
         height = points.astype(np.float64) @ direction
         keep = height <= np.quantile(height, ratio)
-        names = ["points", "colors"] + [n for n in ("object_id", "part_id") if session.has("observe", f"{n}.npy")]
-        for name in names:
-            session.save_array("observe", name, session.load_array("observe", name)[keep])
         info = {"visible_ratio": float(ratio), "kept": int(keep.sum()), "observed": int(len(points)),
                 "plane_normal": direction.round(6).tolist(), "seed": seed}
-        session.save_json("observe", "occlusion", info)
+        files.write_occlusion(keep, info)
         session.add_annotation("occlusion", info, reason="bench Fig. 2a: planar occlusion of the observed cloud")
         session.save_manifest()
     finally:

@@ -24,33 +24,25 @@ import numpy as np
 from ovgrasp_studio import atomic
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 from ovgrasp_studio.pipeline import evaluation, semantic
-from ovgrasp_studio.pipeline.geometric import load_contacts, load_kept, load_poses, load_q_geo
+from ovgrasp_studio.pipeline.files import StageFiles, latest_mask_files
 from ovgrasp_studio.session import SessionStore
-
-KIND = "mask_correction"
-CORRECTIONS_STAGE = "corrections"
 
 
 # --- reading ----------------------------------------------------------------------------
 def original_mask(ctx, view: int) -> np.ndarray:
     """m_v* as segmentation and scoring chose it: argmax_k s_{v,k} (Sec. III-B.2)."""
-    masks = semantic.load_masks(ctx)[view].masks
+    masks = ctx.files.masks(view).masks
     scores = semantic.mask_scores_by_view(ctx)[view]
     if not len(masks) or not len(scores):
-        h, w = semantic.load_views(ctx)[view].size
+        h, w = ctx.files.views()[view].size
         return np.zeros((h, w), bool)
     return np.asarray(masks[int(np.argmax(scores))], bool)
 
 
 def current_mask(ctx, view: int) -> np.ndarray:
     """The mask fusion uses for ``view`` now: the latest correction, else m_v*."""
-    latest = semantic.corrections(ctx) or {}
+    latest = ctx.files.correction_masks()
     return np.asarray(latest[view], bool) if view in latest else original_mask(ctx, view)
-
-
-def view_corrections(session, view: int | None = None) -> list[dict]:
-    notes = session.annotations(KIND)
-    return [n for n in notes if view is None or int(n["data"]["view"]) == view]
 
 
 def fusion_inputs(ctx):
@@ -58,10 +50,10 @@ def fusion_inputs(ctx):
     from ovgrasp_studio.grounding.fusion import CORRECTED_SCORE, FusionInputs, ViewCorrection
 
     def build():
-        views, masks = semantic.load_views(ctx), semantic.load_masks(ctx)
+        views, masks = ctx.files.views(), ctx.files.all_masks(ctx.params.n_views)
         corr = tuple(ViewCorrection(view=v, kind="mask", mask=np.asarray(m, bool), score=CORRECTED_SCORE)
-                     for v, m in (semantic.corrections(ctx) or {}).items())
-        return FusionInputs(points=semantic.cloud(ctx).points, views=tuple(views), masks=tuple(m.masks for m in masks),
+                     for v, m in ctx.files.correction_masks().items())
+        return FusionInputs(points=ctx.files.cloud().points, views=tuple(views), masks=tuple(m.masks for m in masks),
                             scores=tuple(semantic.mask_scores_by_view(ctx)), corrections=corr)
 
     return ctx.remember("studio_fusion_inputs", build)
@@ -69,13 +61,13 @@ def fusion_inputs(ctx):
 
 def _grounding(ctx, in_target: np.ndarray) -> dict:
     """P_target against the ground-truth part (the judge's definition; evaluation only)."""
-    pc = semantic.cloud(ctx)
+    pc = ctx.files.cloud()
     if not in_target.any():
         return {"ok": False, "precision": 0.0, "reason": "P_target is empty"}
     if pc.part_id is None:
         return {"ok": None, "precision": None, "reason": "no ground truth"}
-    names = ctx.session.load_json("observe", "observation")["part_names"][0]
-    part = semantic.load_target(ctx)["part"]
+    names = ctx.files.part_names()
+    part = ctx.files.target()["part"]
     on_part = pc.part_id == names.index(part) if part in names else (
         pc.object_id == 0 if pc.object_id is not None else np.ones(len(in_target), bool))
     precision = float(np.count_nonzero(in_target & on_part) / np.count_nonzero(in_target))
@@ -96,8 +88,9 @@ def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
     base = ctx.remember("studio_fusion_base", lambda: fuse(inputs, params.tau_s))
     result = apply_correction(base, view, mask=np.asarray(mask, bool), tau_s=params.tau_s)
     scores = result.point_score.astype(np.float64)
-    cache = build_cache(semantic.cloud(ctx).points, load_poses(ctx), scores, contact_dist=load_contacts(ctx))
-    ranking = rank(cache, load_q_geo(ctx), params, scores, eligible=load_kept(ctx))
+    files = ctx.files
+    cache = build_cache(files.cloud().points, files.poses(), scores, contact_dist=files.contacts())
+    ranking = rank(cache, files.q_geo(), params, scores, eligible=files.kept())
     grounding = _grounding(ctx, scores > params.tau_s)
     best = ranking.best
     out = {"point_scores": scores, "target_size": int(np.count_nonzero(scores > params.tau_s)), "best": best,
@@ -139,19 +132,14 @@ def _record(session_id: str, view: int, mask: np.ndarray | None, reason: str, de
         if session.status != "complete":
             raise OvgraspError(f"session {session_id} is {session.status}, not complete: nothing was recorded",
                                hint=f"finish it first: ovgrasp-studio run --resume {session_id}")
-        views = session.load_npz("views", "views")
+        files = StageFiles(session)
+        views = files.view_arrays()
         n_views = len(views["index"])
         if not isinstance(view, (int, np.integer)) or not 0 <= view < n_views:
             raise InvalidInputError(f"view {view!r} out of range: the session has {n_views} views")
-        if mask is None:
-            name = None
-            note = session.add_annotation(KIND, {"view": int(view), "revert": True, **details}, reason=reason)
-        else:
+        if mask is not None:
             mask = check_mask(mask, views["index"].shape[1:])
-            name = f"view{int(view)}-{len(session.annotations()) + 1:04d}-{time.strftime('%Y%m%d%H%M%S', time.gmtime())}"
-            session.save_array(CORRECTIONS_STAGE, name, mask)
-            note = session.add_annotation(KIND, {"view": int(view), "mask_file": name, "mask_pixels": int(mask.sum()),
-                                                 **details}, reason=reason)
+        note, name = files.write_correction(view, mask, details, reason)
     finally:
         session.close()
     return {"annotation": note.name, "mask_file": name}
@@ -186,33 +174,15 @@ def revert_last(session_id: str, view: int, *, reason: str = "revert", store_roo
     from ovgrasp_studio.pipeline.sessions import open_live
 
     live = open_live(session_id, store_root)
-    notes = view_corrections(live.session, view)
+    notes = live.files.correction_notes(view)
     if not notes:
         raise InvalidInputError(f"view {view} of {session_id} has no correction to revert")
-    previous = _latest_mask_files(notes[:-1]).get(view)
-    mask = None if previous is None else live.session.load_array(CORRECTIONS_STAGE, previous)
+    previous = latest_mask_files(notes[:-1]).get(view)
+    mask = None if previous is None else live.files.correction_mask(previous)
     return _record_and_rerun(session_id, view, mask, reason, {"revert_of": notes[-1]["file"]}, store_root, rerun)
 
 
-def _latest_mask_files(notes: list[dict]) -> dict[int, str]:
-    """{view: mask file} in force after ``notes`` (a revert annotation drops the view's entry)."""
-    out: dict[int, str] = {}
-    for note in notes:
-        data = note["data"]
-        if data.get("revert"):
-            out.pop(int(data["view"]), None)
-        else:
-            out[int(data["view"])] = data["mask_file"]
-    return out
-
-
 # --- exporting ------------------------------------------------------------------------
-def corrected_views(session) -> dict[int, tuple[np.ndarray, dict]]:
-    """The latest correction of each corrected view: {view: (mask, annotation)}."""
-    notes = view_corrections(session)
-    by_file = {n["data"].get("mask_file"): n for n in notes}
-    return {view: (np.asarray(session.load_array(CORRECTIONS_STAGE, name), bool), by_file[name])
-            for view, name in _latest_mask_files(notes).items()}
 
 
 def _sessions(session_ids, store_root):
@@ -228,8 +198,9 @@ def export_png(session_ids, folder, *, store_root=None) -> list[Path]:
     folder = Path(folder)
     written = []
     for session in _sessions(session_ids, store_root):
-        views = session.load_npz("views", "views")
-        for v, (mask, _note) in corrected_views(session).items():
+        files = StageFiles(session)
+        views = files.view_arrays()
+        for v, (mask, _note) in ((v, (c.mask, c.annotation)) for v, c in files.corrections().items()):
             for suffix, image in (("", views["rgb"][v]), ("_mask", mask)):
                 path = folder / f"{session.id}_view{v}{suffix}.png"
                 atomic.write_bytes(path, png_bytes(image))
@@ -246,11 +217,11 @@ def export_coco(session_ids, path, *, store_root=None) -> Path:
     path = Path(path)
     images, annotations, categories = [], [], {}
     for session in _sessions(session_ids, store_root):
-        views = session.load_npz("views", "views")
-        target = session.load_json("parse", "target")
+        files = StageFiles(session)
+        views, target = files.view_arrays(), files.target()
         name = target.get("part") or target.get("object") or "target"
         cat = categories.setdefault(name, {"id": len(categories) + 1, "name": name})
-        for v, (mask, note) in sorted(corrected_views(session).items()):
+        for v, (mask, note) in sorted((v, (c.mask, c.annotation)) for v, c in files.corrections().items()):
             file_name = f"{session.id}_view{v}.png"
             atomic.write_bytes(path.parent / file_name, png_bytes(views["rgb"][v]))
             image_id = len(images) + 1

@@ -24,7 +24,6 @@ from ovgrasp_studio.notebook import html as H
 from ovgrasp_studio.notebook.canvas import ImageCanvas
 from ovgrasp_studio.notebook.editing import EditableMask
 from ovgrasp_studio.pipeline.sessions import open_live
-from ovgrasp_studio.pipeline import semantic
 from ovgrasp_studio.report import figures
 
 MODES = ("select", "positive", "negative", "paint", "erase")
@@ -48,7 +47,7 @@ class MaskEditor:
         self._segment, self._rerun = segment, rerun
         self._viewer_enabled = viewer
         self.viewer = None
-        n_views = len(semantic.load_views(live.ctx))
+        n_views = len(live.files.views())
         self.view_select = W.Dropdown(options=[(f"view {v}", v) for v in range(n_views)], value=int(view),
                                       description="view")
         self.mode = W.ToggleButtons(options=MODES, value="select")
@@ -95,8 +94,8 @@ class MaskEditor:
 
     def load_view(self, v: int) -> None:
         ctx = self.live.ctx
-        self._view = semantic.load_views(ctx)[v]
-        self.edit = EditableMask(self._view, semantic.load_masks(ctx)[v].masks, corrections.current_mask(ctx, v),
+        self._view = ctx.files.views()[v]
+        self.edit = EditableMask(self._view, ctx.files.masks(v).masks, corrections.current_mask(ctx, v),
                                  segment=self._segment)
         self.refresh()
 
@@ -176,7 +175,7 @@ class MaskEditor:
             ["mask pixels", int(corrections.current_mask(self.live.ctx, self.view).sum()), int(self.edit.mask.sum())],
         ], raw_columns=(1, 2))
         self.target_html.value = H.image_tag(figures.png_base64(figures.target_points_image(
-            self._view, semantic.cloud(self.live.ctx).points, p["point_scores"], self.live.params.tau_s)),
+            self._view, self.live.files.cloud().points, p["point_scores"], self.live.params.tau_s)),
             alt="P_target with this mask", width=self._view.size[1] * 2)
 
     def _open_viewer(self) -> None:

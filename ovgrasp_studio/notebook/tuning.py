@@ -90,7 +90,7 @@ def verdict_html(live, ranking: Ranking, verdict: dict) -> str:
 
 def header_html(live) -> str:
     inputs = live.session.manifest["inputs"]
-    target = live.ctx.session.load_json("parse", "target")
+    target = live.files.target()
     return (f"<div style='font-size:14px'><b>{H.esc(inputs.get('instruction', ''))}</b><br>"
             f"<span style='color:#57606a'>session {H.esc(live.id)} · object {H.esc(inputs.get('object') or inputs.get('source'))}"
             f" · target {H.esc(target.get('object'))} / {H.esc(target.get('part') or '(whole object)')}</span></div>")
@@ -112,7 +112,7 @@ class SessionPanel:
         self.viewer, note = make_viewer(live.session, viewer)
         if note:
             self.message.value = note
-        traj = live.session.load_npz("generate", "trajectory") if live.session.has("generate", "trajectory.npz") else None
+        traj = live.files.trajectory() if live.files.has_trajectory() else None
         self.stepper = DenoiseStepper(traj, self.viewer) if traj is not None else None
         self.save_button = W.Button(description="Save as variant", tooltip="store this ranking as a named variant")
         self.save_button.on_click(lambda _b: self.save_variant())
@@ -151,7 +151,7 @@ class SessionPanel:
         self.verdict_html.value = verdict_html(self.live, ranking, verdict)
         if self.viewer is not None:
             best = verdict.get("best")
-            pose = None if best is None else evaluation.load_poses(self.live.ctx)[best]
+            pose = None if best is None else self.live.files.poses()[best]
             self.viewer.show_choice(pose, f"studio g* = candidate {best}")
         self.last_update_ms = (time.perf_counter() - started) * 1e3
         self.timing.value = f"<span style='color:#57606a;font-size:11px'>updated in {self.last_update_ms:.1f} ms</span>"
@@ -268,7 +268,7 @@ class BatchPanel:
     def _show_choice(self) -> None:
         v = next(v for v in self.result.verdicts if v["session"] == self.viewer.session_id)
         live = self.sessions[self.viewer.session_id]
-        pose = None if v["best"] is None else evaluation.load_poses(live.ctx)[v["best"]]
+        pose = None if v["best"] is None else live.files.poses()[v["best"]]
         self.viewer.show_choice(pose, f"studio g* = candidate {v['best']}")
 
     def _open_viewer(self, session_id: str) -> None:

@@ -21,6 +21,7 @@ import os
 import numpy as np
 
 from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.pipeline.files import StageFiles
 
 CHOSEN = "/world/studio/chosen"
 CHOSEN_COLOR = (40, 220, 90)
@@ -71,12 +72,7 @@ def load_assets() -> str:
 
 def ranked_order(session) -> list[int] | None:
     """The session's ranked candidates, best first (what the recording's rollout tabs follow)."""
-    if session.stage_status("rank") != "complete" or not session.has("rank", "ranking.parquet"):
-        return None
-    table = session.load_table("rank", "ranking")
-    rank, idx = np.asarray(table["rank"]), np.asarray(table["idx"])
-    keep = rank >= 0
-    return [int(i) for i in idx[keep][np.argsort(rank[keep], kind="stable")]]
+    return StageFiles(session).ranked_order()
 
 
 class StudioViewer:

@@ -8,6 +8,7 @@ Files (``stages/<stage>/``):
                                    contact_dist_left/right (m to the target part), failure_type
             verdict.json           g*'s outcome, failure type, and the grounding check
   rollouts  rollout_<k>.npz        MuJoCo rollouts of the current top-N (cached per candidate)
+Read and written through pipeline/files (``ctx.files``).
 
 Failure taxonomy (per candidate, and for g*):
   grounding_miss  P_target empty, or mostly off the ground-truth part (its points' GT part)
@@ -21,9 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ovgrasp_studio.pipeline.geometric import load_contacts, load_kept, load_poses, load_q_geo
 from ovgrasp_studio.pipeline.graph import RunContext
-from ovgrasp_studio.pipeline.semantic import cloud, load_target
 
 GEOMETRIC_REASONS = ("collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake")
 GROUNDING_MIN_PRECISION = 0.5    # P_target counts as "on the part" when ≥ half its points are
@@ -33,19 +32,13 @@ def _object(ctx: RunContext):
     return ctx.remember("object_model", lambda: ctx.source.object_model(ctx.session.path))
 
 
-def _object_pose(ctx: RunContext) -> np.ndarray:
-    record = ctx.remember("observation", lambda: ctx.session.load_json("observe", "observation"))
-    return np.asarray(record["object_poses"][0], dtype=np.float64)
-
-
 def run_simulate(ctx: RunContext) -> dict:
     from ovgrasp_studio.simulation.table import BELOW_TABLE, run_trials_on_table
 
-    results = run_trials_on_table(_object(ctx), load_poses(ctx), object_pose=_object_pose(ctx), seed=ctx.params.seed,
-                                  progress=ctx.progress)
+    results = run_trials_on_table(_object(ctx), ctx.files.poses(), object_pose=ctx.files.object_pose(),
+                                  seed=ctx.params.seed, progress=ctx.progress)
     outcomes = [o.to_dict() for o in results]
-    ctx.session.save_json("simulate", "outcomes", outcomes)
-    ctx.memo["outcomes"] = outcomes
+    ctx.files.write_outcomes(outcomes)
     below = sum(o["detail"] == BELOW_TABLE for o in outcomes)
     return {"trials": len(outcomes) - below, "below_table": below,
             "successes": int(sum(o["success"] for o in outcomes))}
@@ -54,7 +47,7 @@ def run_simulate(ctx: RunContext) -> dict:
 def load_outcomes(ctx: RunContext) -> list[dict] | None:
     if not ctx.source.has_ground_truth:
         return None
-    return ctx.remember("outcomes", lambda: ctx.session.load_json("simulate", "outcomes"))
+    return ctx.files.outcomes()
 
 
 def ranking_inputs(ctx: RunContext):
@@ -62,43 +55,26 @@ def ranking_inputs(ctx: RunContext):
     from ovgrasp_studio.ranking import build_cache
 
     def build():
-        scores = ctx.session.load_array("fuse", "point_scores").astype(np.float64)
-        cache = build_cache(cloud(ctx).points, load_poses(ctx), scores, contact_dist=load_contacts(ctx))
-        return cache, scores
+        files = ctx.files
+        scores = files.point_scores()
+        return build_cache(files.cloud().points, files.poses(), scores, contact_dist=files.contacts()), scores
 
     cache, scores = ctx.remember("ranking_cache", build)
-    return cache, load_q_geo(ctx), scores
+    return cache, ctx.files.q_geo(), scores
 
 
 def rank_now(ctx: RunContext, params=None):
     from ovgrasp_studio.ranking import rank
 
     cache, geo, scores = ranking_inputs(ctx)
-    ranking = rank(cache, geo, (params or ctx.params).ranking, scores, eligible=load_kept(ctx))
+    ranking = rank(cache, geo, (params or ctx.params).ranking, scores, eligible=ctx.files.kept())
     return ranking
-
-
-def save_ranking(session, stage: str, ranking) -> dict:
-    rows = ranking.table()
-    session.save_table(stage, "ranking", {
-        "idx": np.array([r["idx"] for r in rows]), "rank": np.array([-1 if r["rank"] is None else r["rank"] for r in rows]),
-        "score_final": np.array([r["score_final"] for r in rows]), "score_sem": np.array([r["score_sem"] for r in rows]),
-        "score_geo": np.array([r["score_geo"] for r in rows]), "contacts": np.array([r["contacts"] for r in rows]),
-    })
-    best = ranking.best
-    record = {"best": best, "failure": ranking.failure, "target_size": ranking.target_size,
-              "ranked": int(len(ranking.order)), "params": ranking.params.to_dict()}
-    if best is not None:
-        record |= {"score_final": float(ranking.score_final[best]), "score_sem": float(ranking.score_sem[best]),
-                   "score_geo": float(ranking.score_geo[best])}
-    session.save_json(stage, "best", record)
-    return record
 
 
 def run_rank(ctx: RunContext) -> dict:
     ranking = rank_now(ctx)
     ctx.memo["ranking"] = ranking
-    return save_ranking(ctx.session, "rank", ranking)
+    return ctx.files.write_ranking("rank", ranking)
 
 
 # --- judging --------------------------------------------------------------------------
@@ -112,7 +88,7 @@ def alignment(ctx: RunContext) -> dict[str, np.ndarray] | None:
         return None
 
     def build():
-        check = PartAlignment(_object(ctx), load_target(ctx)["part"])
+        check = PartAlignment(_object(ctx), ctx.files.target()["part"])
         ok, dist = check.judge(outcomes)
         return {"semantic_ok": ok, "contact_dist": dist,
                 "fingers_on_part": np.array([fingers_on_part(o, check.target_part) for o in outcomes], bool)}
@@ -138,13 +114,12 @@ def candidate_failure_type(ctx: RunContext, k: int | None, grounding_ok: bool) -
 
 def grounding_check(ctx: RunContext, tau_s: float) -> dict:
     """Is P_target on the ground-truth part? (evaluation only: reads the GT labels)."""
-    pc = cloud(ctx)
-    target = load_target(ctx)
-    scores = ctx.session.load_array("fuse", "point_scores")
-    in_target = scores > tau_s
+    pc = ctx.files.cloud()
+    target = ctx.files.target()
+    in_target = ctx.files.point_scores(stored=True) > tau_s     # float32, as the judge always compared
     if not in_target.any():
         return {"ok": False, "reason": "P_target is empty", "precision": 0.0, "recall": 0.0, "iou": 0.0}
-    names = ctx.remember("observation", lambda: ctx.session.load_json("observe", "observation"))["part_names"][0]
+    names = ctx.files.part_names()
     if target["part"] is None or pc.part_id is None or target["part"] not in names:
         on_part = pc.object_id == 0 if pc.object_id is not None else np.ones(len(in_target), bool)
     else:
@@ -210,8 +185,7 @@ def index_rows(columns: dict, ranking) -> list[dict]:
 def run_judge(ctx: RunContext) -> dict:
     ranking = ctx.memo.get("ranking") or rank_now(ctx)
     columns, verdict = judge(ctx, ranking)
-    ctx.session.save_table("judge", "candidates", columns)
-    ctx.session.save_json("judge", "verdict", verdict)
+    ctx.files.write_judgement("judge", columns, verdict)
     ctx.memo["index_rows"] = index_rows(columns, ranking)
     return {"failure_type": verdict["failure_type"], "success": verdict.get("success")}
 
@@ -222,12 +196,11 @@ def run_rollouts(ctx: RunContext) -> dict:
 
     ranking = ctx.memo.get("ranking") or rank_now(ctx)
     top = [int(i) for i in ranking.order[:ctx.params.record_rollouts]]
-    poses, outcomes = load_poses(ctx), load_outcomes(ctx)
+    poses, outcomes = ctx.files.poses(), load_outcomes(ctx)
     for k in top:
-        if ctx.session.has("rollouts", f"rollout_{k}.npz") or outcomes[k]["reason"] == "collision_at_start":
+        if ctx.files.has_rollout(k) or outcomes[k]["reason"] == "collision_at_start":
             continue
-        outcome = run_trial(_object(ctx), poses[k], object_pose=_object_pose(ctx), seed=ctx.params.seed, record=True)
-        r = outcome.rollout
-        ctx.session.save_npz("rollouts", f"rollout_{k}", times=r.times, hand_poses=r.hand_poses,
-                             object_poses=r.object_poses, width=r.width)
+        outcome = run_trial(_object(ctx), poses[k], object_pose=ctx.files.object_pose(), seed=ctx.params.seed,
+                            record=True)
+        ctx.files.write_rollout(k, outcome.rollout)
     return {"candidates": top}

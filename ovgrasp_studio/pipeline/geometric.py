@@ -8,68 +8,45 @@ Files (``stages/<stage>/``):
   contacts  contact_dist.npy (K,N) float16: distance from each cloud point to each candidate's
             finger surface, the parameter-free half of Eq. (5)
 Candidates the collision filter drops stay in the arrays (kept = False) so the recording
-can show them; ranking never selects them.
+can show them; ranking never selects them. Read and written through pipeline/files (``ctx.files``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ovgrasp_studio.pipeline.files import TRAJECTORY_FIELDS
 from ovgrasp_studio.pipeline.graph import RunContext
-from ovgrasp_studio.pipeline.semantic import cloud
-
-TRAJECTORY_FIELDS = ("trajectory", "pred_original", "sigma_t", "sigma_r", "eps_t_norm", "eps_r_norm",
-                     "score_r_norm", "kept", "penetration")
 
 
 def run_generate(ctx: RunContext) -> dict:
     from ovgrasp_studio.generation.sampling import sample_grasps
 
     p = ctx.params
-    result = sample_grasps(ctx.models.generator(), cloud(ctx).points, num_candidates=p.candidates,
+    result = sample_grasps(ctx.models.generator(), ctx.files.cloud().points, num_candidates=p.candidates,
                            num_steps=p.steps, sampler=p.sampler, temperature=p.temperature, seed=p.seed,
                            collision_filter=p.collision_filter, table_z=ctx.source.table_z)
-    ctx.session.save_array("generate", "poses", result.poses)
-    ctx.session.save_npz("generate", "trajectory", **{f: getattr(result, f) for f in TRAJECTORY_FIELDS})
+    ctx.files.write_generation(result.poses, {f: getattr(result, f) for f in TRAJECTORY_FIELDS})
     ctx.timings_ms["encode"] = round(result.timings_s["encode"] * 1e3, 3)
     ctx.timings_ms["generate"] = round((result.timings_s["total"] - result.timings_s["encode"]) * 1e3, 3)
-    ctx.memo["poses"], ctx.memo["kept"] = result.poses, result.kept
     return {"candidates": int(len(result.poses)), "kept": int(result.kept.sum()), "steps": result.num_steps,
             "sampler": result.sampler, "temperature": result.temperature}
-
-
-def load_poses(ctx: RunContext) -> np.ndarray:
-    return ctx.remember("poses", lambda: ctx.session.load_array("generate", "poses"))
-
-
-def load_kept(ctx: RunContext) -> np.ndarray:
-    return ctx.remember("kept", lambda: ctx.session.load_npz("generate", "trajectory")["kept"].astype(bool))
 
 
 def run_assess(ctx: RunContext) -> dict:
     from ovgrasp_studio.generation.qgeo import score_grasps
 
-    q = score_grasps(ctx.models.qgeo(), cloud(ctx).points, load_poses(ctx), seed=ctx.params.seed)
-    ctx.session.save_array("assess", "q_geo", q.astype(np.float32))
-    ctx.memo["q_geo"] = q
+    q = score_grasps(ctx.models.qgeo(), ctx.files.cloud().points, ctx.files.poses(), seed=ctx.params.seed)
+    ctx.files.write_q_geo(q)
     return {"q_geo_mean": float(np.mean(q)), "q_geo_max": float(np.max(q))}
-
-
-def load_q_geo(ctx: RunContext) -> np.ndarray:
-    return ctx.remember("q_geo", lambda: ctx.session.load_array("assess", "q_geo").astype(np.float64))
 
 
 def run_contacts(ctx: RunContext) -> dict:
     from ovgrasp_studio.ranking import contact_distances
 
-    dist = contact_distances(cloud(ctx).points, load_poses(ctx))
-    stored = dist.astype(np.float16)          # ~3e-5 m steps at r_grip; 2 bytes a distance
-    ctx.session.save_array("contacts", "contact_dist", stored)
-    # rank from what is stored, so a later re-ranking sees the same C(g) to the last point
-    # (float32 here and float16 there flipped a near-tie of the studio's test sessions)
-    ctx.memo["contact_dist"] = stored.astype(np.float32)
+    dist = contact_distances(ctx.files.cloud().points, ctx.files.poses())
+    # stored as float16 (2 bytes a distance), and the run ranks from what is stored, so a later
+    # re-ranking sees the same C(g) to the last point (float32 here and float16 there flipped a
+    # near-tie of the studio's test sessions)
+    ctx.files.write_contacts(dist)
     return {"shape": list(dist.shape)}
-
-
-def load_contacts(ctx: RunContext) -> np.ndarray:
-    return ctx.remember("contact_dist", lambda: ctx.session.load_array("contacts", "contact_dist").astype(np.float32))

@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+from ovgrasp_studio.pipeline.files import StageFiles
 from ovgrasp_studio.pipeline.params import PipelineParams
 from ovgrasp_studio.session import Session
 from ovgrasp_studio.session.manifest import input_hash
@@ -29,8 +30,9 @@ class Stage:
 
 @dataclass
 class RunContext:
-    """What a stage sees: the session, the parameters, the inputs, loaded models, and a
-    memo of artifacts already in memory (so a stage reads its upstream files once)."""
+    """What a stage sees: the session, its stage files (``files``: typed and cached, so a stage
+    reads its upstream files once), the parameters, the inputs, loaded models, and a memo of
+    what was computed from them (the ranking cache, the alignment, ...)."""
 
     session: Session
     params: PipelineParams
@@ -40,6 +42,11 @@ class RunContext:
     progress: bool = True
     memo: dict = field(default_factory=dict)
     timings_ms: dict = field(default_factory=dict)
+    files: StageFiles | None = None
+
+    def __post_init__(self):
+        if self.files is None:
+            self.files = StageFiles(self.session)
 
     def remember(self, key: str, load: Callable[[], object]):
         if key not in self.memo:

@@ -14,12 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ovgrasp_studio.pipeline import evaluation
-from ovgrasp_studio.pipeline.geometric import load_contacts, load_kept, load_poses, load_q_geo
 from ovgrasp_studio.pipeline.graph import RunContext
 from ovgrasp_studio.pipeline.models import default_models
 from ovgrasp_studio.pipeline.params import PipelineParams
 from ovgrasp_studio.pipeline.source import Source
-from ovgrasp_studio.pipeline.semantic import cloud, load_target
 from ovgrasp_studio.ranking import Ranking, RankingParams
 from ovgrasp_studio.session import Session, SessionStore
 
@@ -36,9 +34,10 @@ class LiveSession:
         self.source = Source.from_inputs(session.manifest["inputs"])
         self.ctx = RunContext(session=session, params=self.params, inputs=session.manifest["inputs"],
                               models=default_models(), source=self.source, progress=False)
+        self.files = self.ctx.files               # the session's stage files, read once and kept
         # Load everything a what-if needs now, so each later call does no I/O.
-        cloud(self.ctx), load_target(self.ctx), load_poses(self.ctx), load_kept(self.ctx)
-        load_q_geo(self.ctx), load_contacts(self.ctx), evaluation.ranking_inputs(self.ctx)
+        f = self.files
+        f.cloud(), f.target(), f.poses(), f.kept(), f.q_geo(), f.contacts(), evaluation.ranking_inputs(self.ctx)
         self.outcomes = evaluation.load_outcomes(self.ctx)
         self.alignment = evaluation.alignment(self.ctx)       # per-candidate semantic check (or None)
         self._grounding: dict[float, dict] = {}
@@ -53,7 +52,7 @@ class LiveSession:
 
     @property
     def target_part(self) -> str | None:
-        return load_target(self.ctx)["part"]
+        return self.files.target()["part"]
 
     def ranking_params(self, **changes) -> RankingParams:
         return self.params.with_ranking(**changes).ranking
@@ -63,7 +62,7 @@ class LiveSession:
 
         params = params or self.ranking_params(**changes)
         cache, geo, scores = evaluation.ranking_inputs(self.ctx)
-        return rank(cache, geo, params, scores, eligible=load_kept(self.ctx))
+        return rank(cache, geo, params, scores, eligible=self.files.kept())
 
     def grounding(self, tau_s: float) -> dict:
         """Grounding against the ground-truth part; memoised per distinct P_target."""

@@ -3,36 +3,19 @@
 Stored as plain typed files so any tool can read them (``stages/observe/``):
 rgb.png, depth.npy (metres, 0 = no return), segmentation.npy / part_segmentation.npy
 (ground truth), points.npy / colors.npy (the downsampled cloud, world frame), object_id.npy /
-part_id.npy (ground truth per point), observation.json (camera, object names, poses, parts).
+part_id.npy (ground truth per point), observation.json (camera, object names, poses, parts),
+written and read through pipeline/files (StageFiles.write_observation, .cloud, .observation).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ovgrasp_studio.session import Session, SessionStore
+from ovgrasp_studio.pipeline.files import StageFiles
+from ovgrasp_studio.session import SessionStore
 from ovgrasp_studio.session.manifest import check_seed, input_hash
 
 STAGE = "observe"
-
-
-def save_observation(session: Session, obs, part_names: list[list[str]]) -> None:
-    session.save_png(STAGE, "rgb", obs.rgb)
-    session.save_array(STAGE, "depth", obs.depth.astype(np.float32))
-    session.save_array(STAGE, "segmentation", obs.segmentation)
-    session.save_array(STAGE, "part_segmentation", obs.part_segmentation)
-    cloud = obs.cloud
-    session.save_array(STAGE, "points", cloud.points)
-    session.save_array(STAGE, "colors", cloud.colors)
-    if cloud.object_id is not None:
-        session.save_array(STAGE, "object_id", cloud.object_id)
-    if cloud.part_id is not None:
-        session.save_array(STAGE, "part_id", cloud.part_id)
-    session.save_json(STAGE, "observation", obs.to_record() | {
-        "object_poses": np.asarray(obs.object_poses).tolist(),
-        "cloud_transform": np.asarray(obs.cloud_transform).tolist(),
-        "part_names": part_names,
-    })
 
 
 def run_observe(ctx) -> dict:
@@ -43,8 +26,7 @@ def run_observe(ctx) -> dict:
 
     obj = ctx.remember("object_model", lambda: ctx.source.object_model(ctx.session.path))
     obs = observe([obj], seed=ctx.params.seed, n_points=ctx.params.n_points)
-    save_observation(ctx.session, obs, [list(obj.part_names)])
-    ctx.memo["cloud"] = obs.cloud
+    ctx.files.write_observation(obs, [list(obj.part_names)])
     return {"points": len(obs.cloud), "object": obj.name}
 
 
@@ -58,23 +40,9 @@ def observe_sensor_cloud(ctx) -> dict:
     raw = PointCloud(points=raw.points, colors=raw.colors)          # labels from a file are not ground truth
     n = min(ctx.params.n_points, len(raw))
     cloud = farthest_point_sample(raw, n, rng=np.random.default_rng(ctx.params.seed))
-    ctx.session.save_array(STAGE, "points", cloud.points)
-    ctx.session.save_array(STAGE, "colors", cloud.colors)
-    ctx.session.save_json(STAGE, "observation", {"sensor": True, "raw_points": len(raw), "n_points": n,
-                                                 "object_names": [], "part_names": []})
-    ctx.memo["cloud"] = cloud
+    ctx.files.write_sensor_cloud(cloud, {"sensor": True, "raw_points": len(raw), "n_points": n,
+                                         "object_names": [], "part_names": []})
     return {"points": n, "raw_points": len(raw), "sensor": True}
-
-
-def load_cloud(session: Session):
-    """The observed cloud (with its ground-truth labels where the session has them)."""
-    from ovgrasp_studio.perception.cloud import PointCloud
-
-    stage_dir = session.stage_dir(STAGE)
-    labels = {name: session.load_array(STAGE, name) for name in ("object_id", "part_id")
-              if (stage_dir / f"{name}.npy").exists()}
-    return PointCloud(points=session.load_array(STAGE, "points"), colors=session.load_array(STAGE, "colors"),
-                      **labels)
 
 
 def observe_into_session(object_name: str, *, seed: int = 0, n_points: int = 4096,
@@ -92,7 +60,7 @@ def observe_into_session(object_name: str, *, seed: int = 0, n_points: int = 409
         try:
             with session.stage(STAGE, input_hash=input_hash(inputs, params, obj.mesh_hash), params=params) as record:
                 obs = observe([obj], seed=seed, n_points=n_points)
-                save_observation(session, obs, [list(obj.part_names)])
+                StageFiles(session).write_observation(obs, [list(obj.part_names)])
         except BaseException:
             session.finish("failed")
             raise

@@ -10,6 +10,7 @@ import numpy as np
 
 from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.pipeline import evaluation
+from ovgrasp_studio.pipeline.files import StageFiles
 from ovgrasp_studio.pipeline.graph import RunContext, run_stages
 from ovgrasp_studio.pipeline.models import default_models
 from ovgrasp_studio.pipeline.params import PipelineParams
@@ -105,7 +106,7 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
         return partial_record(session, ctx)
     session.manifest["index_candidates"] = "stages/judge/index_rows.json" if source.has_ground_truth else None
     if "index_rows" in ctx.memo:
-        session.save_json("judge", "index_rows", ctx.memo["index_rows"])
+        ctx.files.write_index_rows(ctx.memo["index_rows"])
     session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms,
                                     "load_ms": dict(ctx.models.load_ms)}
     session.finish("complete", candidates=ctx.memo.get("index_rows"))
@@ -114,8 +115,9 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
 
 def partial_record(session: Session, ctx: RunContext) -> dict:
     """What a partial run (observe … fuse) found: the grounding, judged against the ground truth."""
-    target = session.load_json("parse", "target")
-    best = session.load_json("fuse", "best_masks") if session.has("fuse", "best_masks.json") else None
+    target = ctx.files.target()
+    best = ctx.files.best_masks()
+    best = best.to_record() if best is not None else None
     grounding = evaluation.grounding_check(ctx, ctx.params.tau_s) if best and ctx.source.has_ground_truth else None
     rrd = session.path / "recording.rrd"
     return {"session": session.id, "path": str(session.path), "recording": str(rrd) if rrd.exists() else None,
@@ -145,18 +147,19 @@ def _timings(session: Session, ctx: RunContext | None) -> dict:
 
 def result_record(session: Session, ctx: RunContext | None = None, stage: str = "rank",
                   judge_stage: str = "judge") -> dict:
-    """The --json document of demo / run / rerank."""
-    target = session.load_json("parse", "target")
-    best = session.load_json(stage, "best")
-    poses = session.load_array("generate", "poses")
+    """The --json document of demo / run / rerank (read back from the files, as written)."""
+    files = StageFiles(session)
+    target = files.target()
+    best = files.best(stage)
+    poses = files.poses()
     simulated = session.manifest["stages"].get("simulate", {}).get("status") == "complete"
-    verdict = session.load_json(judge_stage, "verdict") if session.has(judge_stage, "verdict.json") else None
+    verdict = files.verdict(judge_stage)
     record_best = None
     if best["best"] is not None:
         k = best["best"]
         outcome = None
         if simulated:
-            o = session.load_json("simulate", "outcomes")[k]
+            o = files.outcomes()[k]
             outcome = {"success": o["success"], "reason": o["reason"], "detail": o.get("detail"),
                        "finger_parts": o["finger_parts"], "semantic_ok": verdict and verdict.get("semantic_ok"),
                        "fingers_on_part": verdict and verdict.get("fingers_on_part"),
@@ -211,12 +214,11 @@ def rerank(session_id: str, *, variant: str | None = None, store_root=None, **ch
         ranking = evaluation.rank_now(ctx)
         ctx.timings_ms["rank"] = round((time.perf_counter() - started) * 1e3, 3)
         with session.stage(rank_stage, params=params.ranking.to_dict()):
-            evaluation.save_ranking(session, rank_stage, ranking)
+            ctx.files.write_ranking(rank_stage, ranking)
         if source.has_ground_truth:
             with session.stage(judge_stage, params=params.ranking.to_dict()):
                 columns, verdict = evaluation.judge(ctx, ranking)
-                session.save_table(judge_stage, "candidates", columns)
-                session.save_json(judge_stage, "verdict", verdict)
+                ctx.files.write_judgement(judge_stage, columns, verdict)
         session.manifest["variants"][name] = {"params": params.ranking.to_dict(), "rank_stage": rank_stage,
                                               "judge_stage": judge_stage if source.has_ground_truth else None}
         session.save_manifest()

@@ -20,7 +20,7 @@ RANKING = ("tau_s", "delta", "r_grip", "w_sem")
 
 
 def _mask_corrections(ctx):
-    return [note["file"] for note in ctx.session.annotations("mask_correction")]
+    return [note["file"] for note in ctx.files.correction_notes()]
 
 
 STAGES: list[Stage] = [

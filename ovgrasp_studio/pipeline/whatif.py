@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ovgrasp_studio.pipeline import evaluation
-from ovgrasp_studio.pipeline.geometric import load_kept
 from ovgrasp_studio.pipeline.live import BatchMetrics, LiveSession
 from ovgrasp_studio.ranking import R_GRIP_MAX, RankingParams
 
@@ -61,7 +60,7 @@ class SessionEngine:
         self.live = live
         self.cache, geo, self.point_scores = evaluation.ranking_inputs(live.ctx)
         self.geo = np.asarray(geo, dtype=np.float64)
-        self.eligible = np.asarray(load_kept(live.ctx), dtype=bool)
+        self.eligible = np.asarray(live.files.kept(), dtype=bool)
         self.target_part = live.target_part
         outcomes = live.outcomes
         self.judged = outcomes is not None

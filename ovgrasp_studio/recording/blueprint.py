@@ -46,8 +46,8 @@ class Layout:
 def plan_layout(data: SessionData, ranked_order: list[int] | None = None) -> Layout:
     s = data.session
     eye = None
-    if s.has("observe", "points.npy"):
-        points = data.points()
+    if data.files.has_points():
+        points = data.files.points()
         centre = points.mean(axis=0)
         radius = float(np.linalg.norm(points - centre, axis=1).max())
         distance = max(3.2 * radius, 0.25)
@@ -55,7 +55,7 @@ def plan_layout(data: SessionData, ranked_order: list[int] | None = None) -> Lay
     has_views = s.stage_status("views") == "complete" and s.has("views", "views.npz")
     rollouts = tuple(rollout_candidates(data, ranked_order)) if s.stage_status("rollouts") == "complete" else ()
     variants = tuple((name, RankingPaths.variant(name, info)) for name, info in data.variants().items())
-    return Layout(n_views=data.n_views() if has_views else 0,
+    return Layout(n_views=data.files.n_views() if has_views else 0,
                   has_camera=s.has("observe", "rgb.png") and data.inputs.get("source") != "points",
                   has_scores=s.stage_status("fuse") == "complete" and s.has("fuse", "point_scores.npy"),
                   rollouts=rollouts, variants=variants, eye=eye,

@@ -1,16 +1,17 @@
-"""What a recording reads from a session, and a note for everything it cannot show.
+"""Which of a session's stages a recording can show, and a note for everything it cannot.
 
 The session is the source of truth: every logger asks ``ready(stage, files)`` before it
 reads, and a stage that was skipped, failed, interrupted or never ran is left out of the
-recording with one note saying why (the notes become the recording's text log).
+recording with one note saying why (the notes become the recording's text log). The reads
+themselves go through the pipeline's stage-file layer (``data.files``: pipeline/files), the
+same typed and cached readers every stage uses.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from ovgrasp_studio.pipeline.files import StageFiles
 from ovgrasp_studio.session import Session
 
 
@@ -25,7 +26,12 @@ class SessionData:
     session: Session
     notes: list[Note] = field(default_factory=list)
     _noted: set = field(default_factory=set)
-    _cache: dict = field(default_factory=dict)
+    _cache: dict = field(default_factory=dict)      # what the loggers derive (radius, object model)
+    files: StageFiles | None = None
+
+    def __post_init__(self):
+        if self.files is None:
+            self.files = StageFiles(self.session)
 
     @property
     def manifest(self) -> dict:
@@ -71,37 +77,6 @@ class SessionData:
         if key not in self._cache:
             self._cache[key] = load()
         return self._cache[key]
-
-    # --- shared reads ---------------------------------------------------------------------
-    def points(self) -> np.ndarray:
-        return self.cached("points", lambda: self.session.load_array("observe", "points").astype(np.float32))
-
-    def colors(self) -> np.ndarray:
-        return self.cached("colors", lambda: self.session.load_array("observe", "colors"))
-
-    def observation(self) -> dict:
-        return self.cached("observation", lambda: self.session.load_json("observe", "observation"))
-
-    def point_scores(self) -> np.ndarray:
-        return self.cached("point_scores", lambda: self.session.load_array("fuse", "point_scores").astype(np.float64))
-
-    def poses(self) -> np.ndarray:
-        return self.cached("poses", lambda: self.session.load_array("generate", "poses"))
-
-    def target(self) -> dict | None:
-        if not self.session.has("parse", "target.json"):
-            return None
-        return self.cached("target", lambda: self.session.load_json("parse", "target"))
-
-    def outcomes(self) -> list[dict] | None:
-        if self.session.stage_status("simulate") != "complete" or not self.session.has("simulate", "outcomes.json"):
-            return None
-        return self.cached("outcomes", lambda: self.session.load_json("simulate", "outcomes"))
-
-    def n_views(self) -> int:
-        if self.session.has("views", "views.npz"):
-            return int(len(self.cached("views", lambda: self.session.load_npz("views", "views"))["index"]))
-        return int(self.params.get("n_views", 0))
 
     def variants(self) -> dict[str, dict]:
         return dict(self.manifest.get("variants") or {})

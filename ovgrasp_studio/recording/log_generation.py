@@ -31,7 +31,7 @@ NORM_SERIES = {"eps_t_norm": "‖ε_t‖ (translation noise)", "eps_r_norm": "�
 def load_trajectory(data: SessionData) -> dict | None:
     if not data.ready("generate", "trajectory.npz", what="the denoising trajectory"):
         return None
-    return data.cached("trajectory", lambda: data.session.load_npz("generate", "trajectory"))
+    return data.files.trajectory()
 
 
 def log_trajectory(rec: rr.RecordingStream, data: SessionData) -> None:

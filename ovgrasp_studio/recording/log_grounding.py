@@ -4,7 +4,6 @@ score, the chosen mask m_v*; in 3D the fused S(p) as colours and P_target (Eq. 2
 from __future__ import annotations
 
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 import numpy as np
 import rerun as rr
@@ -31,42 +30,20 @@ class ChosenMask:
 
 def mask_scores(data: SessionData, view: int, count: int) -> np.ndarray:
     """s_{v,k} for the view's masks in mask order; NaN where the score stage has none."""
-    out = np.full(count, np.nan)
     if not data.session.has("score", "scores.parquet") or data.session.stage_status("score") != "complete":
-        return out
-    table = data.cached("scores", lambda: data.session.load_table("score", "scores"))
-    sel = np.asarray(table["view"]) == view
-    for k, s in zip(np.asarray(table["mask"])[sel], np.asarray(table["score"], dtype=np.float64)[sel]):
-        if 0 <= k < count:
-            out[int(k)] = s
-    return out
-
-
-def _best_mask_entry(data: SessionData, view: int) -> dict | None:
-    if data.session.stage_status("fuse") != "complete" or not data.session.has("fuse", "best_masks.json"):
-        return None
-    record = data.cached("best_masks", lambda: data.session.load_json("fuse", "best_masks"))
-    views = record.get("views", []) if isinstance(record, dict) else record
-    entry = views[view] if isinstance(views, list) and view < len(views) else None
-    return entry if isinstance(entry, dict) else None
-
-
-def _corrections(data: SessionData) -> dict:
-    """The hand corrections fusion applied (the pipeline's own reader: latest per view wins)."""
-    from ovgrasp_studio.pipeline.semantic import corrections
-
-    return data.cached("corrections", lambda: corrections(SimpleNamespace(session=data.session)) or {})
+        return np.full(count, np.nan)
+    return data.files.mask_scores().of_view(view, count)
 
 
 def chosen_mask(data: SessionData, view: int, masks: np.ndarray, scores: np.ndarray) -> ChosenMask | None:
     """m_v*: a hand correction if there is one, else fusion's record, else argmax_k s_{v,k} (Eq. 2)."""
-    corrected = _corrections(data).get(view)
-    entry = _best_mask_entry(data, view) or {}
-    score = entry.get("score")
-    score = float(score) if isinstance(score, (int, float)) and np.isfinite(score) else None
+    corrected = data.files.corrections().get(view)
+    best = data.files.best_masks() if data.session.stage_status("fuse") == "complete" else None
+    entry = best.entry(view) if best is not None else None
+    score = entry.score if entry is not None else None
     if corrected is not None:
-        return ChosenMask(np.asarray(corrected, bool), None, score, True)
-    index = next((entry[k] for k in ("mask", "index", "best_mask") if isinstance(entry.get(k), int)), None)
+        return ChosenMask(corrected.mask, None, score, True)
+    index = entry.mask if entry is not None else None
     if index is None and len(masks) and np.isfinite(scores).any():
         index = int(np.nanargmax(scores))
     if index is None or not 0 <= index < len(masks):
@@ -121,20 +98,20 @@ def _box(mask: np.ndarray) -> list[float] | None:
 
 def log_view(rec: rr.RecordingStream, data: SessionData, view: int) -> ChosenMask | None:
     root = f"/views/{view}"
-    if data.session.has("views", f"view_{view}.png"):
-        rec.log(f"{root}/image", rr.EncodedImage(contents=data.session.file("views", f"view_{view}.png").read_bytes(),
-                                                 media_type="image/png"), static=True)
+    image = data.files.view_png(view)
+    if image is not None:
+        rec.log(f"{root}/image", rr.EncodedImage(contents=image, media_type="image/png"), static=True)
     if not data.ready("segment", f"masks_{view}.npz", what=f"SAM masks of view {view}"):
         return None
-    arrays = data.session.load_npz("segment", f"masks_{view}")
-    masks = arrays["masks"].astype(bool)
+    proposals = data.files.masks(view)
+    masks = proposals.masks
     scores = mask_scores(data, view, len(masks))
     chosen = chosen_mask(data, view, masks, scores)
-    rec.log(root, annotation_context(scores, chosen, arrays.get("segment")), static=True)
+    rec.log(root, annotation_context(scores, chosen, proposals.segment), static=True)
     if len(masks):
         rec.log(f"{root}/masks", rr.SegmentationImage(label_image(masks), opacity=MASK_OPACITY, draw_order=1.0),
                 static=True)
-        prompts = np.asarray(arrays.get("prompts", np.zeros((0, 2))), np.float32).reshape(-1, 2)
+        prompts = np.asarray(proposals.prompts, np.float32).reshape(-1, 2)
         if len(prompts) == len(masks):
             rec.log(f"{root}/prompts", rr.Points2D(prompts, class_ids=np.arange(1, len(masks) + 1), radii=1.5,
                                                    show_labels=False, draw_order=3.0), static=True)
@@ -152,7 +129,7 @@ def log_view(rec: rr.RecordingStream, data: SessionData, view: int) -> ChosenMas
 def log_views(rec: rr.RecordingStream, data: SessionData) -> list[ChosenMask | None]:
     if not data.ready("views", "views.npz", what="the rendered views"):
         return []
-    return [log_view(rec, data, v) for v in range(data.n_views())]
+    return [log_view(rec, data, v) for v in range(data.files.n_views())]
 
 
 def point_score_colors(scores: np.ndarray) -> np.ndarray:
@@ -171,7 +148,7 @@ def target_mask(scores: np.ndarray, tau_s: float) -> np.ndarray:
 def log_point_scores(rec: rr.RecordingStream, data: SessionData) -> None:
     if not (data.ready("observe", "points.npy") and data.ready("fuse", "point_scores.npy", what="S(p) and P_target")):
         return
-    points, scores = data.points(), data.point_scores()
+    points, scores = data.files.points(), data.files.point_scores()
     radius = data.cached("radius", lambda: point_radius(points))
     finite = scores[np.isfinite(scores)]
     label = (f"S(p) in [{finite.min():.3f}, {finite.max():.3f}] on {len(finite)} of {len(scores)} points"

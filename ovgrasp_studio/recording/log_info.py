@@ -31,7 +31,7 @@ def field(name: str, text: str) -> str:
 
 
 def _target_fields(data: SessionData) -> list[str]:
-    target = data.target()
+    target = data.files.target(required=False)
     if target is None:
         return [field("Parsed target", "not parsed")]
     text = f"object {target.get('object')}, part {target.get('part')}"
@@ -47,7 +47,7 @@ def verdict_fields(data: SessionData, rank_stage: str = "rank", judge_stage: str
     s = data.session
     if s.stage_status(rank_stage) != "complete" or not s.has(rank_stage, "best.json"):
         return [field("Verdict", "not ranked")]
-    best = s.load_json(rank_stage, "best")
+    best = data.files.best(rank_stage)
     if best.get("best") is None:
         out = [field("Verdict", f"no grasp chosen, a grounding failure: {best.get('failure')}")]
     else:
@@ -55,7 +55,7 @@ def verdict_fields(data: SessionData, rank_stage: str = "rank", judge_stage: str
                            f"{best['score_final']:.3f} from Score_sem {best['score_sem']:.3f} and Score_geo "
                            f"{best['score_geo']:.3f}; |P_target| = {best.get('target_size')} points")]
     if judge_stage and s.stage_status(judge_stage) == "complete" and s.has(judge_stage, "verdict.json"):
-        v = s.load_json(judge_stage, "verdict")
+        v = data.files.verdict(judge_stage)
         if v.get("best") is not None:
             outcome = "held" if v.get("success") else f"failed ({v.get('reason')})"
             out.append(field("Simulated outcome", f"{outcome}; failure type {v.get('failure_type')}"
@@ -82,10 +82,10 @@ def _variant_lines(data: SessionData) -> list[str]:
         best, outcome = "—", "—"
         rank_stage, judge_stage = info.get("rank_stage"), info.get("judge_stage")
         if rank_stage and data.session.has(rank_stage, "best.json"):
-            b = data.session.load_json(rank_stage, "best").get("best")
+            b = data.files.best(rank_stage).get("best")
             best = "none" if b is None else b
         if judge_stage and data.session.has(judge_stage, "verdict.json"):
-            outcome = data.session.load_json(judge_stage, "verdict").get("failure_type")
+            outcome = data.files.verdict(judge_stage).get("failure_type")
         rows.append([name] + [p.get(k, "—") for k in ("tau_s", "delta", "r_grip", "w_sem")] + [best, outcome])
     if not rows:
         return []

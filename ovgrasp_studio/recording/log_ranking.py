@@ -76,16 +76,16 @@ def _table_order(table: dict) -> np.ndarray:
 def load_ranking(data: SessionData, paths: RankingPaths) -> RankingRows | None:
     if not data.ready(paths.rank_stage, "ranking.parquet", "best.json", what="the ranked grasps"):
         return None
-    table = data.session.load_table(paths.rank_stage, "ranking")
-    best = data.session.load_json(paths.rank_stage, "best")
+    table = data.files.ranking(paths.rank_stage)
+    best = data.files.best(paths.rank_stage)
     order = _table_order(table)
     idx = np.asarray(table["idx"], np.int64)[order]
     judged = None
     if paths.judge_stage and data.session.stage_status(paths.judge_stage) == "complete" \
             and data.session.has(paths.judge_stage, "candidates.parquet"):
-        judged = data.session.load_table(paths.judge_stage, "candidates")
+        judged = data.files.judged(paths.judge_stage)
         by_idx = {int(i): j for j, i in enumerate(np.asarray(judged["idx"]))}
-    outcomes = data.outcomes()
+    outcomes = data.files.outcomes()
     outcome, failure, semantic = [], [], []
     for i in idx:
         if judged is not None and int(i) in by_idx:
@@ -107,8 +107,8 @@ def load_ranking(data: SessionData, paths: RankingPaths) -> RankingRows | None:
 
 
 def _kept(data: SessionData, k: int) -> np.ndarray:
-    if data.session.has("generate", "trajectory.npz"):
-        traj = data.cached("trajectory", lambda: data.session.load_npz("generate", "trajectory"))
+    if data.files.has_trajectory():
+        traj = data.files.trajectory()
         if "kept" in traj:
             return np.asarray(traj["kept"], bool)
     return np.ones(k, bool)
@@ -136,7 +136,7 @@ def score_radii(score: np.ndarray) -> np.ndarray:
 def log_grasps(rec: rr.RecordingStream, data: SessionData, paths: RankingPaths, rows: RankingRows) -> None:
     if not data.ready("generate", "poses.npy", what="the final grasp poses"):
         return
-    poses = data.poses()
+    poses = data.files.poses()
     ranked = rows.rank >= 0
     if ranked.any():
         score = rows.score_final[ranked]
@@ -168,12 +168,12 @@ def log_grasps(rec: rr.RecordingStream, data: SessionData, paths: RankingPaths, 
 
 def log_contacts(rec: rr.RecordingStream, data: SessionData, path: str, best: int, r_grip: float) -> None:
     """C(g*) of Eq. (5): the cloud points within r_grip of g*'s finger surface."""
-    if not (data.ready("contacts", "contact_dist.npy", what="C(g*)") and data.session.has("observe", "points.npy")):
+    if not (data.ready("contacts", "contact_dist.npy", what="C(g*)") and data.files.has_points()):
         return
-    dist = data.cached("contact_dist", lambda: data.session.load_array("contacts", "contact_dist"))
+    dist = data.files.contacts()
     inside = np.asarray(dist[best], np.float32) < r_grip
     radius = data.cached("radius", lambda: 0.002)
-    rec.log(path, rr.Points3D(data.points()[inside], colors=colors.CONTACTS, radii=1.3 * radius), static=True)
+    rec.log(path, rr.Points3D(data.files.points()[inside], colors=colors.CONTACTS, radii=1.3 * radius), static=True)
     rec.log(path, rr.AnyValues(description=f"C(g*): {int(inside.sum())} points within r_grip = {r_grip:g} m"),
             static=True)
 

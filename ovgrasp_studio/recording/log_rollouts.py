@@ -9,8 +9,6 @@ with send_columns, one call per entity.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import rerun as rr
 
@@ -21,7 +19,6 @@ from ovgrasp_studio.recording.data import SessionData
 
 TIMELINE = "sim_time"
 ROOT = "/world/rollouts"
-_FILE = re.compile(r"rollout_(\d+)\.npz$")
 
 
 def rollout_root(candidate: int) -> str:
@@ -30,9 +27,7 @@ def rollout_root(candidate: int) -> str:
 
 def rollout_candidates(data: SessionData, ranked_order: list[int] | None = None) -> list[int]:
     """Candidates with a stored rollout, in ranking order where known."""
-    folder = data.session.stage_dir("rollouts")
-    found = sorted(int(m.group(1)) for p in folder.glob("rollout_*.npz") if (m := _FILE.match(p.name))) \
-        if folder.exists() else []
+    found = data.files.rollout_candidates()
     position = {k: i for i, k in enumerate(ranked_order or [])}
     return sorted(found, key=lambda k: (position.get(k, len(position)), k))
 
@@ -94,7 +89,7 @@ def log_hand(rec: rr.RecordingStream, path: str, times: np.ndarray, hand_poses: 
 
 
 def outcome_text(data: SessionData, candidate: int) -> str:
-    outcomes = data.outcomes()
+    outcomes = data.files.outcomes()
     if outcomes is None or outcomes[candidate] is None:
         return "not simulated"
     o = outcomes[candidate]
@@ -110,10 +105,10 @@ def log_rollouts(rec: rr.RecordingStream, data: SessionData, ranked_order: list[
         data.note("INFO", "stage 'rollouts' stored no rollout (every top-N grasp collided at the start)")
         return []
     obj = object_model(data)
-    target = data.target()
+    target = data.files.target(required=False)
     logged = []
     for k in candidates:
-        r = data.session.load_npz("rollouts", f"rollout_{k}")
+        r = data.files.rollout(k)
         times = np.asarray(r["times"], np.float64)
         if not len(times):
             continue

@@ -29,18 +29,18 @@ def log_world_frame(rec: rr.RecordingStream) -> None:
 def log_cloud(rec: rr.RecordingStream, data: SessionData) -> None:
     if not data.ready("observe", "points.npy", "colors.npy", what="the point cloud"):
         return
-    points, colors = data.points(), data.colors()
+    points, colors = data.files.points(), data.files.colors()
     rec.log("/world/cloud", rr.Points3D(points, colors=colors, radii=data.cached("radius", lambda: point_radius(points))),
             static=True)
 
 
 def log_table(rec: rr.RecordingStream, data: SessionData) -> None:
     """The table top the simulated object stands on (sensor clouds have no known table)."""
-    if data.inputs.get("source") == "points" or not data.session.has("observe", "points.npy"):
+    if data.inputs.get("source") == "points" or not data.files.has_points():
         return
     from ovgrasp_studio.simulation.table import TABLE_TOP_Z
 
-    centre = data.points().mean(axis=0)
+    centre = data.files.points().mean(axis=0)
     rec.log("/world/table", rr.Boxes3D(centers=[[centre[0], centre[1], TABLE_TOP_Z - TABLE_THICKNESS / 2]],
                                        half_sizes=[[TABLE_HALF, TABLE_HALF, TABLE_THICKNESS / 2]],
                                        colors=[(200, 190, 175, 255)], fill_mode="solid"), static=True)
@@ -50,6 +50,6 @@ def log_camera_image(rec: rr.RecordingStream, data: SessionData) -> None:
     """The simulated RGB camera image as stored (PNG bytes, not re-encoded)."""
     if data.inputs.get("source") == "points":
         return
-    if data.session.has("observe", "rgb.png"):
-        rec.log("/camera/rgb", rr.EncodedImage(contents=data.session.file("observe", "rgb.png").read_bytes(),
-                                               media_type="image/png"), static=True)
+    image = data.files.camera_png()
+    if image is not None:
+        rec.log("/camera/rgb", rr.EncodedImage(contents=image, media_type="image/png"), static=True)

@@ -11,7 +11,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import rerun as rr
 
 from ovgrasp_studio import atomic
@@ -32,16 +31,6 @@ def _open(session, store_root) -> tuple[Session, bool]:
     if isinstance(session, str):
         return SessionStore(store_root).open(session), True
     raise InvalidInputError(f"expected a Session or a session id, got {type(session).__name__}")
-
-
-def _ranked_order(data: SessionData) -> list[int] | None:
-    s = data.session
-    if s.stage_status("rank") != "complete" or not s.has("rank", "ranking.parquet"):
-        return None
-    table = s.load_table("rank", "ranking")
-    rank, idx = np.asarray(table["rank"]), np.asarray(table["idx"])
-    keep = rank >= 0
-    return [int(i) for i in idx[keep][np.argsort(rank[keep], kind="stable")]]
 
 
 def _guarded(data: SessionData, what: str, fn, *args):
@@ -77,11 +66,11 @@ def log_session(rec: rr.RecordingStream, data: SessionData, ranked_order: list[i
 def log_variant(rec: rr.RecordingStream, data: SessionData, name: str, info: dict) -> None:
     paths = RankingPaths.variant(name, info)
     tau_s = (info.get("params") or {}).get("tau_s")
-    if tau_s is not None and data.session.has("fuse", "point_scores.npy") and data.session.has("observe", "points.npy"):
-        points = data.points()
+    if tau_s is not None and data.session.has("fuse", "point_scores.npy") and data.files.has_points():
+        points = data.files.points()
         radius = data.cached("radius", lambda: log_scene.point_radius(points))
         root = paths.grasps.rsplit("/", 1)[0]
-        log_grounding.log_target(rec, f"{root}/target", points, data.point_scores(), float(tau_s), radius)
+        log_grounding.log_target(rec, f"{root}/target", points, data.files.point_scores(), float(tau_s), radius)
     log_ranking.log_ranking(rec, data, paths)
 
 
@@ -100,7 +89,7 @@ def write_recording(session: Session | str, path: str | os.PathLike | None = Non
         # file carries our pid and no writer's sweep removes it while we live (atomic.py)
         root = session.store.root if path is None else None
         data = SessionData(session)
-        ranked_order = _guarded(data, "the ranking order", _ranked_order, data)
+        ranked_order = _guarded(data, "the ranking order", data.files.ranked_order)
         layout = _guarded(data, "the camera framing", plan_layout, data, ranked_order) or Layout()
         blueprint = build_blueprint(layout)
         tmp = atomic.create_temp(target, root=root)

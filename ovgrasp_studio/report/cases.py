@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
-from ovgrasp_studio.pipeline import evaluation, semantic
-from ovgrasp_studio.pipeline.geometric import load_poses
+from ovgrasp_studio.pipeline import evaluation
 from ovgrasp_studio.ranking import Ranking, RankingParams
 from ovgrasp_studio.session.ids import validate_session_id
 
@@ -51,22 +50,15 @@ def resolve_targets(target) -> list[str]:
 
 
 def chosen_masks(ctx) -> list[int | None]:
-    """m_v* per view as the fuse stage recorded it (two record layouts are read), else argmax s_{v,k}."""
+    """m_v* per view as the fuse stage recorded it (any layout StageFiles reads), else argmax s_{v,k}."""
     n = ctx.params.n_views
     try:
-        record = ctx.session.load_json("fuse", "best_masks")
+        best = ctx.files.best_masks()
     except OvgraspError:
-        record = {}
-    if isinstance(record.get("views"), list):
-        out: list[int | None] = [None] * n
-        for entry in record["views"]:
-            v, m = entry.get("view"), entry.get("mask")
-            if isinstance(v, int) and 0 <= v < n:
-                out[v] = m if isinstance(m, int) and m >= 0 else None
-        return out
-    if isinstance(record.get("chosen"), list):
-        return [c if isinstance(c, int) and c >= 0 else None for c in record["chosen"]][:n]
-    return [int(np.argmax(s)) if len(s) else None for s in semantic.mask_scores_by_view(ctx)]
+        best = None
+    if best is not None:
+        return best.chosen(n)
+    return [int(np.argmax(s)) if len(s) else None for s in ctx.files.mask_scores().by_view(n)]
 
 
 @dataclass
@@ -107,7 +99,7 @@ class Case:
 
     @property
     def target(self) -> dict:
-        return semantic.load_target(self.live.ctx)
+        return self.live.files.target()
 
     @property
     def failure_type(self) -> str:
@@ -137,33 +129,31 @@ class Case:
         return self._memo[key]
 
     def views(self) -> list:
-        return self._get("views", lambda: semantic.load_views(self.live.ctx))
+        return self.live.files.views()
 
     def masks(self) -> list:
-        return self._get("masks", lambda: semantic.load_masks(self.live.ctx))
+        return self.live.files.all_masks(self.live.params.n_views)
 
     def chosen(self) -> list[int | None]:
         return self._get("chosen", lambda: chosen_masks(self.live.ctx))
 
     def corrections(self) -> dict:
-        return self._get("corrections", lambda: semantic.corrections(self.live.ctx) or {})
+        return self.live.files.correction_masks()
 
     def points(self) -> np.ndarray:
-        return semantic.cloud(self.live.ctx).points
+        return self.live.files.cloud().points
 
     def point_scores(self) -> np.ndarray:
         return evaluation.ranking_inputs(self.live.ctx)[2]
 
     def poses(self) -> np.ndarray:
-        return load_poses(self.live.ctx)
+        return self.live.files.poses()
 
     def object_model(self):
         return self._get("object", lambda: self.live.source.object_model(self.live.session.path))
 
     def object_pose(self) -> np.ndarray:
-        observation = self.live.session.load_json("observe", "observation")
-        return np.asarray(observation["object_poses"][0], np.float64)
+        return self.live.files.object_pose()
 
     def rollout(self, k: int) -> dict | None:
-        s = self.live.session
-        return s.load_npz("rollouts", f"rollout_{k}") if s.has("rollouts", f"rollout_{k}.npz") else None
+        return self.live.files.rollout(k)

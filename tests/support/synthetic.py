@@ -4,7 +4,7 @@ The stages that need no learned model run for real through the pipeline's own st
 (observe: MuJoCo render of mug/003; parse: the rules parser; views; contacts; simulate:
 MuJoCo trials; rank; judge; rollouts; a re-rank variant). The four that need weights
 (segment, score, fuse's inputs, generate, assess) are replaced by stand-ins that write the
-documented files: SAM masks from the views' ground-truth part labels, CLIP-like scores that
+documented files through the pipeline's own writers (pipeline/files): SAM masks from the views' ground-truth part labels, CLIP-like scores that
 favour the asked-for part, and grasps placed on the cloud with a trajectory that converges
 onto them from noise. K = 8 candidates, T = 5 steps, 2 views.
 """
@@ -16,10 +16,10 @@ import dataclasses
 import numpy as np
 
 from ovgrasp_studio import gripper
+from ovgrasp_studio.pipeline.files import BestMask, BestMasks
 from ovgrasp_studio.pipeline.graph import RunContext, run_stages
 from ovgrasp_studio.pipeline.models import ModelRegistry
 from ovgrasp_studio.pipeline.params import PipelineParams
-from ovgrasp_studio.pipeline.semantic import cloud, load_views
 from ovgrasp_studio.pipeline.source import Source
 from ovgrasp_studio.pipeline.stages import STAGES
 from ovgrasp_studio.session import SessionStore
@@ -37,22 +37,23 @@ def fake_segment(ctx):
     """One mask for the whole object and one per visible ground-truth part, per view."""
     from ovgrasp_studio.grounding.sam import ViewMasks
 
-    pc = cloud(ctx)
-    for v, view in enumerate(load_views(ctx)):
+    pc = ctx.files.cloud()
+    per_view = []
+    for view in ctx.files.views():
         drawn = view.index >= 0
         part = np.where(drawn, pc.part_id[np.maximum(view.index, 0)], -1)
         masks = [drawn] + [part == p for p in np.unique(part[drawn]) if (part == p).sum() > 20]
         masks = np.stack(masks)
         prompts = np.array([np.argwhere(m).mean(axis=0)[::-1] for m in masks], np.float32)
-        ctx.session.save_npz("segment", f"masks_{v}", **ViewMasks(
-            masks, np.full(len(masks), 0.9, np.float32), np.full(len(masks), 0.95, np.float32), prompts,
-            np.full(len(masks), -1, np.int32)).to_arrays())
+        per_view.append(ViewMasks(masks, np.full(len(masks), 0.9, np.float32), np.full(len(masks), 0.95, np.float32),
+                                  prompts, np.full(len(masks), -1, np.int32)))
+    ctx.files.write_masks(per_view)
     return {}
 
 
 def _mask_parts(ctx, v):
-    pc, view = cloud(ctx), load_views(ctx)[v]
-    masks = ctx.session.load_npz("segment", f"masks_{v}")["masks"]
+    pc, view = ctx.files.cloud(), ctx.files.views()[v]
+    masks = ctx.files.masks(v).masks
     parts = [np.bincount(pc.part_id[view.index[m]]).argmax() if k else -1 for k, m in enumerate(masks)]
     return masks, parts
 
@@ -60,35 +61,28 @@ def _mask_parts(ctx, v):
 def fake_score(ctx):
     """s_{v,k}: the handle scores highest, the whole mug next, the other parts lowest."""
     handle = ctx.source.object_model().part_names.index("handle")
-    rows = {"view": [], "mask": [], "score": []}
-    for v in range(ctx.params.n_views):
-        _, parts = _mask_parts(ctx, v)
-        for k, p in enumerate(parts):
-            rows["view"].append(v)
-            rows["mask"].append(k)
-            rows["score"].append((0.31 if p == handle else 0.22 if p == -1 else 0.18) - 0.01 * v)
-    ctx.session.save_table("score", "scores", {k: np.asarray(x) for k, x in rows.items()})
+    ctx.files.write_mask_scores([[(0.31 if p == handle else 0.22 if p == -1 else 0.18) - 0.01 * v
+                                  for p in _mask_parts(ctx, v)[1]] for v in range(ctx.params.n_views)])
     return {}
 
 
 def fake_fuse(ctx):
     """Eq. (3)-(4) on the views' pixel → point index maps."""
-    table = ctx.session.load_table("score", "scores")
-    n = len(cloud(ctx).points)
+    table = ctx.files.mask_scores()
+    n = len(ctx.files.cloud().points)
     scores, owner = np.full(n, -np.inf), np.full(n, -1, np.int32)
     best = []
-    for v, view in enumerate(load_views(ctx)):
-        sel = table["view"] == v
-        k = int(table["mask"][sel][np.argmax(table["score"][sel])])
-        s = float(table["score"][sel].max())
+    for v, view in enumerate(ctx.files.views()):
+        sel = table.view == v
+        k = int(table.mask[sel][np.argmax(table.score[sel])])
+        s = float(table.score[sel].max())
         masks, _ = _mask_parts(ctx, v)
         pts = np.unique(view.index[masks[k]])
         better = scores[pts] < s
         scores[pts[better]], owner[pts[better]] = s, v
-        best.append({"view": v, "mask": k, "score": s})
-    ctx.session.save_array("fuse", "point_scores", scores.astype(np.float32))
-    ctx.session.save_array("fuse", "point_view", owner)
-    ctx.session.save_json("fuse", "best_masks", {"views": best})
+        best.append(BestMask(view=v, mask=k, score=s, status="ok" if s > ctx.params.tau_s else "below_tau"))
+    ctx.files.write_point_scores(scores, owner)
+    ctx.files.write_best_masks(BestMasks(views=tuple(best), tau_s=ctx.params.tau_s, status="ok"))
     return {}
 
 
@@ -98,7 +92,7 @@ def fake_generate(ctx):
     and a trajectory from noisy poses converging onto them (what the sampler stores)."""
     from scipy.spatial.transform import Rotation, Slerp
 
-    pc = cloud(ctx)
+    pc = ctx.files.cloud()
     K, T = ctx.params.candidates, ctx.params.steps
     rng = np.random.default_rng(0)
     handle = ctx.source.object_model().part_names.index("handle")
@@ -131,17 +125,16 @@ def fake_generate(ctx):
     kept[K - 1] = False
     sigma = np.linspace(1.0, 0.0, T + 1, dtype=np.float32)
     norms = rng.uniform(0.5, 1.5, (3, T, K)).astype(np.float32) * sigma[:T, None]
-    ctx.session.save_array("generate", "poses", poses)
     guesses = traj[1:].copy()                          # x̂₀ at step s: a guess as good as the next sample
-    ctx.session.save_npz("generate", "trajectory", trajectory=traj, pred_original=guesses, sigma_t=sigma,
-                         sigma_r=1.5 * sigma,
-                         eps_t_norm=norms[0], eps_r_norm=norms[1], score_r_norm=norms[2], kept=kept,
-                         penetration=np.where(kept, 0, 12))
+    ctx.files.write_generation(poses, dict(trajectory=traj, pred_original=guesses, sigma_t=sigma, sigma_r=1.5 * sigma,
+                                           eps_t_norm=norms[0], eps_r_norm=norms[1], score_r_norm=norms[2], kept=kept,
+                                           penetration=np.where(kept, 0, 12)))
     return {"candidates": K}
 
 
 def fake_assess(ctx):
-    ctx.session.save_array("assess", "q_geo", np.linspace(0.9, 0.3, ctx.params.candidates).astype(np.float32))
+    q = np.linspace(0.9, 0.3, ctx.params.candidates).astype(np.float32)
+    ctx.files.write_q_geo(q.astype(np.float64))      # later stages rank from the stored float32 values
     return {}
 
 
