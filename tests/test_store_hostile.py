@@ -276,3 +276,24 @@ def test_sessions_list_escapes_terminal_control_characters(store, capsys):
     out = capsys.readouterr().out
     assert "\x1b" not in out and "\u202e" not in out and "\x07" not in out
     assert out.count("\n") == 1 and "\\x1b[2J" in out and "\\u202e" in out and "\\n" in out
+
+
+def test_messages_that_misled(store):
+    """'did you mean' names only close ids, not every session of the same day; a corrupt stage
+    file's hint does not send the user to `run --resume` (which keeps the stage)."""
+    day = [store.create("observation", {}, {}, session_id=f"20261218-0900{i:02d}-mug-003-aa00{i:02d}") for i in range(3)]
+    for s in day:
+        s.close()
+    with pytest.raises(OvgraspError) as info:
+        store.open("20261218-090000-box-044-ffffff")
+    assert "did you mean" not in info.value.hint
+    with pytest.raises(OvgraspError) as info:
+        store.open("20261218-090001-mug-003-aa0001x")
+    assert "did you mean 20261218-090001-mug-003-aa0001" in info.value.hint
+    s = store.open(day[0].id, write=True)
+    s.save_array("observe", "points", np.zeros((2, 3)))
+    s.file("observe", "points.npy").write_bytes(b"\x93NUMPY{garbage")
+    with pytest.raises(InvalidInputError, match="corrupt") as info:
+        s.load_array("observe", "points")
+    assert "--resume" not in info.value.hint
+    s.close()

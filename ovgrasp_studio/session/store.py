@@ -55,10 +55,11 @@ def _check_name(name: str) -> str:
 
 
 def _corrupt(path: Path, exc: Exception) -> InvalidInputError:
+    # not `run --resume`: the manifest still calls the stage complete, so resuming keeps the file
     return InvalidInputError(
         f"{path} is unreadable or corrupt ({type(exc).__name__}: {exc})",
-        hint="re-run the stage that wrote it (`ovgrasp-studio run --resume <session>`), "
-        "or delete the session folder",
+        hint="restore the file from a copy of the session, or start a new run with the same inputs "
+        "and delete this session",
     )
 
 
