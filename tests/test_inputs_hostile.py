@@ -87,3 +87,21 @@ def test_bad_or_duplicate_parts_are_refused_before_a_session_exists(tmp_path, me
 def test_a_folder_passed_as_mesh_is_called_a_folder(tmp_path):
     with pytest.raises(InvalidInputError, match="is a folder"):
         Source.mesh(tmp_path)
+
+
+def test_a_huge_sensor_cloud_is_refused_up_front(tmp_path, monkeypatch):
+    """Not minutes of farthest-point sampling without a word (issue #19)."""
+    import numpy as np
+
+    from ovgrasp_studio.perception.cloud import PointCloud
+    from ovgrasp_studio.perception.io import write_ply
+    from ovgrasp_studio.pipeline import source
+
+    path = tmp_path / "scan.ply"
+    write_ply(path, PointCloud(points=np.random.default_rng(0).random((500, 3)).astype(np.float32)))
+    monkeypatch.setattr(source, "MAX_CLOUD_POINTS", 499)
+    with pytest.raises(InvalidInputError, match="holds 500 points; at most 499") as info:
+        Source.points(path)
+    assert "downsample" in info.value.hint
+    monkeypatch.setattr(source, "MAX_CLOUD_POINTS", 500)
+    assert Source.points(path).kind == "points"

@@ -16,6 +16,7 @@ from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
 
 # a part name becomes a file name (inputs/part-NAME.stl) and a label: no '/', no '..'
 PART_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+MAX_CLOUD_POINTS = 2_000_000     # about a minute of farthest-point sampling on this machine
 
 
 def _sha256(path: Path) -> str:
@@ -87,7 +88,12 @@ class Source:
         from ovgrasp_studio.perception.io import read_cloud
 
         cloud_path = _existing(path)
-        read_cloud(cloud_path)   # validate now
+        cloud = read_cloud(cloud_path)   # validate now
+        if len(cloud) > MAX_CLOUD_POINTS:
+            raise InvalidInputError(
+                f"{cloud_path} holds {len(cloud):,} points; at most {MAX_CLOUD_POINTS:,} are read "
+                "(farthest-point sampling to 4096 points grows with the cloud: 10 M points took 4.5 min here)",
+                hint="downsample it first, e.g. open3d's voxel_down_sample(0.002), then pass the result")
         return cls("points", {"source": "points", "points": str(cloud_path), "sha256": _sha256(cloud_path)})
 
     def _files(self) -> list[tuple[str, str, str, str]]:
