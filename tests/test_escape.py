@@ -63,3 +63,21 @@ def test_the_notebook_asset_guard_parses_the_host(asset, local, monkeypatch):
         monkeypatch.setenv("RERUN_NOTEBOOK_ASSET", asset)
         with pytest.raises(OvgraspError, match="from the internet"):
             _import_notebook_viewer()
+
+
+def test_a_default_report_path_through_a_planted_link_is_refused(studio_store, tmp_path):
+    from support.studio import copy_session
+
+    from ovgrasp_studio.errors import InvalidInputError
+    from ovgrasp_studio.report.write import write_report
+
+    root, ids = studio_store
+    store = tmp_path / "sessions"
+    store.mkdir()
+    sid = copy_session(root, ids["success"], ids["success"] + "-linked", dest_root=store)
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (store / sid / "reports").symlink_to(outside, target_is_directory=True)
+    with pytest.raises(InvalidInputError, match="symbolic link"):
+        write_report(sid, store_root=store)
+    assert list(outside.iterdir()) == []

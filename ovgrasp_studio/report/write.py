@@ -65,6 +65,8 @@ def write_report(target, path=None, *, store_root=None, params=None, failures_on
     if not ids:
         raise InvalidInputError("nothing to report: no session ids given", hint="pass a session id or a run")
     out = Path(path) if path is not None else default_path(ids, store_root)
+    # the default lies inside the store: written there only through real folders (safepath)
+    root = SessionStore(store_root).root if path is None else None
     if out.suffix.lower() not in (".html", ".htm"):
         raise InvalidInputError(f"report path {out} should end in .html", hint="e.g. -o report.html")
     cases, problems = collect_cases(ids, store_root=store_root, params=params, failures_only=failures_only, top=top)
@@ -75,10 +77,10 @@ def write_report(target, path=None, *, store_root=None, params=None, failures_on
                       else f"ovgrasp-studio report: {len(cases)} case(s)")
     figs = [build.case_figures(c, max_views) for c in cases]
     sections = [page.case_section(i, c, html_figures(f)) for i, (c, f) in enumerate(zip(cases, figs))]
-    atomic.write_text(out, page.document(title, cases, sections, problems))
+    atomic.write_text(out, page.document(title, cases, sections, problems), root=root)
     if pdf:
         from ovgrasp_studio.report.pdf import pdf_bytes
 
         pdf_path = out.with_suffix(".pdf") if pdf is True else Path(pdf)
-        atomic.write_bytes(pdf_path, pdf_bytes(title, cases, figs, problems))
+        atomic.write_bytes(pdf_path, pdf_bytes(title, cases, figs, problems), root=root if pdf is True else None)
     return out
