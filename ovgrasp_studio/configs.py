@@ -70,3 +70,15 @@ def from_dict(cls: type[T], data: dict[str, Any], where: str = "config", *, vers
             value = tuple(value)
         kwargs[name] = value
     return cls(**kwargs)
+
+
+def knob(default, help: str, *, flag: str | None = None, choices=None):
+    """A config field with what its command-line flag needs (cli/flags.py reads it): the help
+    text, the flag's name where it differs from the field's (``n_views`` -> ``--views``), its
+    choices. The default is written here once; the help shows it from the field."""
+    meta = {"help": help}
+    if flag is not None:
+        meta["flag"] = flag
+    if choices is not None:
+        meta["choices"] = tuple(choices)
+    return dataclasses.field(default=default, metadata=meta)

@@ -20,9 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ovgrasp_studio import gripper
+from ovgrasp_studio.configs import knob
 from ovgrasp_studio.errors import InvalidInputError
 
 R_GRIP_MAX = 0.10   # m; the largest r_grip the studio's sliders offer
@@ -32,13 +32,14 @@ R_GRIP_MAX = 0.10   # m; the largest r_grip the studio's sliders offer
 class RankingParams:
     """The four inference-time knobs; w_geo is derived, so w_sem + w_geo = 1 always holds."""
 
-    tau_s: float = 0.5      # threshold on S(p), Eq. (4); the scale is the scorer's (see grounding.fusion)
-    delta: float = 0.02     # m, Eq. (6)
-    r_grip: float = 0.05    # m, Eq. (5)
+    # the scale of tau_s is the scorer's (see grounding.fusion)
+    tau_s: float = knob(0.5, "semantic threshold on S(p), Eq. 4")
+    delta: float = knob(0.02, "contact distance to P_target counted as semantic, Eq. 6 (m)")
+    r_grip: float = knob(0.05, "radius around the fingers whose points are contacts, Eq. 5 (m)")
     # Eq. (8); the paper leaves it to the user. 0.35: the best H-Mean over w_sem in 0..1 (steps
     # of 0.05) on the benchmark's *training* objects at the scorer's default tau_s (300 trials,
     # docs/bench.md); H-Mean is flat within 0.3 points from 0.2 to 0.35 there.
-    w_sem: float = 0.35
+    w_sem: float = knob(0.35, "weight of Score_sem in Score_final, Eq. 8 (w_geo = 1 - w_sem)")
 
     def __post_init__(self):
         for name, lo, hi in (("delta", 0.0, 0.5), ("r_grip", 0.0, R_GRIP_MAX), ("w_sem", 0.0, 1.0)):
@@ -94,6 +95,8 @@ def build_cache(points, poses, point_scores, *, contact_dist: np.ndarray | None 
 
     ``contact_dist`` may come from the session (it depends on the grasps, not on S(p)).
     """
+    from scipy.spatial import cKDTree   # here, not at import: 0.6 s that `ovgrasp-studio --help` need not pay
+
     points, poses, scores = _check(points, poses, point_scores)
     contact = contact_distances(points, poses) if contact_dist is None else np.asarray(contact_dist, np.float32)
     if contact.shape != (len(poses), len(points)):
@@ -200,6 +203,8 @@ def rank_naive(points, poses, point_scores, score_geo, params: RankingParams) ->
 
     The baseline the benchmark compares against, and the oracle the tests check rank() with.
     """
+    from scipy.spatial import cKDTree
+
     points, poses, scores = _check(points, poses, point_scores)
     target = points[np.isfinite(scores) & (scores > params.tau_s)]
     target_tree = cKDTree(target) if len(target) else None

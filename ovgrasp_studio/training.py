@@ -60,11 +60,10 @@ def qgeo_accuracy(model, data_dir, *, views_per_instance: int = 1, seed: int = 0
             "true_negative_rate": true_neg / negatives if negatives else None}
 
 
-def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = None, batch_size: int | None = None,
-          grasps_per_cloud: int | None = None, lr: float | None = None, warmup_steps: int | None = None,
-          views_per_instance: int = 4, init=None, part_balance: float = 0.0, device: str = "cpu",
-          seed: int = 0, checkpoint_every: int = 250, progress: bool = True) -> dict:
-    """Train ``kind`` ("generator" or "discriminator") and write weights, loss plot and record.
+def train(kind: str, data_dir="data/grasps", *, config=None, out=None, steps: int | None = None,
+          views_per_instance: int = 4, init=None, part_balance: float = 0.0, progress: bool = True) -> dict:
+    """Train ``kind`` ("generator" or "discriminator") with ``config`` (a TrainConfig; default
+    TrainConfig()) and write weights, loss plot and record.
 
     Every ``checkpoint_every`` steps the weights so far are written too (record ``"partial"``),
     so an interrupted run leaves the last checkpoint instead of nothing. ``init`` continues
@@ -79,9 +78,8 @@ def train(kind: str, data_dir="data/grasps", *, out=None, steps: int | None = No
         raise InvalidInputError(f"unknown model kind {kind!r}", f"choose one of {', '.join(KINDS)}")
     model_kind = KINDS[kind]
     steps = DEFAULT_STEPS[kind] if steps is None else int(steps)
-    overrides = {k: v for k, v in {"batch_size": batch_size, "grasps_per_cloud": grasps_per_cloud, "lr": lr,
-                                   "warmup_steps": warmup_steps}.items() if v is not None}
-    config = TrainConfig(seed=seed, checkpoint_every=checkpoint_every, device=device, **overrides)
+    config = TrainConfig() if config is None else config
+    seed, device = config.seed, config.device
     if part_balance and kind != "generator":
         raise InvalidInputError("part balancing applies to the generator's draws only",
                                 "Q_geo trains on every positive and negative; drop --part-balance")

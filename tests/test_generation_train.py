@@ -150,7 +150,7 @@ def test_draw_weights_steer_which_positives_the_generator_sees():
 
 
 def test_a_device_torch_cannot_use_is_a_clear_error_before_any_work():
-    from ovgrasp_studio.generation.train import check_device
+    from ovgrasp_studio.generation.train import TrainConfig, check_device
     from ovgrasp_studio.training import train
 
     check_device("cpu")
@@ -158,4 +158,4 @@ def test_a_device_torch_cannot_use_is_a_clear_error_before_any_work():
         check_device("warp-drive")
     if not torch.cuda.is_available():
         with pytest.raises(InvalidInputError, match="no usable CUDA"):
-            train("generator", "no/such/data", device="cuda")
+            train("generator", "no/such/data", config=TrainConfig(device="cuda"))

@@ -10,12 +10,21 @@
     whatif.py     re-scoring a finished run (the studio's BatchEngine) and its timing
     sweep.py      the GSR-SAR Pareto curve over w_sem x tau_s
     run.py        `bench run` / `bench tables`
+
+The names below load on first use, so the command line can read BenchConfig's fields for its
+flags without importing MuJoCo, trimesh and the executors.
 """
 
-from ovgrasp_studio.bench.methods import METHODS
-from ovgrasp_studio.bench.results import ResultsFolder
-from ovgrasp_studio.bench.run import run_bench, tables_for, write_outputs
-from ovgrasp_studio.bench.suite import INSTRUCTIONS, BenchConfig, build_trials
+_EXPORTS = {"METHODS": "methods", "ResultsFolder": "results", "run_bench": "run", "tables_for": "run",
+            "write_outputs": "run", "INSTRUCTIONS": "suite", "BenchConfig": "suite", "build_trials": "suite"}
+__all__ = sorted(_EXPORTS)
 
-__all__ = ["METHODS", "INSTRUCTIONS", "BenchConfig", "ResultsFolder", "build_trials", "run_bench", "tables_for",
-           "write_outputs"]
+
+def __getattr__(name):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'ovgrasp_studio.bench' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"ovgrasp_studio.bench.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value

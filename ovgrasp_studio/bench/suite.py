@@ -12,6 +12,7 @@ import difflib
 from dataclasses import asdict, dataclass, field, replace
 
 from ovgrasp_studio import configs
+from ovgrasp_studio.configs import knob
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.pipeline.params import SAMPLERS, PipelineParams
 from ovgrasp_studio.session.manifest import check_seed
@@ -64,18 +65,18 @@ class BenchConfig:
     SCHEMA_VERSION = 2              # run.json's "config_version"; older records migrate (configs.py)
     MIGRATIONS = {1: _nest_pipeline}
 
-    suite: str = "test"
-    categories: tuple[str, ...] = tuple(INSTRUCTIONS)
-    trials_per_category: int = 100       # Table II (the paper: 100)
-    seed: int = 0
+    suite: str = knob("test", "object split the trials draw from: test (held-out) or train", choices=tuple(SUITES))
+    categories: tuple[str, ...] = knob(tuple(INSTRUCTIONS), "categories, comma-separated")
+    trials_per_category: int = knob(100, "Table II/III trials per category (the paper: 100)")
+    seed: int = knob(0, "first trial seed: trial i of a category uses seed + i")
     # the pipeline of every trial; its seed is each trial's own (suite seed + trial index)
     pipeline: PipelineParams = PipelineParams(record_rollouts=1)   # g*'s rollout, so a failure replays
     # optional parts
-    steps_trials: int = 0                # Table IV: trials per (T, sampler) cell
-    steps_grid: tuple[int, ...] = STEPS_GRID
-    robustness_trials: int = 0           # Fig. 2: trials per visible ratio and per density
-    visible_ratios: tuple[float, ...] = VISIBLE_RATIOS
-    densities: tuple[int, ...] = DENSITIES
+    steps_trials: int = knob(0, "Table IV: trials per (T, sampler) cell (0: off)")
+    steps_grid: tuple[int, ...] = knob(STEPS_GRID, "Table IV's T values")
+    robustness_trials: int = knob(0, "Fig. 2: trials per visible ratio and per density (0: off)")
+    visible_ratios: tuple[float, ...] = knob(VISIBLE_RATIOS, "Fig. 2a: fractions of the observed surface kept")
+    densities: tuple[int, ...] = knob(DENSITIES, "Fig. 2b: points in the cloud")
 
     def __post_init__(self):
         _choose("suite", self.suite, SUITES)

@@ -23,37 +23,7 @@ from ovgrasp_studio.generation.diffusion import diffusion_loss
 from ovgrasp_studio.generation.frames import NormalisedFrame
 from ovgrasp_studio.generation.model import GeneratorConfig, GraspDiffusionModel
 from ovgrasp_studio.generation.qgeo import QGeo, QGeoConfig, qgeo_inputs, qgeo_loss
-
-
-def check_device(device: str) -> None:
-    """A clear error for a device torch cannot name or this machine does not have."""
-    try:
-        dev = torch.device(device)
-    except (RuntimeError, TypeError) as exc:
-        raise InvalidInputError(f"unknown torch device {device!r} ({exc})", "e.g. cpu, cuda or cuda:1") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise InvalidInputError(f"device {device!r} asked for, but this torch has no usable CUDA GPU",
-                                "train with --device cpu here, or on a machine with a GPU")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    lr: float = 1e-4              # the paper's
-    weight_decay: float = 1e-4
-    batch_size: int = 16          # clouds per step
-    grasps_per_cloud: int = 8     # grasps drawn per cloud and step (repeats when a sample has fewer);
-                                  # they share one encoding, each gets its own noise
-    min_lr_ratio: float = 0.0     # cosine decays lr to lr * min_lr_ratio
-    warmup_steps: int = 0         # linear warm-up before the cosine (useful above the paper's lr)
-    grad_clip: float = 1.0
-    augment_yaw: bool = True      # generator: rotate cloud + grasp about the vertical through the centroid
-    rotation_weighting: str = "eps"   # generator: "eps" = Eq. (1); "output" = EDM weight 1/c_out^2 (diffusion.py)
-    seed: int = 0
-    device: str = "cpu"
-    checkpoint_every: int = 0     # call on_checkpoint every this many steps (0: only at the end)
-
-    def __post_init__(self):
-        check_device(self.device)   # before any data is loaded
+from ovgrasp_studio.generation.train_config import TrainConfig, check_device  # noqa: F401  (re-exported)
 
 
 @dataclass

@@ -1,0 +1,20 @@
+"""`ovgrasp-studio observe`: only the RGB-D observation, into a new session."""
+
+from __future__ import annotations
+
+from ovgrasp_studio.cli.common import add_command, add_store, emit
+
+
+def cmd_observe(args) -> None:
+    from ovgrasp_studio.pipeline.observe import observe_into_session
+
+    result = observe_into_session(args.object, seed=args.seed, n_points=args.points, store_root=args.store)
+    emit(args, result, "\n".join(f"{k}: {v}" for k, v in result.items() if not isinstance(v, (dict, list))))
+
+
+def register(sub) -> None:
+    p = add_command(sub, "observe", cmd_observe, "render a table-top RGB-D observation into a new session")
+    p.add_argument("--object", required=True, help="library object, e.g. mug/003")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--points", type=int, default=4096, help="points in the downsampled cloud")
+    add_store(p)
