@@ -45,8 +45,9 @@ class RankingParams:
         for name, lo, hi in (("delta", 0.0, 0.5), ("r_grip", 0.0, R_GRIP_MAX), ("w_sem", 0.0, 1.0)):
             value = getattr(self, name)
             if not (np.isfinite(value) and lo <= value <= hi) or (name != "w_sem" and value == 0):
-                raise InvalidInputError(f"ranking parameter {name}={value} is outside ({lo}, {hi}]",
-                                        hint=f"choose {name} in ({lo}, {hi}]")
+                span = f"[{lo:g}, {hi:g}]" if name == "w_sem" else f"({lo:g}, {hi:g}]"   # w_sem 0 is geometry-only
+                raise InvalidInputError(f"ranking parameter {name}={value} is outside {span}",
+                                        hint=f"choose {name} in {span}")
         if not np.isfinite(self.tau_s):
             raise InvalidInputError(f"tau_s must be a finite number, got {self.tau_s}")
 

@@ -81,3 +81,15 @@ def test_a_default_report_path_through_a_planted_link_is_refused(studio_store, t
     with pytest.raises(InvalidInputError, match="symbolic link"):
         write_report(sid, store_root=store)
     assert list(outside.iterdir()) == []
+
+
+def test_the_w_sem_range_text_includes_zero():
+    """w_sem = 0 is allowed (geometry-only): its message says [0, 1], not (0, 1] (issue #19)."""
+    from ovgrasp_studio.errors import InvalidInputError
+    from ovgrasp_studio.ranking import RankingParams
+
+    with pytest.raises(InvalidInputError, match=r"w_sem=1.5 is outside \[0, 1\]"):
+        RankingParams(tau_s=0.5, w_sem=1.5)
+    with pytest.raises(InvalidInputError, match=r"delta=0.0 is outside \(0, 0.5\]"):
+        RankingParams(tau_s=0.5, delta=0.0)
+    assert RankingParams(tau_s=0.5, w_sem=0.0).w_geo == 1.0
