@@ -23,7 +23,7 @@ import numpy as np
 
 from ovgrasp_studio import atomic
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
-from ovgrasp_studio.pipeline import evaluation, semantic
+from ovgrasp_studio.pipeline import evaluation
 from ovgrasp_studio.pipeline.files import StageFiles, latest_mask_files
 from ovgrasp_studio.session import SessionStore
 
@@ -32,7 +32,7 @@ from ovgrasp_studio.session import SessionStore
 def original_mask(ctx, view: int) -> np.ndarray:
     """m_v* as segmentation and scoring chose it: argmax_k s_{v,k} (Sec. III-B.2)."""
     masks = ctx.files.masks(view).masks
-    scores = semantic.mask_scores_by_view(ctx)[view]
+    scores = ctx.files.mask_scores().by_view(ctx.params.n_views)[view]
     if not len(masks) or not len(scores):
         h, w = ctx.files.views()[view].size
         return np.zeros((h, w), bool)
@@ -54,7 +54,7 @@ def fusion_inputs(ctx):
         corr = tuple(ViewCorrection(view=v, kind="mask", mask=np.asarray(m, bool), score=CORRECTED_SCORE)
                      for v, m in ctx.files.correction_masks().items())
         return FusionInputs(points=ctx.files.cloud().points, views=tuple(views), masks=tuple(m.masks for m in masks),
-                            scores=tuple(semantic.mask_scores_by_view(ctx)), corrections=corr)
+                            scores=tuple(ctx.files.mask_scores().by_view(ctx.params.n_views)), corrections=corr)
 
     return ctx.remember("studio_fusion_inputs", build)
 
