@@ -297,3 +297,18 @@ def test_messages_that_misled(store):
         s.load_array("observe", "points")
     assert "--resume" not in info.value.hint
     s.close()
+
+
+def test_an_interrupted_session_opened_for_writing_is_called_interrupted(store):
+    """Not "is running" (rerank's message) for a session whose writer died (issue #19)."""
+    from ovgrasp_studio.pipeline.run import rerank
+
+    s = store.create("pipeline", {}, {})
+    assert s.status == "running"                         # its own writer
+    s.close()
+    with store.open(s.id, write=True) as again:
+        assert again.status == "interrupted"
+        again.save_manifest()                            # a resumed run writes: running again
+        assert again.status == "running"
+    with pytest.raises(OvgraspError, match="is interrupted, not complete"):
+        rerank(s.id, store_root=store.root, w_sem=0.5)

@@ -71,6 +71,8 @@ class Session:
         self.path = path
         self.manifest = manifest
         self._lock_fd = lock_fd
+        # opened for writing while the manifest said "running": its writer died (we got the lock)
+        self._found_interrupted = lock_fd is not None and manifest.get("status") == "running"
 
     # --- identity and state -------------------------------------------------------------
     @property
@@ -85,7 +87,7 @@ class Session:
     def status(self) -> str:
         """"complete", "failed", "running" (a live writer) or "interrupted" (a dead one)."""
         status = self.manifest["status"]
-        if status == "running" and not self.writable and not _is_locked(self.path):
+        if status == "running" and (self._found_interrupted if self.writable else not _is_locked(self.path)):
             return "interrupted"
         return status
 
@@ -127,6 +129,7 @@ class Session:
     # --- the manifest -------------------------------------------------------------------
     def save_manifest(self) -> None:
         self._writing()
+        self._found_interrupted = False          # what we save is our own state from here on
         self.manifest["updated"] = now_iso()
         atomic.write_json(self.path / MANIFEST, self.manifest, root=self.store.root)
 
