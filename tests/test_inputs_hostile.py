@@ -105,3 +105,15 @@ def test_a_huge_sensor_cloud_is_refused_up_front(tmp_path, monkeypatch):
     assert "downsample" in info.value.hint
     monkeypatch.setattr(source, "MAX_CLOUD_POINTS", 500)
     assert Source.points(path).kind == "points"
+
+
+def test_an_instruction_naming_another_object_is_refused_before_a_session_exists(tmp_path):
+    from ovgrasp_studio.grounding.instruction import parse_instruction
+    from ovgrasp_studio.pipeline.run import run_pipeline
+
+    mug = Source.library("mug/003")
+    mug.check_instruction(parse_instruction("grasp the mug by its handle"))
+    with pytest.raises(InvalidInputError, match="asks for a bottle, but the scene holds mug/003") as info:
+        run_pipeline(mug, "grasp the bottle by its neck", store_root=tmp_path / "s", progress=False)
+    assert "name the mug" in info.value.hint
+    assert not (tmp_path / "s").exists() or [p for p in (tmp_path / "s").iterdir() if p.is_dir()] == []

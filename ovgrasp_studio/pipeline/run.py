@@ -41,7 +41,7 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
     """
     models = models or default_models()
     loaded_before = frozenset(models.load_ms)   # a warm process reports no load time for this run
-    models.parser().parse(instruction)          # an unreadable instruction fails before a session exists
+    source.check_instruction(models.parser().parse(instruction))   # unreadable or off-scene: before a session
     models.prefetch(params)                     # torch models load while observe, views and SAM run
     if params.tau_s is None:
         params = replace(params, tau_s=models.default_tau_s(params))
@@ -50,6 +50,7 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
     if source.kind == "object":
         inputs["category"] = inputs["object"].split("/")[0]
     session = store.create("pipeline", inputs, params.to_dict(), label=source.label)
+    session.manifest["params_version"] = PipelineParams.SCHEMA_VERSION
     try:
         try:
             source.copy_into(session)
@@ -70,7 +71,7 @@ def resume(session_id: str, *, store_root=None, progress: bool = True, models=No
     loaded_before = frozenset(models.load_ms)
     session = SessionStore(store_root).open(session_id, write=True)
     try:
-        params = PipelineParams.from_dict(session.manifest["params"])
+        params = PipelineParams.of_session(session.manifest)
         source = Source.from_inputs(session.manifest["inputs"])
         source.ensure_copies(session)      # a run killed while copying its inputs
         return _execute(session, params, Source.from_inputs(session.manifest["inputs"]), progress, models,
@@ -200,7 +201,7 @@ def rerank(session_id: str, *, variant: str | None = None, store_root=None, **ch
         if session.status != "complete":
             raise OvgraspError(f"session {session_id} is {session.status}, not complete",
                                hint=f"finish it first: ovgrasp-studio run --resume {session_id}")
-        base = PipelineParams.from_dict(session.manifest["params"])
+        base = PipelineParams.of_session(session.manifest)
         if session.manifest.get("kind") != "pipeline" or base.tau_s is None:
             raise OvgraspError(f"session {session_id} is not a finished pipeline run (kind "
                                f"{session.manifest.get('kind')!r}, tau_s {base.tau_s!r}): nothing to re-rank",

@@ -72,6 +72,21 @@ class Source:
         obj = load_object(name)   # unknown names fail here, before a session exists
         return cls("object", {"source": "object", "object": obj.name, "mesh_hash": obj.mesh_hash})
 
+    def check_instruction(self, target) -> None:
+        """A library object's instruction must name that object's category (when the parser knows
+        the category at all): "grasp the bottle by its neck" on mug/003 is refused, not run."""
+        if self.kind != "object":
+            return
+        from ovgrasp_studio.grounding.vocabulary import VOCABULARY
+        from ovgrasp_studio.objects.library import load_object
+
+        category = load_object(self.inputs["object"]).category
+        if category in VOCABULARY and target.object != category:
+            raise InvalidInputError(
+                f"the instruction asks for a {target.object}, but the scene holds {self.inputs['object']} "
+                f"(a {category})", hint=f"name the {category} (e.g. 'grasp the {category} by its ...'), "
+                "or pick an object of that category")
+
     @classmethod
     def mesh(cls, path, parts: dict[str, str] | None = None, scale: float = 1.0) -> "Source":
         from ovgrasp_studio.objects.importer import import_mesh
