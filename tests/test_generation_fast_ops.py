@@ -42,6 +42,22 @@ def test_blocked_ball_query_is_bit_identical_to_the_one_shot_one(monkeypatch):
     assert (dense[:, -1] == 0).all()
 
 
+def test_farthest_point_sampling_runs_on_one_thread_and_restores_the_count():
+    xyz = surface_clouds()
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        want = pointnet2.farthest_point_loop(xyz, 64)
+        assert torch.equal(pointnet2.farthest_point_sample(xyz, 64), want)
+        assert torch.get_num_threads() == 2
+        with pytest.raises(RuntimeError), pointnet2.one_thread():
+            assert torch.get_num_threads() == 1
+            raise RuntimeError("inside")
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_grouped_max_pools_like_amax_and_sums_tied_gradients_alike():
     torch.manual_seed(0)
     mlp = pointnet2.shared_mlp([3, 8, 16])

@@ -13,14 +13,16 @@ bound by memory traffic, not arithmetic. The grouped activations of one batch (1
 ``grouped_max`` runs each cloud's MLP under activation checkpointing (its forward is redone in
 backward while it is still in cache), pools with ``max(dim)`` (whose backward is a scatter,
 where ``amax`` builds and divides tie masks of the whole tensor) and ``ball_query`` works on
-cache-sized blocks of centres. The result is the same network on the same inputs: indices are
-bit-identical, activations too, gradients equal up to float summation order.
+cache-sized blocks of centres, and farthest-point sampling runs on one thread. The result is
+the same network on the same inputs: indices are bit-identical, activations too, gradients
+equal up to float summation order.
 ``SetAbstraction.reference = True`` (``PointNet2Encoder.use_reference_ops``) restores the
 original one-shot code, the benchmark's baseline.
 """
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import torch
@@ -30,12 +32,38 @@ from torch.utils.checkpoint import checkpoint
 from ovgrasp_studio.errors import InvalidInputError
 
 
+@contextmanager
+def one_thread():
+    """Run the enclosed torch ops on one thread, then restore the count (a ~0.2 us switch).
+
+    For loops of many dependent tiny ops: on more threads each op wakes the pool's workers,
+    and with OMP_WAIT_POLICY=PASSIVE (ovgrasp_studio.threads) or a busy core that wake-up
+    costs more than the op (FPS: 0.41 s a batch at 2 threads vs 0.10-0.18 s at one).
+    """
+    n = torch.get_num_threads()
+    if n == 1:
+        yield
+        return
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(n)
+
+
 def farthest_point_sample(xyz: torch.Tensor, num_samples: int) -> torch.Tensor:
     """(B, N, 3) -> (B, num_samples) indices; deterministic, starting from point 0 as the reference does.
 
     The loop runs num_samples times over the whole batch; per-coordinate planes keep each
-    iteration to a handful of kernels, which is what bounds the cost on a CPU.
+    iteration to a handful of kernels, which is what bounds the cost on a CPU. It runs on one
+    thread (``one_thread``); ``farthest_point_loop`` is the same loop on the caller's threads.
     """
+    with one_thread():
+        return farthest_point_loop(xyz, num_samples)
+
+
+def farthest_point_loop(xyz: torch.Tensor, num_samples: int) -> torch.Tensor:
+    """``farthest_point_sample`` on however many threads torch has (the original code)."""
     b, n, _ = xyz.shape
     if not 0 < num_samples <= n:
         raise InvalidInputError(f"cannot pick {num_samples} farthest points out of {n}", "use fewer centres than points")
@@ -139,7 +167,8 @@ class SetAbstraction(nn.Module):
         self.reference = False   # True: the original one-shot ops (the benchmark's baseline), same math
 
     def forward(self, xyz: torch.Tensor, features: torch.Tensor | None):
-        centre_idx = farthest_point_sample(xyz, min(self.num_centres, xyz.shape[1]))
+        sample = farthest_point_loop if self.reference else farthest_point_sample
+        centre_idx = sample(xyz, min(self.num_centres, xyz.shape[1]))
         centres = gather_points(xyz, centre_idx)                              # (B, S, 3)
         query = ball_query_dense if self.reference else ball_query
         group_idx = query(xyz, centres, self.radius, self.max_samples)        # (B, S, k)
