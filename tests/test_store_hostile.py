@@ -200,7 +200,7 @@ def test_a_huge_or_negative_seed_is_refused_before_a_session_exists(store, capsy
     assert list(store.root.glob("2*")) == []
     with pytest.raises(InvalidInputError, match="seed"):
         store.create("observation", {"seed": 10**30}, {})
-    assert store.list() == []
+    assert not store.root.exists() or store.list() == []
 
 
 @pytest.mark.parametrize("edit, reason", [
@@ -312,3 +312,22 @@ def test_an_interrupted_session_opened_for_writing_is_called_interrupted(store):
         assert again.status == "running"
     with pytest.raises(OvgraspError, match="is interrupted, not complete"):
         rerank(s.id, store_root=store.root, w_sem=0.5)
+
+
+def test_a_mistyped_store_is_an_error_and_creates_no_folder(tmp_path, capsys):
+    typo = tmp_path / "sesions"
+    with pytest.raises(OvgraspError, match="no session store at"):
+        SessionStore(typo).listing()
+    with pytest.raises(OvgraspError, match="no session"):
+        SessionStore(typo).open("20261218-000000-x-000000")
+    assert main(["sessions", "list", "--store", str(typo)]) == 2
+    assert "error: no session store" in capsys.readouterr().err
+    assert not typo.exists()
+    SessionStore(typo).create("observation", {}, {}).close()     # the first session makes it
+    assert len(SessionStore(typo).list()) == 1
+
+
+def test_a_store_not_made_yet_holds_no_complete_sessions(tmp_path):
+    from ovgrasp_studio.pipeline.sessions import complete_session_ids
+
+    assert complete_session_ids(tmp_path / "fresh") == [] and not (tmp_path / "fresh").exists()

@@ -56,5 +56,8 @@ def open_many(session_ids, store_root=None) -> tuple[list[LiveSession], list[Pro
 
 
 def complete_session_ids(store_root=None, kind: str = "pipeline") -> list[str]:
-    """Ids of the store's complete sessions of ``kind``, oldest first."""
-    return [s.id for s in SessionStore(store_root).list() if s.status == "complete" and s.kind == kind]
+    """Ids of the store's complete sessions of ``kind``, oldest first (none in a store not made yet)."""
+    store = SessionStore(store_root)
+    if not store.root.is_dir():
+        return []
+    return [s.id for s in store.list() if s.status == "complete" and s.kind == kind]

@@ -339,9 +339,16 @@ def _stamp(folder: Path) -> str:
 
 class SessionStore:
     def __init__(self, root: str | os.PathLike | None = None):
+        # not created here: a mistyped --store must not leave a new folder behind; the first
+        # session creates it
         self.root = Path(root).resolve() if root is not None else sessions_dir()
-        self.root.mkdir(parents=True, exist_ok=True)
         self.index = SessionIndex(self.root / "index.sqlite")
+
+    def _require_root(self) -> None:
+        if not self.root.is_dir():
+            raise NotFoundError(f"no session store at {self.root}",
+                                hint="check --store (or $OVGRASP_SESSIONS); a store is made by the first "
+                                     "`ovgrasp-studio run` or `observe` into it")
 
     def path_of(self, session_id: str) -> Path:
         return self.root / validate_session_id(session_id)
@@ -369,7 +376,7 @@ class SessionStore:
     def open(self, session_id: str, *, write: bool = False) -> Session:
         path = self._folder(session_id)
         if not (path / MANIFEST).exists():
-            known = [p.name for p in self.root.iterdir() if (p / MANIFEST).exists()]
+            known = [p.name for p in self.root.iterdir() if (p / MANIFEST).exists()] if self.root.is_dir() else []
             close = difflib.get_close_matches(session_id, known, n=3, cutoff=0.8)
             raise NotFoundError(
                 f"no session {session_id!r} in {self.root}",
@@ -405,6 +412,9 @@ class SessionStore:
 
     def delete(self, session_id: str) -> None:
         path = self._folder(session_id)
+        if not (path / MANIFEST).exists():
+            raise NotFoundError(f"no session {session_id!r} in {self.root}",
+                                hint="`ovgrasp-studio sessions list` shows the sessions")
         fd = _acquire_lock(path, session_id)
         try:
             shutil.rmtree(path)
@@ -426,6 +436,7 @@ class SessionStore:
             return SessionProblem(folder.name, exc.message)
 
     def rebuild_index(self) -> int:
+        self._require_root()
         manifests, problems = [], []
         for folder in self._folders().values():
             entry = self._entry(folder)
@@ -454,6 +465,7 @@ class SessionStore:
 
     def listing(self) -> tuple[list[SessionSummary], list[SessionProblem]]:
         """Every session, and every folder left out of the index with the reason."""
+        self._require_root()
         on_disk = self._folders()
         if self.index.is_healthy():
             self._refresh_index(on_disk)
