@@ -94,6 +94,14 @@ def run_fuzz(seconds: float, scale: float, seed: int) -> dict:
             "fuzz_seconds": round(time.perf_counter() - started, 1)}
 
 
+def _commit() -> str:
+    """The commit measured, with "+changes" when the work tree differs from it."""
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True,
+                           text=True).stdout.strip()
+    return (head or "unknown") + ("+changes" if dirty else "")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=240.0, help="fuzz time in all (default 240)")
@@ -102,7 +110,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.seconds <= 0 or args.scale <= 0:
         parser.error("--seconds and --scale must be positive")
-    result = {"command": command_line(), "machine": machine_info()}
+    result = {"command": command_line(), "machine": machine_info(), "commit": _commit()}
     result |= run_cases()
     result |= run_fuzz(args.seconds, args.scale, args.seed)
     RESULTS.mkdir(exist_ok=True)
