@@ -36,7 +36,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, command_line, machine_info  # noqa: E402
 
 from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
-from ovgrasp_studio.pipeline import evaluation  # noqa: E402
 from ovgrasp_studio.pipeline.live import LiveSession  # noqa: E402
 from ovgrasp_studio.pipeline.models import ModelRegistry  # noqa: E402
 from ovgrasp_studio.pipeline.params import PipelineParams  # noqa: E402
@@ -72,7 +71,7 @@ def rerank_pair(live: LiveSession, repeats: int) -> tuple[float, float]:
         t = time.perf_counter()
         live.rank(params)
         fast.append((time.perf_counter() - t) * 1e3)
-    _, geo, scores = evaluation.ranking_inputs(live.ctx)
+    _, geo, scores = live.ranking_inputs()
     points, poses = live.files.cloud().points, live.files.poses()
     naive = []
     for _ in range(max(1, repeats // 20)):

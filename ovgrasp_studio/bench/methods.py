@@ -57,11 +57,10 @@ def resolve_methods(names) -> tuple[str, ...]:
 
 def method_ranking(live, method: str, params=None):
     """The Ranking by which ``method`` chooses g* in a LiveSession (params: the session's own)."""
-    from ovgrasp_studio.pipeline import evaluation
     from ovgrasp_studio.ranking import rank
 
     params = params or live.ranking_params()
-    cache, geo, scores = evaluation.ranking_inputs(live.ctx)
+    cache, geo, scores = live.ranking_inputs()
     kept = live.files.kept()
     if method == "ours":
         return rank(cache, geo, params, scores, eligible=kept)

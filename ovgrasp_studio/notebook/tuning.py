@@ -22,7 +22,6 @@ from ovgrasp_studio.notebook.controls import RankingSliders
 from ovgrasp_studio.notebook.denoise import DenoiseStepper
 from ovgrasp_studio.pipeline.sessions import open_live, open_many
 from ovgrasp_studio.pipeline.whatif import BatchEngine, BatchResult
-from ovgrasp_studio.pipeline import evaluation
 from ovgrasp_studio.pipeline.alignment import distance_text
 from ovgrasp_studio.ranking import Ranking, RankingParams
 
@@ -108,7 +107,7 @@ class SessionPanel:
         self.last_update_ms: float | None = None
         self.ranking: Ranking | None = None
         self.verdict: dict | None = None
-        self.sliders = RankingSliders(live.params.ranking, [evaluation.ranking_inputs(live.ctx)[0].levels])
+        self.sliders = RankingSliders(live.params.ranking, [live.ranking_inputs()[0].levels])
         self.viewer, note = make_viewer(live.session, viewer)
         if note:
             self.message.value = note

@@ -54,6 +54,10 @@ class LiveSession:
     def target_part(self) -> str | None:
         return self.files.target()["part"]
 
+    def ranking_inputs(self):
+        """(cache, Score_geo, S(p)) of the session, built once (evaluation.ranking_inputs)."""
+        return evaluation.ranking_inputs(self.ctx)
+
     def ranking_params(self, **changes) -> RankingParams:
         return self.params.with_ranking(**changes).ranking
 
@@ -61,12 +65,12 @@ class LiveSession:
         from ovgrasp_studio.ranking import rank
 
         params = params or self.ranking_params(**changes)
-        cache, geo, scores = evaluation.ranking_inputs(self.ctx)
+        cache, geo, scores = self.ranking_inputs()
         return rank(cache, geo, params, scores, eligible=self.files.kept())
 
     def grounding(self, tau_s: float) -> dict:
         """Grounding against the ground-truth part; memoised per distinct P_target."""
-        cache = evaluation.ranking_inputs(self.ctx)[0]
+        cache = self.ranking_inputs()[0]
         level = int(np.searchsorted(cache.levels, tau_s, side="right"))
         if level not in self._grounding:
             self._grounding[level] = evaluation.grounding_check(self.ctx, tau_s) if self.source.has_ground_truth \

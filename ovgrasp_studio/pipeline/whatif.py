@@ -58,7 +58,7 @@ class SessionEngine:
 
     def __init__(self, live: LiveSession):
         self.live = live
-        self.cache, geo, self.point_scores = evaluation.ranking_inputs(live.ctx)
+        self.cache, geo, self.point_scores = live.ranking_inputs()
         self.geo = np.asarray(geo, dtype=np.float64)
         self.eligible = np.asarray(live.files.kept(), dtype=bool)
         self.target_part = live.target_part

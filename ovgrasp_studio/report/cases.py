@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
-from ovgrasp_studio.pipeline import evaluation
 from ovgrasp_studio.ranking import Ranking, RankingParams
 from ovgrasp_studio.session.ids import validate_session_id
 
@@ -144,7 +143,7 @@ class Case:
         return self.live.files.cloud().points
 
     def point_scores(self) -> np.ndarray:
-        return evaluation.ranking_inputs(self.live.ctx)[2]
+        return self.live.ranking_inputs()[2]
 
     def poses(self) -> np.ndarray:
         return self.live.files.poses()
