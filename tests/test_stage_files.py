@@ -121,7 +121,7 @@ ALLOWED = {"pipeline/sam_embeddings.py"}
 
 def test_no_stage_file_is_read_or_written_outside_the_layer():
     offenders = []
-    for folder in ("pipeline", "recording", "report", "notebook", "bench"):
+    for folder in ("pipeline", "recording", "report", "notebook", "bench", "cli"):
         for path in sorted((PACKAGE / folder).rglob("*.py")):
             rel = path.relative_to(PACKAGE).as_posix()
             if rel.startswith("pipeline/files/") or rel in ALLOWED:
