@@ -8,7 +8,7 @@ and sampling, so turning one of them on does not change the others.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -21,7 +21,9 @@ from ovgrasp_studio.perception.augment import AugmentConfig, augment_cloud
 from ovgrasp_studio.perception.backproject import backproject
 from ovgrasp_studio.perception.camera import Camera, Intrinsics, framing_view, random_view
 from ovgrasp_studio.perception.cloud import PointCloud
+from ovgrasp_studio.perception.depth_noise import DepthNoise, apply_depth_noise
 from ovgrasp_studio.perception.downsample import DEFAULT_N_POINTS, farthest_point_sample
+from ovgrasp_studio.perception.outliers import remove_outliers
 from ovgrasp_studio.perception.render import SceneRenderer
 from ovgrasp_studio.perception.scene import build_scene, place_on_table
 
@@ -122,8 +124,13 @@ def world_corners(objects: Sequence[ObjectModel], poses: np.ndarray) -> np.ndarr
 def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
             n_points: int | None = DEFAULT_N_POINTS, image_size: tuple[int, int] | None = None,
             augment: AugmentConfig | None = None, keep_table: bool = False, shadows: bool = True,
-            allow_repeats: bool = False) -> Observation:
+            allow_repeats: bool = False, appearance: str = "materials",
+            depth_noise: DepthNoise | None = None) -> Observation:
     """Render ``objects`` on a table and back-project the visible surface.
+
+    ``appearance``: label-free materials (default) or the ``oracle_tints`` debugging option
+    (scene.build_scene). ``depth_noise``: the sensor model of perception/depth_noise.py (the
+    pipeline passes ``SENSOR`` unless --clean-depth); None keeps the renderer's exact depth.
 
     ``poses`` default to ``place_on_table`` with this seed; ``camera`` defaults to a
     front-above view framing all objects (``framing_view``; a random view on the cap
@@ -132,7 +139,8 @@ def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
     farthest-point sampling to ``n_points`` (None keeps all).
     """
     objects = _resolve_objects(objects)
-    place_ss, view_ss, augment_ss, sample_ss = np.random.SeedSequence(seed).spawn(4)
+    # spawn(5)[:4] == spawn(4): the noise stream was added without moving the others
+    place_ss, view_ss, augment_ss, sample_ss, noise_ss = np.random.SeedSequence(seed).spawn(5)
     if poses is None:
         poses = place_on_table(objects, np.random.default_rng(place_ss))
     poses = np.asarray(poses, dtype=np.float64)
@@ -155,10 +163,16 @@ def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
         raise InvalidInputError(f"image_size {tuple(image_size)} differs from the camera's {camera.intrinsics.size}",
                                 hint="leave image_size out when passing a camera")
 
-    scene = build_scene(objects, poses, max_image_size=camera.intrinsics.size)
+    scene = build_scene(objects, poses, max_image_size=camera.intrinsics.size, appearance=appearance)
     with SceneRenderer(scene, camera.intrinsics.size, shadows=shadows) as renderer:
         frame = renderer.render(camera)
+    if depth_noise is not None:
+        K = camera.intrinsics
+        frame = replace(frame, depth=apply_depth_noise(frame.depth, K.fx, K.fy, K.cx, K.cy,
+                                                       np.random.default_rng(noise_ss), depth_noise))
     cloud = backproject(frame, keep_table=keep_table, min_points=1)
+    if depth_noise is not None:
+        cloud = remove_outliers(cloud)          # the sensor's flying pixels, before FPS picks them first
     transform = np.eye(4)
     if augment is not None:
         cloud, transform = augment_cloud(cloud, augment, np.random.default_rng(augment_ss))

@@ -5,8 +5,10 @@ is centred on the origin. Each object is a static body (this scene is for render
 simulation builds its own with collision hulls) whose frame is the ObjectModel's frame,
 so an object resting upright on the table has pose translation z = 0.
 
-Each part of an object is its own visual geom, tinted per part, so the segmentation
-render gives (object, part) ground truth per pixel with no nearest-face search.
+Each part of an object is its own visual geom, so the segmentation render gives (object,
+part) ground truth per pixel with no nearest-face search. What the camera sees carries no
+part label: each instance's materials come from perception/materials.py (the old per-part
+tints remain only as the ``oracle_tints`` debugging appearance).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.perception.camera import rotation_to_quat
+from ovgrasp_studio.perception.materials import APPEARANCES, Material, material_plan
 
 TABLE_TOP_Z = 0.0
 BACKGROUND_ID = -1   # segmentation id of sky, floor and anything that is neither object nor table
@@ -99,7 +102,18 @@ def _object_rgba(obj: ObjectModel, k: int, rgba) -> tuple[float, ...]:
     return value
 
 
-def _add_part_meshes(spec: mujoco.MjSpec, body, obj: ObjectModel, k: int, colors: np.ndarray) -> list[int]:
+def _part_materials(obj: ObjectModel, k: int, rgba, appearance: str) -> list[Material]:
+    """What each part of object ``k`` looks like: its material plan, or (oracle) part-coded tints."""
+    if appearance == "materials" and rgba is None and "rgba" not in obj.meta:
+        return material_plan(obj.name, len(obj.part_names))
+    colors = part_colors(_object_rgba(obj, k, rgba), len(obj.part_names))
+    if appearance == "materials":              # a given colour: the whole object in it, no part tints
+        colors[:] = colors[0]
+    return [Material("oracle_tint" if appearance == "oracle_tints" else "given", tuple(float(c) for c in colors[p]),
+                     specular=0.3, shininess=0.3) for p in range(len(obj.part_names))]
+
+
+def _add_part_meshes(spec: mujoco.MjSpec, body, obj: ObjectModel, k: int, materials: list[Material]) -> list[int]:
     """One visual mesh geom per non-empty part; returns the part index of each geom added."""
     parts = []
     for p in range(len(obj.part_names)):
@@ -114,20 +128,27 @@ def _add_part_meshes(spec: mujoco.MjSpec, body, obj: ObjectModel, k: int, colors
         mesh.uservert = verts.ravel().tolist()
         mesh.userface = np.asarray(sub.faces, dtype=np.int64).ravel().tolist()
         mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # open or flat part meshes have no volume
+        m = materials[p]
+        spec.add_material(name=f"obj{k}_part{p}", rgba=list(m.rgba), specular=m.specular, shininess=m.shininess,
+                          reflectance=m.reflectance)
         body.add_geom(name=f"obj{k}_part{p}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name,
-                      rgba=colors[p].tolist(), contype=0, conaffinity=0, group=1)
+                      material=f"obj{k}_part{p}", rgba=list(m.rgba), contype=0, conaffinity=0, group=1)
         parts.append(p)
     return parts
 
 
 def build_scene(objects: Sequence[ObjectModel] | ObjectModel, poses, *, table: TableSpec = TableSpec(),
-                rgba: Sequence[Sequence[float]] | None = None, tint_parts: bool = True,
+                rgba: Sequence[Sequence[float]] | None = None, appearance: str = "materials",
                 max_image_size: tuple[int, int] = (640, 480)) -> TableScene:
     """Compile a MuJoCo scene of ``objects`` at ``poses`` (one 4x4 object-to-world matrix each).
 
-    ``rgba`` overrides the per-object colour (else ``obj.meta['rgba']``, else the palette);
-    ``tint_parts`` shades each part differently so parts are visible in the RGB image.
+    ``appearance``: "materials" (default) draws each instance's materials from a realistic
+    palette, seeded by its name (perception/materials.py); ``rgba`` (or ``obj.meta['rgba']``)
+    paints a whole object one given colour instead. "oracle_tints" shades each part of the
+    object's colour differently: a debugging oracle, the image then shows the part labels.
     """
+    if appearance not in APPEARANCES:
+        raise InvalidInputError(f"unknown appearance {appearance!r}", hint=f"choose one of {', '.join(APPEARANCES)}")
     objects = (objects,) if isinstance(objects, ObjectModel) else tuple(objects)
     if not objects:
         raise InvalidInputError("a scene needs at least one object")
@@ -176,11 +197,8 @@ def build_scene(objects: Sequence[ObjectModel] | ObjectModel, poses, *, table: T
         labels[f"table_leg{i}"] = (TABLE_ID, -1)
 
     for k, (obj, T) in enumerate(zip(objects, P)):
-        colors = part_colors(_object_rgba(obj, k, rgba), len(obj.part_names))
-        if not tint_parts:
-            colors[:] = colors[0]
         body = world.add_body(name=f"obj{k}", pos=T[:3, 3].tolist(), quat=rotation_to_quat(T[:3, :3]).tolist())
-        for p in _add_part_meshes(spec, body, obj, k, colors):
+        for p in _add_part_meshes(spec, body, obj, k, _part_materials(obj, k, rgba, appearance)):
             labels[f"obj{k}_part{p}"] = (k, p)
 
     world.add_light(name="key", pos=[0.6, -0.8, 1.6], dir=[-0.35, 0.5, -0.8], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,

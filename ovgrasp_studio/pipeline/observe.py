@@ -22,10 +22,13 @@ def run_observe(ctx) -> dict:
     """The graph's first stage: render a simulated object, or read a sensor cloud."""
     if ctx.source.kind == "points":
         return observe_sensor_cloud(ctx)
+    from ovgrasp_studio.perception.depth_noise import SENSOR
     from ovgrasp_studio.perception.observe import observe
 
     obj = ctx.remember("object_model", lambda: ctx.source.object_model(ctx.session.path))
-    obs = observe([obj], seed=ctx.params.seed, n_points=ctx.params.n_points)
+    p = ctx.params
+    obs = observe([obj], seed=p.seed, n_points=p.n_points, appearance=p.appearance,
+                  depth_noise=None if p.clean_depth else SENSOR)
     ctx.files.write_observation(obs, [list(obj.part_names)])
     return {"points": len(obs.cloud), "object": obj.name}
 
@@ -49,6 +52,7 @@ def observe_into_session(object_name: str, *, seed: int = 0, n_points: int = 409
                          store_root=None) -> dict:
     """Render ``object_name`` on the table and record the observation in a new session."""
     from ovgrasp_studio.objects.library import load_object
+    from ovgrasp_studio.perception.depth_noise import SENSOR
     from ovgrasp_studio.perception.observe import observe
 
     check_seed(seed)
@@ -59,7 +63,7 @@ def observe_into_session(object_name: str, *, seed: int = 0, n_points: int = 409
     with store.create("observation", inputs, params, label=obj.name) as session:
         try:
             with session.stage(STAGE, input_hash=input_hash(inputs, params, obj.mesh_hash), params=params) as record:
-                obs = observe([obj], seed=seed, n_points=n_points)
+                obs = observe([obj], seed=seed, n_points=n_points, depth_noise=SENSOR)
                 StageFiles(session).write_observation(obs, [list(obj.part_names)])
         except BaseException:
             session.finish("failed")

@@ -16,6 +16,7 @@ from ovgrasp_studio.configs import knob
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation.temperature import DEFAULT_TEMPERATURE, check_temperature
 from ovgrasp_studio.grounding.scorer.factory import SCORER_NAMES
+from ovgrasp_studio.perception.materials import APPEARANCES
 from ovgrasp_studio.ranking import RankingParams
 from ovgrasp_studio.session.manifest import check_seed
 
@@ -29,13 +30,24 @@ def _legacy_defaults(data: dict) -> dict:
     return {"temperature": 1.0, "top_band_m": 0.0, "waist": False} | data
 
 
+def _oracle_observations(data: dict) -> dict:
+    """Schema 2 -> 3: sessions before label-free materials and depth noise were observed with
+    part-coded tints and the renderer's exact depth."""
+    return {"appearance": "oracle_tints", "clean_depth": True} | data
+
+
 @dataclass(frozen=True)
 class PipelineParams:
-    SCHEMA_VERSION = 2              # class constants (no annotation): not fields, not stored
-    MIGRATIONS = {1: _legacy_defaults}
+    SCHEMA_VERSION = 3              # class constants (no annotation): not fields, not stored
+    MIGRATIONS = {1: _legacy_defaults, 2: _oracle_observations}
 
     seed: int = knob(0, "seed of the observation, the sampler and the trials (same seed, same session)")
     n_points: int = knob(4096, "points of the observed cloud after downsampling (Sec. III-D)")
+    # the observation (perception/materials.py, perception/depth_noise.py)
+    appearance: str = knob("materials", "materials: label-free, drawn per instance; oracle_tints: each part "
+                                        "in its own shade (a debugging ORACLE: the image shows the part labels)",
+                           choices=APPEARANCES)
+    clean_depth: bool = knob(False, "the renderer's exact depth instead of the sensor noise model (debugging)")
     # Branch B
     n_views: int = knob(6, "virtual views of the cloud for grounding", flag="views")
     view_size: int = knob(256, "side of each virtual view, pixels")
@@ -83,8 +95,10 @@ class PipelineParams:
                 or not 0.0 <= self.top_band_m <= 0.1:
             raise InvalidInputError(f"top_band_m={self.top_band_m!r} must be a number of metres in 0..0.1",
                                     hint="0 turns the top-band proposal off; the default is 0.01")
-        if not isinstance(self.waist, bool):
-            raise InvalidInputError(f"waist={self.waist!r} must be true or false")
+        if not isinstance(self.waist, bool) or not isinstance(self.clean_depth, bool):
+            raise InvalidInputError(f"waist={self.waist!r} and clean_depth={self.clean_depth!r} must be true or false")
+        if self.appearance not in APPEARANCES:
+            raise InvalidInputError(f"unknown appearance {self.appearance!r}", hint=f"choose one of {', '.join(APPEARANCES)}")
         check_seed(self.seed)
         RankingParams(tau_s=0.0 if self.tau_s is None else self.tau_s, delta=self.delta, r_grip=self.r_grip,
                       w_sem=self.w_sem)  # validates the ranking knobs

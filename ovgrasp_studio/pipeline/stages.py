@@ -24,7 +24,7 @@ def _mask_corrections(ctx):
 
 
 STAGES: list[Stage] = [
-    Stage("observe", run_observe, params=("seed", "n_points")),
+    Stage("observe", run_observe, params=("seed", "n_points", "appearance", "clean_depth")),
     Stage("parse", semantic.run_parse),
     Stage("views", semantic.run_views, deps=("observe",), params=("n_views", "view_size")),
     Stage("segment", semantic.run_segment, deps=("views",), params=("sam_model", "sam_checkpoint", "sam_mode",
