@@ -230,7 +230,8 @@ training views, {r['steps']} steps of each path in lockstep from the same seed a
 | seconds a step (mean) | {r['step_s_mean_before']:.3f} | {r['step_s_mean_after']:.3f} |
 | steps per hour | {r['steps_per_hour_before']:.0f} | {r['steps_per_hour_after']:.0f} |
 
-Speedup {r['speedup']:.2f}x (medians), {r['speedup_of_means']:.2f}x (means).
+Speedup {r['speedup']:.2f}x (medians), {r['speedup_of_means']:.2f}x (means); issue 14's target of 3x is
+{"met" if r['speedup'] >= 3 else "not met"}. Where the time goes and what did not pay: docs/generation.md, "Training speed".
 
 Loss, mean over windows of steps:
 
@@ -250,4 +251,12 @@ a machine that has rendered them reads them from the view cache.
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["--report-only"]:   # rewrite the .md of an existing result
+        import json
+
+        from ovgrasp_studio.atomic import write_text
+
+        path = Path(sys.argv[2])
+        write_text(path.with_suffix(".md"), report(json.loads(path.read_text())))
+    else:
+        main()
