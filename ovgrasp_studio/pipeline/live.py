@@ -30,7 +30,7 @@ class LiveSession:
             raise OvgraspError(f"session {session.id} is {session.status}, not complete",
                                hint=f"finish it first: ovgrasp-studio run --resume {session.id}")
         self.session = session
-        self.params = PipelineParams.from_dict(session.manifest["params"])
+        self.params = PipelineParams.of_session(session.manifest)
         self.source = Source.from_inputs(session.manifest["inputs"])
         self.ctx = RunContext(session=session, params=self.params, inputs=session.manifest["inputs"],
                               models=default_models(), source=self.source, progress=False)
