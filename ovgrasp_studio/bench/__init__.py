@@ -15,16 +15,10 @@ The names below load on first use, so the command line can read BenchConfig's fi
 flags without importing MuJoCo, trimesh and the executors.
 """
 
+from ovgrasp_studio.lazy import lazy_exports
+
 _EXPORTS = {"METHODS": "methods", "ResultsFolder": "results", "run_bench": "run", "tables_for": "run",
             "write_outputs": "run", "INSTRUCTIONS": "suite", "BenchConfig": "suite", "build_trials": "suite"}
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'ovgrasp_studio.bench' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f"ovgrasp_studio.bench.{_EXPORTS[name]}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -17,6 +17,8 @@ module of this package (``temperature``) does not import torch.
 Design notes: docs/generation.md.
 """
 
+from ovgrasp_studio.lazy import lazy_exports
+
 _EXPORTS = {
     "default_checkpoint": "checkpoint", "load_checkpoint": "checkpoint", "load_generator": "checkpoint",
     "load_qgeo": "checkpoint", "save_checkpoint": "checkpoint",
@@ -32,12 +34,4 @@ _EXPORTS = {
 }
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'ovgrasp_studio.generation' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f"ovgrasp_studio.generation.{_EXPORTS[name]}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -8,6 +8,7 @@ ovgrasp_studio.perception.observe import observe``.
 """
 
 from ovgrasp_studio.perception import gl  # noqa: F401  (must stay first)
+from ovgrasp_studio.lazy import lazy_exports  # noqa: E402
 
 _EXPORTS = {
     "PointCloud": "cloud",
@@ -24,12 +25,4 @@ _EXPORTS = {
 }
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'ovgrasp_studio.perception' has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f"ovgrasp_studio.perception.{_EXPORTS[name]}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_exports(__name__, _EXPORTS)
