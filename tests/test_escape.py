@@ -93,3 +93,20 @@ def test_the_w_sem_range_text_includes_zero():
     with pytest.raises(InvalidInputError, match=r"delta=0.0 is outside \(0, 0.5\]"):
         RankingParams(tau_s=0.5, delta=0.0)
     assert RankingParams(tau_s=0.5, w_sem=0.0).w_geo == 1.0
+
+
+def test_record_prints_its_notes_escaped(tmp_path, monkeypatch, capsys):
+    import ovgrasp_studio.recording as recording
+    from ovgrasp_studio.cli import main
+
+    rrd = tmp_path / "recording.rrd"
+    rrd.write_bytes(b"x")
+
+    def fake(session, store_root=None, notes=None):
+        notes.append("stages/parse/target.json left out: 'grasp\x1b[2J the\u202e mug\nforged line'")
+        return rrd
+
+    monkeypatch.setattr(recording, "write_recording", fake)
+    assert main(["record", "20261218-000000-x-000000", "--store", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\u202e" not in out and "\\x1b[2J" in out and out.count("\n") == 2

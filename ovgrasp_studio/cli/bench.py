@@ -52,8 +52,10 @@ def cmd_run(args) -> None:
             f"-> {result['out']}\n" + _bench_summary(result["out"]))
     if t["errors"]:
         run = json.loads((Path(result["out"]) / "run.json").read_text())
+        from ovgrasp_studio.escape import for_terminal    # errors quote inputs and files: one escaped line each
+
         text += "\nerrored trials (the same command retries them):\n" + "\n".join(
-            f"  {e['trial']}: {e['error']}" for e in run["errors"][:5])
+            f"  {for_terminal(e['trial'])}: {for_terminal(e['error'])}" for e in run["errors"][:5])
     emit(args, result, text)
 
 

@@ -13,8 +13,10 @@ def cmd_record(args) -> None:
     lines = [f"{getattr(n, 'level', 'NOTE')}: {getattr(n, 'text', n)}" for n in notes]
     payload = {"session": args.session, "recording": str(path), "bytes": path.stat().st_size, "notes": lines}
     text = f"recording {path} ({path.stat().st_size / 1e6:.1f} MB)"
-    if lines:
-        text += "\n" + "\n".join(f"  {line}" for line in lines)
+    if lines:                                   # notes quote the session's files: escaped for the terminal
+        from ovgrasp_studio.escape import for_terminal
+
+        text += "\n" + "\n".join(f"  {for_terminal(line)}" for line in lines)
     emit(args, payload, text)
 
 
