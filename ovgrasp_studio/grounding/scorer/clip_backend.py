@@ -31,8 +31,8 @@ CHECKPOINT_SUFFIXES = (".pt", ".pth", ".bin", ".safetensors")
 CLIP_HINT = ("pass pretrained=<path to a .pt/.bin/.safetensors state dict> or 'local-dir:<folder>' "
              "(see docs/scorer.md), or use the offline default make_scorer('offline')")
 # Uncalibrated starting point for real CLIP weights: ViT-B/32 cosines of a crop with its right
-# phrase are typically ~0.25-0.35 and with unrelated text ~0.15-0.2; calibrate with
-# grounding.scorer.calibrate.calibrate_tau_s before relying on it.
+# phrase are typically ~0.25-0.35 and with unrelated text ~0.15-0.2; choose tau_s on the
+# validation objects (020-039) before relying on it (there is no calibration helper yet).
 CLIP_DEFAULT_TAU_S = 0.2
 CLIP_MEAN_GREY = (122, 116, 104)      # OPENAI_DATASET_MEAN × 255
 
