@@ -26,5 +26,5 @@ if compgen -G ".whl/*.whl" >/dev/null; then
 fi
 export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH}
 export PYTHONUNBUFFERED=1 MUJOCO_GL=${MUJOCO_GL:-egl}
-exec "$PY" -m ovgrasp_studio.generation.timed_training --out "$OUT" --minutes "${MINUTES:-6}" \
+exec "$PY" scripts/gpu_train_generator.py --out "$OUT" --minutes "${MINUTES:-6}" \
     --device "${DEVICE:-auto}" ${MAX_STEPS:+--max-steps "$MAX_STEPS"} "$@"

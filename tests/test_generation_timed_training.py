@@ -49,6 +49,26 @@ def test_planned_steps_fit_the_time_left():
     assert pick_device("cpu") == "cpu" and pick_device("auto") in ("cpu", "cuda")
 
 
+def test_a_slow_run_stops_at_the_deadline_and_keeps_its_weights(tmp_path, monkeypatch):
+    from ovgrasp_studio.generation import timed_training
+    from ovgrasp_studio.generation.checkpoint import save_checkpoint
+    from ovgrasp_studio.generation.dataset import InMemoryGraspDataset
+    from ovgrasp_studio.generation.model import GraspDiffusionModel, tiny_generator_config
+
+    from test_generation_train import samples
+
+    init = save_checkpoint(tmp_path / "tiny", GraspDiffusionModel(tiny_generator_config()), data_version="test",
+                           training={"steps": 5})
+    monkeypatch.setattr(timed_training, "planned_steps", lambda *a, **k: 100_000)   # far more than fit
+    record = timed_training.continue_training(InMemoryGraspDataset(samples()), tmp_path / "out", data_version="test",
+                                              init=init, minutes=0.01, device="cpu", pilot_steps=1, batch_size=2,
+                                              grasps_per_cloud=2, record={"note": "kept"})
+    assert 1 <= record["steps"] < 100_000 and "stopped" in record and record["note"] == "kept"
+    assert record["total_steps"] == 5 + record["steps"]
+    saved = json.loads((tmp_path / "out" / "generator_training.json").read_text())
+    assert saved["steps"] == record["steps"] and (tmp_path / "out" / "generator.safetensors").exists()
+
+
 @pytest.mark.skipif(not (ROOT / "data" / "grasps" / "train" / "box" / "000.npz").exists(), reason="no grasp labels")
 def test_the_gpu_script_continues_the_shipped_generator_on_the_cpu(tmp_path):
     data, cache = tiny_dataset(tmp_path)

@@ -8,14 +8,13 @@ machine slows down. Weights, the loss curve (JSON + PNG) and the record are writ
 ``out`` every ``save_every_s`` seconds and at the end, so a run killed from outside leaves
 its last checkpoint behind.
 
-    python -m ovgrasp_studio.generation.timed_training --out OUT --minutes 6 --device auto
+The dataset is the caller's (any ``GraspDataset``): generation sits below datagen, so
+``scripts/gpu_train_generator.py`` builds the view dataset and calls ``continue_training``.
 """
 
 from __future__ import annotations
 
-import argparse
 import copy
-import json
 import time
 from pathlib import Path
 
@@ -42,32 +41,16 @@ def steps_so_far(training: dict) -> int:
     return int(training.get("steps", 0)) + (steps_so_far(earlier["training"]) if "training" in earlier else 0)
 
 
-def _dataset(data_dir, views_seed: int, part_balance: float, categories, workers):
-    from ovgrasp_studio.datagen.reader import load_split
-
-    def build(exclude=()):
-        return load_split(data_dir, "train", views_per_instance=4, positives_only=True, seed=views_seed, per_view=True,
-                          part_balance=part_balance, categories=categories, exclude=exclude)
-
-    dataset = build()
-    dataset.prerender(workers=workers, progress=False, skip_stale=True)
-    stale = dataset.unrendered_instances()
-    return (build(stale) if stale else dataset), stale
-
-
-def continue_training(data_dir="data/grasps", out="out/gpu_train", *, init=None, minutes: float = 6.0,
-                      device: str = "auto", max_steps: int | None = None, pilot_steps: int = 3,
-                      batch_size: int = 16, grasps_per_cloud: int = 32, lr: float = 1e-4, warmup_steps: int = 25,
-                      part_balance: float = 1.0, seed: int = 2, views_seed: int = 0, categories=None,
-                      save_every_s: float = 120.0, render_workers: int | None = None) -> dict:
-    """Train the generator at ``init`` (default: the shipped weights) on ``device`` for about
-    ``minutes`` (the pilot included, view rendering not) and write it under ``out``:
+def continue_training(dataset, out, *, data_version: str, init=None, minutes: float = 6.0, device: str = "auto",
+                      max_steps: int | None = None, pilot_steps: int = 3, batch_size: int = 16,
+                      grasps_per_cloud: int = 32, lr: float = 1e-4, warmup_steps: int = 25, seed: int = 2,
+                      save_every_s: float = 120.0, record: dict | None = None) -> dict:
+    """Train the generator at ``init`` (default: the shipped weights) on ``dataset`` on ``device``
+    for about ``minutes`` (the pilot included) and write it under ``out``:
     generator.safetensors + .json, generator_loss.json (per-step history), generator_loss.png
-    and generator_training.json. Returns the record. ``views_seed`` picks the rendered views
-    (and their augmentation draws), ``seed`` the training's own draws: views of seed 0 are the
-    ones a carried cache holds."""
+    and generator_training.json (with ``record``'s entries, e.g. how the data was made).
+    ``data_version`` is saved with the weights. Returns the record."""
     from ovgrasp_studio.atomic import write_json
-    from ovgrasp_studio.datagen.config import DATASET_VERSION
     from ovgrasp_studio.generation.checkpoint import default_checkpoint, load_checkpoint, save_checkpoint
     from ovgrasp_studio.generation.plots import save_loss_curve
     from ovgrasp_studio.generation.train import TrainConfig, generator_steps
@@ -78,10 +61,6 @@ def continue_training(data_dir="data/grasps", out="out/gpu_train", *, init=None,
     init = Path(init) if init is not None else default_checkpoint("generator")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    t_render = time.perf_counter()
-    dataset, stale = _dataset(data_dir, views_seed, part_balance, categories, render_workers)
-    render_s = time.perf_counter() - t_render
-
     start = time.perf_counter()
     deadline = start + 60.0 * minutes
     model, info = load_checkpoint(init, "generator")
@@ -106,9 +85,8 @@ def continue_training(data_dir="data/grasps", out="out/gpu_train", *, init=None,
     base = {"init": str(init), "device": device, "device_name": torch.cuda.get_device_name() if device.startswith("cuda") else "cpu",
             "minutes": minutes, "pilot_step_s": round(step_s, 4), "steps_planned": steps, "batch_size": batch_size,
             "grasps_per_cloud": grasps_per_cloud, "lr": lr, "warmup_steps": config(steps).warmup_steps,
-            "part_balance": part_balance, "seed": seed, "views_seed": views_seed, "samples": len(dataset), "excluded_stale_instances": stale,
-            "render_s": round(render_s, 1), "continued": {"from": str(init), "sha256": info.weights_sha256,
-                                                           "training": info.training}}
+            "seed": seed, "samples": len(dataset), **(record or {}),
+            "continued": {"from": str(init), "sha256": info.weights_sha256, "training": info.training}}
 
     def save(history, done: int, final: bool) -> dict:
         loss = np.asarray(history["loss"], np.float32)
@@ -118,7 +96,7 @@ def continue_training(data_dir="data/grasps", out="out/gpu_train", *, init=None,
         if not final:
             record["partial"] = f"checkpoint after {done} of {steps} steps"
         model.eval()
-        save_checkpoint(out / "generator.safetensors", model, data_version=DATASET_VERSION, training=record)
+        save_checkpoint(out / "generator.safetensors", model, data_version=data_version, training=record)
         model.train()
         write_json(out / "generator_loss.json", {k: [float(x) for x in v] for k, v in history.items()})
         if len(loss):
@@ -131,42 +109,10 @@ def continue_training(data_dir="data/grasps", out="out/gpu_train", *, init=None,
     for history in generator_steps(dataset, train=config(steps), steps=steps, model=model):
         done += 1
         now = time.perf_counter()
-        if now >= deadline:
+        if now >= deadline and done < steps:
             base["stopped"] = f"at the {minutes}-minute deadline after {done} of {steps} planned steps"
             break
         if now - last_save >= save_every_s and done < steps:
             save(history, done, final=False)
             last_save = now
     return save(history, done, final=True)
-
-
-def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description="continue training the generator for a fixed wall time")
-    ap.add_argument("--data", default="data/grasps")
-    ap.add_argument("--out", default="out/gpu_train")
-    ap.add_argument("--init", default=None, help="weights to continue (default: the shipped generator)")
-    ap.add_argument("--minutes", type=float, default=6.0, help="training wall time, pilot included (<= 10 on a lease)")
-    ap.add_argument("--device", default="auto", help="auto (cuda if present), cuda, cpu")
-    ap.add_argument("--max-steps", type=int, default=None)
-    ap.add_argument("--pilot-steps", type=int, default=3)
-    ap.add_argument("--batch-size", type=int, default=16)
-    ap.add_argument("--grasps-per-cloud", type=int, default=32)
-    ap.add_argument("--lr", type=float, default=1e-4)
-    ap.add_argument("--warmup", type=int, default=25)
-    ap.add_argument("--part-balance", type=float, default=1.0)
-    ap.add_argument("--seed", type=int, default=2)
-    ap.add_argument("--views-seed", type=int, default=0)
-    ap.add_argument("--categories", nargs="+", default=None)
-    ap.add_argument("--save-every", type=float, default=120.0, help="seconds between checkpoints")
-    args = ap.parse_args(argv)
-    record = continue_training(args.data, args.out, init=args.init, minutes=args.minutes, device=args.device,
-                               max_steps=args.max_steps, pilot_steps=args.pilot_steps, batch_size=args.batch_size,
-                               grasps_per_cloud=args.grasps_per_cloud, lr=args.lr, warmup_steps=args.warmup,
-                               part_balance=args.part_balance, seed=args.seed, views_seed=args.views_seed, categories=args.categories,
-                               save_every_s=args.save_every)
-    print(json.dumps({k: v for k, v in record.items() if k != "continued"}, indent=1))
-    return record
-
-
-if __name__ == "__main__":
-    main()
