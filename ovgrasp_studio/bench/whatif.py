@@ -9,7 +9,6 @@ record says how many distinct sessions there were).
 
 from __future__ import annotations
 
-import copy
 import time
 
 import numpy as np
@@ -53,19 +52,13 @@ def whatif(engine, **changes) -> dict:
             "curve": [p.__dict__ for p in result.curve]}
 
 
-def _replica(engine):
-    r = copy.copy(engine)                     # shares the read-only arrays, not the caches
-    r._r_grip = r._bits = r._count = r._near_key = None
-    return r
-
-
 def time_whatif(engine, n: int = 1000, moves=None) -> dict:
     """Milliseconds to re-score n trials for each of a sequence of parameter moves (each knob
     changes at least once, r_grip on and off the slider grid, so contacts are rebuilt)."""
     from ovgrasp_studio.pipeline.whatif import BatchEngine
 
     distinct = len(engine.engines)
-    batch = BatchEngine([_replica(engine.engines[i % distinct]) for i in range(n)])
+    batch = BatchEngine([engine.engines[i % distinct].replica() for i in range(n)])
     base = base_params(engine)
     moves = moves or [dict(), dict(w_sem=0.7), dict(tau_s=round(base.tau_s - 0.05, 4)), dict(delta=0.03),
                       dict(r_grip=0.04), dict(r_grip=0.0455, w_sem=0.3),

@@ -20,6 +20,7 @@ LiveSession.rank and batch_whatif).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,9 +75,7 @@ class SessionEngine:
         rows = (np.arange(k, dtype=np.int64) * g)[:, None]
         per_level = np.bincount((self.grid_levels + rows).ravel(), minlength=k * g).reshape(k, g)
         self.grid_counts = np.cumsum(per_level, axis=1)          # |C(g)| at R_GRID32[i] = grid_counts[:, i]
-        self._r_grip: float | None = None
-        self._bits = self._count = None
-        self._near_key: tuple | None = None          # (P_target level, delta) of the packed near bits
+        self.clear_caches()
         for tau in self.level_taus():          # warm LiveSession's per-P_target grounding memo
             live.grounding(tau)
 
@@ -95,6 +94,18 @@ class SessionEngine:
         if not len(levels):
             return [0.0]
         return [float(levels[0]) - 1.0] + [float(x) for x in levels]
+
+    def clear_caches(self) -> None:
+        """Forget the per-parameter caches (contacts at one r_grip, near bits at one tau_s and delta)."""
+        self._r_grip: float | None = None
+        self._bits = self._count = None
+        self._near_key: tuple | None = None          # (P_target level, delta) of the packed near bits
+
+    def replica(self) -> "SessionEngine":
+        """A copy sharing the read-only arrays but with caches of its own (for timing many trials)."""
+        other = copy.copy(self)
+        other.clear_caches()
+        return other
 
     def _contacts(self, r_grip: float) -> tuple[np.ndarray, np.ndarray]:
         """C(g) (Eq. 5) as packed bits (K, W) uint64 and |C(g)| (K,), rebuilt when r_grip changes."""
