@@ -82,7 +82,8 @@ def continue_training(dataset, out, *, data_version: str, init=None, minutes: fl
     step_s = float(np.median(pilot_times[1:])) if pilot_steps else pilot_times[0]
     steps = planned_steps(deadline - time.perf_counter(), step_s, max_steps=max_steps)
 
-    base = {"init": str(init), "device": device, "device_name": torch.cuda.get_device_name() if device.startswith("cuda") else "cpu",
+    device_name = torch.cuda.get_device_name() if device.startswith("cuda") else "cpu"
+    base = {"init": str(init), "device": device, "device_name": device_name,
             "minutes": minutes, "pilot_step_s": round(step_s, 4), "steps_planned": steps, "batch_size": batch_size,
             "grasps_per_cloud": grasps_per_cloud, "lr": lr, "warmup_steps": config(steps).warmup_steps,
             "seed": seed, "samples": len(dataset), **(record or {}),
