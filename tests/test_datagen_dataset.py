@@ -239,3 +239,28 @@ def test_part_balance_is_refused_where_it_has_no_meaning(tiny):
         GraspViewDataset(root, "train", per_view=True, part_balance=2.0)
     with pytest.raises(InvalidInputError, match="per_view"):
         GraspViewDataset(root, "train", part_balance=0.5)
+
+
+
+def test_a_dataset_written_with_fewer_failure_reasons_still_reads_by_name(tiny, tmp_path):
+    """The taxonomy grows (a new trial protocol adds reasons): stored codes are remapped by name."""
+    import shutil
+
+    from ovgrasp_studio.atomic import load_npz, save_npz
+    from ovgrasp_studio.simulation.outcome import REASONS
+
+    root = tmp_path / "grasps"
+    shutil.copytree(tiny[0], root)
+    before = read_instance(root, "train", "box/000").reason_names()
+    stem = instance_stem(root, "train", "box/000")
+    arrays = load_npz(stem.with_suffix(".npz"))
+    older = ("no_contact", "success", "collision_at_start", "slipped_during_lift", "dropped_in_shake")
+    arrays["reason_names"] = np.array(older)
+    arrays["reason"] = np.array([older.index(r) for r in before], np.int8)
+    save_npz(stem.with_suffix(".npz"), **arrays)
+    assert read_instance(root, "train", "box/000").reason_names() == before
+    arrays["reason_names"] = np.array(("success", "teleported"))
+    save_npz(stem.with_suffix(".npz"), **arrays)
+    with pytest.raises(InvalidInputError, match="other reason or kind codes"):
+        read_instance(root, "train", "box/000")
+    assert set(before) <= set(REASONS)

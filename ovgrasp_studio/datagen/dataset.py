@@ -143,9 +143,12 @@ def read_instance(root, split: str, name: str) -> InstanceGrasps:
     missing = [k for k in (*ARRAYS, "reason_names", "kind_names", "part_names") if k not in arrays]
     if missing:
         raise InvalidInputError(f"{stem}.npz lacks {', '.join(missing)}", hint="regenerate the instance")
-    if tuple(arrays["reason_names"].tolist()) != REASONS or tuple(arrays["kind_names"].tolist()) != KINDS:
+    stored = tuple(arrays["reason_names"].tolist())
+    if not set(stored) <= set(REASONS) or tuple(arrays["kind_names"].tolist()) != KINDS:
         raise InvalidInputError(f"{stem}.npz uses other reason or kind codes than this version",
                                 hint="regenerate the dataset with this version of ovgrasp-studio")
+    if stored != REASONS:     # written when the taxonomy had fewer reasons: the same names, other codes
+        arrays["reason"] = np.array([REASONS.index(r) for r in stored], np.int8)[arrays["reason"]]
     return InstanceGrasps(name=name, split=split, part_names=tuple(arrays["part_names"].tolist()), record=record,
                           **{k: arrays[k] for k in ARRAYS})
 
