@@ -8,13 +8,15 @@ from ovgrasp_studio.cli.common import add_command, add_store, emit
 def cmd_observe(args) -> None:
     from ovgrasp_studio.pipeline.observe import observe_into_session
 
-    result = observe_into_session(args.object, seed=args.seed, n_points=args.points, store_root=args.store)
+    objects = args.object[0] if len(args.object) == 1 else args.object
+    result = observe_into_session(objects, seed=args.seed, n_points=args.points, store_root=args.store)
     emit(args, result, "\n".join(f"{k}: {v}" for k, v in result.items() if not isinstance(v, (dict, list))))
 
 
 def register(sub) -> None:
     p = add_command(sub, "observe", cmd_observe, "render a table-top RGB-D observation into a new session")
-    p.add_argument("--object", required=True, help="library object, e.g. mug/003")
+    p.add_argument("--object", required=True, action="append",
+                   help="library object, e.g. mug/003 (repeat for a scene of up to 4: --object mug/003 --object bowl/041)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--points", type=int, default=4096, help="points in the downsampled cloud")
     add_store(p)

@@ -46,7 +46,7 @@ def cmd_run(args) -> None:
         if not args.instruction:
             raise OvgraspError("--instruction is required", hint="e.g. --instruction 'grasp the mug by its handle'")
         if args.object:
-            source = Source.library(args.object)
+            source = Source.library(args.object[0] if len(args.object) == 1 else args.object)
         elif args.mesh:
             source = Source.mesh(args.mesh, _parts(args.part), scale=args.scale)
         else:
@@ -61,7 +61,8 @@ def cmd_run(args) -> None:
 def register(sub) -> None:
     p = add_command(sub, "run", cmd_run, "run the pipeline on an object, a mesh or a sensor cloud into a new session")
     src = p.add_argument_group("source (exactly one)")
-    src.add_argument("--object", help="library object, e.g. mug/003")
+    src.add_argument("--object", action="append",
+                     help="library object, e.g. mug/003 (repeat for a scene of up to 4: --object mug/003 --object bowl/041)")
     src.add_argument("--mesh", help="your mesh (OBJ/STL/GLB/PLY), simulated in MuJoCo")
     src.add_argument("--part", action="append", metavar="NAME=FILE", help="a part mesh of --mesh (repeatable)")
     src.add_argument("--scale", type=float, default=1.0, help="scale of --mesh to metres (e.g. 0.001 for mm)")

@@ -39,18 +39,30 @@ def depth_to_points(depth: np.ndarray, camera: Camera, mask: np.ndarray | None =
 
 
 def backproject(frame: RenderedFrame, *, keep_table: bool = False, objects: list[int] | None = None,
-                min_points: int = DEFAULT_MIN_POINTS) -> PointCloud:
+                min_points: int = DEFAULT_MIN_POINTS, scene: bool = False,
+                max_range_m: float | None = None) -> PointCloud:
     """The frame's visible surface as a PointCloud with ground-truth object and part ids.
 
     By default only object pixels are kept (the table is removed via segmentation);
     ``keep_table`` keeps table points too (object_id TABLE_ID, part_id -1), and
-    ``objects`` restricts the cloud to those object indices.
+    ``objects`` restricts the cloud to those object indices. ``scene`` keeps every pixel
+    with a return, as a sensor would (the segmentation then only labels the points, for the
+    judge: objects by index, the table TABLE_ID, the rest BACKGROUND_ID); ``max_range_m``
+    drops returns farther than that from the camera (the working volume).
     """
     seg = frame.segmentation
-    keep = seg >= 0 if objects is None else np.isin(seg, np.asarray(objects, dtype=np.int32))
-    if keep_table:
-        keep |= seg == TABLE_ID
+    if scene:
+        keep = np.ones(seg.shape, bool)
+    else:
+        keep = seg >= 0 if objects is None else np.isin(seg, np.asarray(objects, dtype=np.int32))
+        if keep_table:
+            keep |= seg == TABLE_ID
+    if max_range_m is not None:
+        keep &= np.asarray(frame.depth) <= float(max_range_m)   # along the optical axis; the ray is longer
     points, flat = depth_to_points(frame.depth, frame.camera, keep)
+    if max_range_m is not None and len(points):
+        near = np.linalg.norm(points - frame.camera.pose[:3, 3].astype(np.float32), axis=1) <= float(max_range_m)
+        points, flat = points[near], flat[near]
     if len(points) == 0:
         raise InvalidInputError(
             "no object is visible in this view: the back-projected cloud is empty",

@@ -28,6 +28,7 @@ from ovgrasp_studio.perception.render import SceneRenderer
 from ovgrasp_studio.perception.scene import build_scene, place_on_table
 
 SCHEMA_VERSION = 1
+MAX_RANGE_M = 1.5        # the working volume of a scene cloud: a structured-light sensor's useful range
 IMAGE_ARRAYS = ("rgb", "depth", "segmentation", "part_segmentation")
 
 
@@ -125,7 +126,8 @@ def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
             n_points: int | None = DEFAULT_N_POINTS, image_size: tuple[int, int] | None = None,
             augment: AugmentConfig | None = None, keep_table: bool = False, shadows: bool = True,
             allow_repeats: bool = False, appearance: str = "materials",
-            depth_noise: DepthNoise | None = None) -> Observation:
+            depth_noise: DepthNoise | None = None, scene_cloud: bool = False,
+            max_range_m: float = MAX_RANGE_M) -> Observation:
     """Render ``objects`` on a table and back-project the visible surface.
 
     ``appearance``: label-free materials (default) or the ``oracle_tints`` debugging option
@@ -137,6 +139,11 @@ def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
     when ``augment.random_view``). The cloud
     holds object points only (plus the table with ``keep_table``), downsampled by
     farthest-point sampling to ``n_points`` (None keeps all).
+
+    ``scene_cloud``: the cloud holds whatever the camera sees within ``max_range_m`` of it
+    (table, objects, anything else), as a sensor gives it, with the ground-truth object id per
+    point (TABLE_ID on the table, BACKGROUND_ID elsewhere) for the judge only; the method
+    segments it (perception/segment_scene.py).
     """
     objects = _resolve_objects(objects)
     # spawn(5)[:4] == spawn(4): the noise stream was added without moving the others
@@ -170,7 +177,8 @@ def observe(objects, poses=None, *, camera: Camera | None = None, seed: int = 0,
         K = camera.intrinsics
         frame = replace(frame, depth=apply_depth_noise(frame.depth, K.fx, K.fy, K.cx, K.cy,
                                                        np.random.default_rng(noise_ss), depth_noise))
-    cloud = backproject(frame, keep_table=keep_table, min_points=1)
+    cloud = backproject(frame, keep_table=keep_table, min_points=1, scene=scene_cloud,
+                        max_range_m=max_range_m if scene_cloud else None)
     if depth_noise is not None:
         cloud = remove_outliers(cloud)          # the sensor's flying pixels, before FPS picks them first
     transform = np.eye(4)

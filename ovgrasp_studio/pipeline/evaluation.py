@@ -29,7 +29,56 @@ GROUNDING_MIN_PRECISION = 0.5    # P_target counts as "on the part" when ≥ hal
 
 
 def _object(ctx: RunContext):
-    return ctx.remember("object_model", lambda: ctx.source.object_model(ctx.session.path))
+    """The object the judge judges against: the one the chosen instance actually is (the majority
+    ground-truth id of its points; StageFiles.judged_object), not the one the instruction meant."""
+    def load():
+        models = ctx.source.object_models(ctx.session.path)
+        return models[ctx.files.judged_object()] if len(models) > 1 else ctx.source.object_model(ctx.session.path)
+
+    return ctx.remember("object_model", load)
+
+
+def instance_check(ctx: RunContext) -> dict | None:
+    """Which object the method picked, which one the instruction meant, and the chosen instance's
+    IoU with the picked object's ground-truth points in the scene cloud (evaluation only).
+
+    The meant object: the only scene object of the instruction's category; among several of it,
+    the one the instruction's relation names when the same rule (perception.segment_scene.pick) is
+    applied to the ground-truth objects; None when the instruction singles out none."""
+    from ovgrasp_studio.perception.segment_scene import evaluate, pick
+    from ovgrasp_studio.simulation.table import TABLE_TOP_Z
+
+    record, scene, labels = ctx.files.segmentation(), ctx.files.scene_cloud(), ctx.files.scene_labels()
+    if record is None or scene is None or labels is None or scene.object_id is None or record.get("chosen") is None:
+        return None
+    names = ctx.files.observation().get("object_names") or []
+    picked = ctx.files.judged_object()
+    from ovgrasp_studio.perception.segment_scene import SceneSegmentation
+
+    seg = SceneSegmentation(labels=labels, plane=None, table_z=None, clusters=[], chosen=record["chosen"], rule="")
+    iou = evaluate(seg, scene.object_id)
+    target = ctx.files.target(required=False) or {}
+    categories = [n.split("/")[0] for n in names]
+    candidates = [i for i, c in enumerate(categories) if c == target.get("object")]
+    meant = None
+    if len(candidates) == 1:
+        meant = candidates[0]
+    elif len(candidates) > 1 and target.get("relation"):
+        truth = [{"points": int((scene.object_id == i).sum()),
+                  "centroid": scene.points[scene.object_id == i].mean(axis=0).tolist()} for i in candidates
+                 if (scene.object_id == i).any()]
+        camera = ctx.files.observation().get("camera")
+        j, _, _ = pick(truth, target["relation"], None if camera is None else np.asarray(camera["pose"]))
+        meant = candidates[j] if j is not None else None
+    elif len(names) == 1:
+        meant = 0
+    wrong = meant is not None and meant != picked
+    return {"picked_object": names[picked] if picked < len(names) else None, "picked_index": picked,
+            "meant_object": names[meant] if meant is not None else None, "wrong_object": bool(wrong),
+            "instance_iou": round(float(iou["instance_iou"]), 4), "table_z_error_mm":
+            None if record.get("table_z") is None else round(abs(float(record["table_z"]) - TABLE_TOP_Z) * 1e3, 3),
+            "note": (f"the method picked {names[picked]}, the instruction meant {names[meant]}: judged against "
+                     f"{names[picked]}, the object it actually grasped") if wrong else None}
 
 
 def run_simulate(ctx: RunContext) -> dict:
@@ -120,10 +169,11 @@ def grounding_check(ctx: RunContext, tau_s: float) -> dict:
     if not in_target.any():
         return {"ok": False, "reason": "P_target is empty", "precision": 0.0, "recall": 0.0, "iou": 0.0}
     names = ctx.files.part_names()
+    k = ctx.files.judged_object()
     if target["part"] is None or pc.part_id is None or target["part"] not in names:
-        on_part = pc.object_id == 0 if pc.object_id is not None else np.ones(len(in_target), bool)
+        on_part = pc.object_id == k if pc.object_id is not None else np.ones(len(in_target), bool)
     else:
-        on_part = pc.part_id == names.index(target["part"])
+        on_part = (pc.part_id == names.index(target["part"])) & (pc.object_id == k)
     inter = float(np.count_nonzero(in_target & on_part))
     precision = inter / int(np.count_nonzero(in_target))
     recall = inter / max(int(np.count_nonzero(on_part)), 1)
@@ -172,6 +222,7 @@ def judge(ctx: RunContext, ranking) -> tuple[dict[str, np.ndarray], dict]:
         verdict = {"best": best} | best_verdict(ctx, best, bool(grounding["ok"]))
     verdict["grounding"] = grounding
     verdict["simulated"] = outcomes is not None
+    verdict["instance"] = instance_check(ctx)
     return columns, verdict
 
 

@@ -25,7 +25,7 @@ def run_generate(ctx: RunContext) -> dict:
     p = ctx.params
     result = sample_grasps(ctx.models.generator(), ctx.files.cloud().points, num_candidates=p.candidates,
                            num_steps=p.steps, sampler=p.sampler, temperature=p.temperature, seed=p.seed,
-                           collision_filter=p.collision_filter, table_z=ctx.source.table_z)
+                           collision_filter=p.collision_filter, table_z=ctx.files.table_z())   # the fitted table
     ctx.files.write_generation(result.poses, {f: getattr(result, f) for f in TRAJECTORY_FIELDS})
     ctx.timings_ms["encode"] = round(result.timings_s["encode"] * 1e3, 3)
     ctx.timings_ms["generate"] = round((result.timings_s["total"] - result.timings_s["encode"]) * 1e3, 3)

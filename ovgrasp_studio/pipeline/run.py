@@ -47,7 +47,7 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
         params = replace(params, tau_s=models.default_tau_s(params))
     store = SessionStore(store_root)
     inputs = source.inputs | {"instruction": instruction, "seed": params.seed}
-    if source.kind == "object":
+    if source.kind == "object" and "object" in inputs:
         inputs["category"] = inputs["object"].split("/")[0]
     session = store.create("pipeline", inputs, params.to_dict(), label=source.label)
     session.manifest["params_version"] = PipelineParams.SCHEMA_VERSION
@@ -181,12 +181,22 @@ def result_record(session: Session, ctx: RunContext | None = None, stage: str = 
         "failure": best["failure"],
         "failure_type": verdict["failure_type"] if verdict else None,
         "grounding": verdict["grounding"] if verdict else None,
+        "instance": verdict.get("instance") if verdict else None,
+        "segmentation": _segmentation_summary(files),
         "candidates": int(len(poses)),
         "ranked": best["ranked"],
         "simulated": simulated,
         "ground_truth": session.manifest["inputs"].get("source") != "points",
         "timings_ms": _timings(session, ctx),
     }
+
+
+def _segmentation_summary(files: StageFiles) -> dict | None:
+    record = files.segmentation()
+    if record is None:
+        return None
+    return {k: record.get(k) for k in ("table_z", "table_normal", "chosen", "rule", "warnings")} | {
+        "clusters": len(record.get("clusters") or [])}
 
 
 def rerank(session_id: str, *, variant: str | None = None, store_root=None, **changes) -> dict:

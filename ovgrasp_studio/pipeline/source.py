@@ -16,6 +16,7 @@ from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
 
 # a part name becomes a file name (inputs/part-NAME.stl) and a label: no '/', no '..'
 PART_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$")
+MAX_SCENE_OBJECTS = 4
 MAX_CLOUD_POINTS = 2_000_000     # about a minute of farthest-point sampling on this machine
 
 
@@ -53,24 +54,40 @@ class Source:
         """Simulation and part ground truth exist for meshes, not for sensor clouds."""
         return self.kind != "points"
 
-    @property
-    def table_z(self) -> float | None:
-        """World height of the table the object stands on: our observations render one at z = 0
-        (perception.scene); a user's sensor cloud has no known support plane."""
-        from ovgrasp_studio.simulation.table import TABLE_TOP_Z
+    # No table_z here: the table's height and normal come from the scene segmentation's plane
+    # fit (pipeline/segment_scene.py, StageFiles.table_z()), for every kind of source alike.
 
-        return None if self.kind == "points" else TABLE_TOP_Z
+    @property
+    def object_names(self) -> list[str]:
+        """The library objects in the scene (one, or 1-4 with ``library([...])``); [] for others."""
+        if self.kind != "object":
+            return []
+        return list(self.inputs.get("objects") or [self.inputs["object"]])
 
     @property
     def label(self) -> str:
+        if self.inputs.get("objects"):
+            return "+".join(self.inputs["objects"])
         return self.inputs.get("object") or Path(self.inputs.get("mesh") or self.inputs.get("points")).stem
 
     @classmethod
-    def library(cls, name: str) -> "Source":
+    def library(cls, name) -> "Source":
+        """One library object (a name), or a scene of 1-4 (a list of names; one name in a list is
+        the same source as the name alone)."""
         from ovgrasp_studio.objects.library import load_object
 
-        obj = load_object(name)   # unknown names fail here, before a session exists
-        return cls("object", {"source": "object", "object": obj.name, "mesh_hash": obj.mesh_hash})
+        names = [name] if isinstance(name, str) else list(name)
+        if not 1 <= len(names) <= MAX_SCENE_OBJECTS:
+            raise InvalidInputError(f"a scene holds 1 to {MAX_SCENE_OBJECTS} objects, got {len(names)}",
+                                    hint="e.g. --object mug/003 --object bowl/041")
+        objs = [load_object(n) for n in names]   # unknown names fail here, before a session exists
+        if len({o.name for o in objs}) < len(objs):
+            raise InvalidInputError("the scene names one object twice",
+                                    hint="each --object once; pick another instance, e.g. mug/004")
+        if len(objs) == 1:
+            return cls("object", {"source": "object", "object": objs[0].name, "mesh_hash": objs[0].mesh_hash})
+        return cls("object", {"source": "object", "objects": [o.name for o in objs],
+                              "mesh_hashes": [o.mesh_hash for o in objs]})
 
     def check_instruction(self, target) -> None:
         """A library object's instruction must name that object's category (when the parser knows
@@ -80,12 +97,18 @@ class Source:
         from ovgrasp_studio.grounding.vocabulary import VOCABULARY
         from ovgrasp_studio.objects.library import load_object
 
-        category = load_object(self.inputs["object"]).category
-        if category in VOCABULARY and target.object != category:
-            raise InvalidInputError(
-                f"the instruction asks for a {target.object}, but the scene holds {self.inputs['object']} "
-                f"(a {category})", hint=f"name the {category} (e.g. 'grasp the {category} by its ...'), "
-                "or pick an object of that category")
+        names = self.object_names
+        categories = [load_object(n).category for n in names]
+        known = [c for c in categories if c in VOCABULARY]
+        if known and len(known) == len(categories) and target.object not in categories:
+            if len(names) == 1:
+                raise InvalidInputError(
+                    f"the instruction asks for a {target.object}, but the scene holds {names[0]} "
+                    f"(a {categories[0]})", hint=f"name the {categories[0]} (e.g. 'grasp the {categories[0]} by its ...'), "
+                    "or pick an object of that category")
+            raise InvalidInputError(f"the instruction asks for a {target.object}, but the scene holds "
+                                    f"{', '.join(names)} ({', '.join(categories)})",
+                                    hint="name one of the objects in the scene")
 
     @classmethod
     def mesh(cls, path, parts: dict[str, str] | None = None, scale: float = 1.0) -> "Source":
@@ -169,9 +192,7 @@ class Source:
         session does not depend on the user's files staying where they were.
         """
         if self.kind == "object":
-            from ovgrasp_studio.objects.library import load_object
-
-            return load_object(self.inputs["object"])
+            return self.object_models()[0]
         if self.kind == "mesh":
             from ovgrasp_studio.objects.importer import import_mesh
 
@@ -185,6 +206,15 @@ class Source:
                 parts = {k: Path(session_path) / v for k, v in self.inputs.get("parts_copy", {}).items()}
             return import_mesh(mesh, scale=self.inputs["scale"], parts=parts or None)
         return None
+
+    def object_models(self, session_path=None) -> list:
+        """Every object of the scene, in scene order (the object ids of the ground truth)."""
+        if self.kind == "object":
+            from ovgrasp_studio.objects.library import load_object
+
+            return [load_object(n) for n in self.object_names]
+        model = self.object_model(session_path)
+        return [] if model is None else [model]
 
     @classmethod
     def from_inputs(cls, inputs: dict) -> "Source":

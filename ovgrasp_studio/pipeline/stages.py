@@ -1,10 +1,14 @@
 """The stage graph of one run, in execution order (each stage's deps come before it).
 
-    observe ─┬─ parse ─────────────┐
-             ├─ views ─ segment ─ score ─ fuse ─┐
-             └─ generate ─┬─ assess ────────────┼─ rank ─ judge ─ rollouts
-                          ├─ contacts ──────────┤
-                          └─ simulate ──────────┘
+    observe ─ segment_scene ─┬─ parse ─────────────┐
+                             ├─ views ─ segment ─ score ─ fuse ─┐
+                             └─ generate ─┬─ assess ────────────┼─ rank ─ judge ─ rollouts
+                                          ├─ contacts ──────────┤
+                                          └─ simulate ──────────┘
+
+segment_scene fits the table, clusters what stands on it and picks the target instance (its
+cloud is what every later stage reads; pipeline/segment_scene.py); it reads the instruction's
+relation itself, so parse keeps no upstream stage.
 
 tau_s, delta, r_grip and w_sem enter at rank: changing them re-runs rank, judge and
 rollouts (which reuses every rollout it already has), nothing upstream.
@@ -15,6 +19,7 @@ from __future__ import annotations
 from ovgrasp_studio.pipeline import evaluation, geometric, semantic
 from ovgrasp_studio.pipeline.graph import Stage
 from ovgrasp_studio.pipeline.observe import run_observe
+from ovgrasp_studio.pipeline.segment_scene import run_segment_scene
 
 RANKING = ("tau_s", "delta", "r_grip", "w_sem")
 
@@ -25,13 +30,14 @@ def _mask_corrections(ctx):
 
 STAGES: list[Stage] = [
     Stage("observe", run_observe, params=("seed", "n_points", "appearance", "clean_depth")),
+    Stage("segment_scene", run_segment_scene, deps=("observe",), params=("seed", "n_points")),
     Stage("parse", semantic.run_parse),
-    Stage("views", semantic.run_views, deps=("observe",), params=("n_views", "view_size")),
+    Stage("views", semantic.run_views, deps=("segment_scene",), params=("n_views", "view_size")),
     Stage("segment", semantic.run_segment, deps=("views",), params=("sam_model", "sam_checkpoint", "sam_mode",
                                                                           "top_band_m", "waist")),
     Stage("score", semantic.run_score, deps=("segment", "parse"), params=("scorer", "scorer_checkpoint")),
     Stage("fuse", semantic.run_fuse, deps=("score",), extra_inputs=_mask_corrections),
-    Stage("generate", geometric.run_generate, deps=("observe",),
+    Stage("generate", geometric.run_generate, deps=("segment_scene",),
           params=("candidates", "steps", "sampler", "temperature", "seed", "collision_filter")),
     Stage("assess", geometric.run_assess, deps=("generate",)),
     Stage("contacts", geometric.run_contacts, deps=("generate",)),

@@ -146,7 +146,7 @@ def target_mask(scores: np.ndarray, tau_s: float) -> np.ndarray:
 
 
 def log_point_scores(rec: rr.RecordingStream, data: SessionData) -> None:
-    if not (data.ready("observe", "points.npy") and data.ready("fuse", "point_scores.npy", what="S(p) and P_target")):
+    if not (data.ready(data.files.cloud_stage(), "points.npy") and data.ready("fuse", "point_scores.npy", what="S(p) and P_target")):
         return
     points, scores = data.files.points(), data.files.point_scores()
     radius = data.cached("radius", lambda: point_radius(points))

@@ -27,16 +27,43 @@ def log_world_frame(rec: rr.RecordingStream) -> None:
 
 
 def log_cloud(rec: rr.RecordingStream, data: SessionData) -> None:
-    if not data.ready("observe", "points.npy", "colors.npy", what="the point cloud"):
+    if not data.ready(data.files.cloud_stage(), "points.npy", "colors.npy", what="the point cloud"):
         return
     points, colors = data.files.points(), data.files.colors()
     rec.log("/world/cloud", rr.Points3D(points, colors=colors, radii=data.cached("radius", lambda: point_radius(points))),
             static=True)
 
 
+def _quaternion_z_to(normal) -> list[float]:
+    """xyzw of the rotation taking +z to ``normal``."""
+    n = np.asarray(normal, np.float64) / np.linalg.norm(normal)
+    axis = np.cross([0.0, 0.0, 1.0], n)
+    s, c = np.linalg.norm(axis), float(n[2])
+    if s < 1e-9:
+        return [0.0, 0.0, 0.0, 1.0] if c > 0 else [1.0, 0.0, 0.0, 0.0]
+    half = 0.5 * np.arctan2(s, c)
+    return [*(axis / s * np.sin(half)).tolist(), float(np.cos(half))]
+
+
 def log_table(rec: rr.RecordingStream, data: SessionData) -> None:
-    """The table top the simulated object stands on (sensor clouds have no known table)."""
-    if data.inputs.get("source") == "points" or not data.files.has_points():
+    """The table: the plane the scene segmentation fitted, a patch under the chosen instance
+    (sessions before that stage: the simulated table at z = 0; sensor clouds then had none)."""
+    if not data.files.has_points():
+        return
+    record = data.files.segmentation()
+    if record is not None and not record.get("legacy"):
+        if record.get("plane") is None:
+            return
+        plane = np.asarray(record["plane"], np.float64)
+        normal = plane[:3]
+        centre = data.files.points().astype(np.float64).mean(axis=0)
+        centre = centre - (centre @ normal + plane[3]) * normal - normal * TABLE_THICKNESS / 2
+        rec.log("/world/table", rr.Boxes3D(centers=[centre], half_sizes=[[TABLE_HALF, TABLE_HALF, TABLE_THICKNESS / 2]],
+                                           quaternions=[_quaternion_z_to(normal)], colors=[(200, 190, 175, 255)],
+                                           fill_mode="solid", labels=[f"fitted table z={record.get('table_z') or 0:.4f}"]),
+                static=True)
+        return
+    if data.inputs.get("source") == "points":
         return
     from ovgrasp_studio.simulation.table import TABLE_TOP_Z
 
@@ -44,6 +71,40 @@ def log_table(rec: rr.RecordingStream, data: SessionData) -> None:
     rec.log("/world/table", rr.Boxes3D(centers=[[centre[0], centre[1], TABLE_TOP_Z - TABLE_THICKNESS / 2]],
                                        half_sizes=[[TABLE_HALF, TABLE_HALF, TABLE_THICKNESS / 2]],
                                        colors=[(200, 190, 175, 255)], fill_mode="solid"), static=True)
+
+
+SCENE_POINTS_SHOWN = 60_000       # the scene cloud is thinned to this for the recording
+
+
+def log_segmentation(rec: rr.RecordingStream, data: SessionData) -> None:
+    """The segment_scene stage: the plane's points, each cluster in its own colour, the chosen
+    instance (and the rule and warnings as text)."""
+    if not data.ready("segment_scene", "segmentation.json", what="the scene segmentation"):
+        return
+    record, labels, scene = data.files.segmentation(), data.files.scene_labels(), data.files.scene_cloud()
+    if record.get("legacy") or labels is None or scene is None:
+        return
+    from ovgrasp_studio.perception.segment_scene import PLANE_LABEL
+
+    step = max(1, len(labels) // SCENE_POINTS_SHOWN)
+    pts, lab = scene.points[::step], labels[::step]
+    radius = data.cached("radius", lambda: point_radius(data.files.points()))
+    plane = lab == PLANE_LABEL
+    rec.log("/world/segmentation/plane", rr.Points3D(pts[plane], colors=(120, 120, 110), radii=radius), static=True)
+    clustered = lab >= 0
+    palette = np.array([(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+                        (140, 86, 75), (227, 119, 194), (188, 189, 34)], np.uint8)
+    rec.log("/world/segmentation/clusters", rr.Points3D(pts[clustered], colors=palette[lab[clustered] % len(palette)],
+                                                        class_ids=lab[clustered], radii=radius), static=True)
+    chosen = record.get("chosen")
+    if chosen is not None:
+        mine = lab == chosen
+        rec.log("/world/segmentation/chosen", rr.Points3D(pts[mine], colors=(255, 255, 255), radii=1.5 * radius),
+                static=True)
+    lines = [f"table_z: {record.get('table_z')}", f"normal: {record.get('table_normal')}",
+             f"clusters: {len(record.get('clusters') or [])}", f"chosen: {chosen}", f"rule: {record.get('rule')}"]
+    lines += [f"warning: {w}" for w in record.get("warnings") or []]
+    rec.log("/info/segmentation", rr.TextDocument("\n".join(lines)), static=True)
 
 
 def log_camera_image(rec: rr.RecordingStream, data: SessionData) -> None:

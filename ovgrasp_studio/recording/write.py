@@ -50,6 +50,7 @@ def log_session(rec: rr.RecordingStream, data: SessionData, ranked_order: list[i
     log_scene.log_world_frame(rec)
     _guarded(data, "the point cloud", log_scene.log_cloud, rec, data)
     _guarded(data, "the table", log_scene.log_table, rec, data)
+    _guarded(data, "the scene segmentation", log_scene.log_segmentation, rec, data)
     _guarded(data, "the camera image", log_scene.log_camera_image, rec, data)
     _guarded(data, "the views and SAM masks", log_grounding.log_views, rec, data)
     _guarded(data, "S(p) and P_target", log_grounding.log_point_scores, rec, data)

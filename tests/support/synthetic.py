@@ -54,7 +54,10 @@ def fake_segment(ctx):
 def _mask_parts(ctx, v):
     pc, view = ctx.files.cloud(), ctx.files.views()[v]
     masks = ctx.files.masks(v).masks
-    parts = [np.bincount(pc.part_id[view.index[m]]).argmax() if k else -1 for k, m in enumerate(masks)]
+    # the chosen instance may hold a few points the sensor model moved off the table's GT label
+    # (a table pixel reading the object's depth): part_id -1, left out of the majority
+    ids = lambda m: pc.part_id[view.index[m]][pc.part_id[view.index[m]] >= 0]  # noqa: E731
+    parts = [np.bincount(ids(m)).argmax() if k and len(ids(m)) else -1 for k, m in enumerate(masks)]
     return masks, parts
 
 

@@ -14,8 +14,14 @@ made, as the run's memo did, so a stage reads its upstream files once. JSON reco
 round trip could change a type (best.json, verdict.json, observation.json) are read back.
 
 Files (``stages/<stage>/``; the stage modules say what the values mean):
-  observe   points/colors/object_id/part_id.npy, rgb.png, depth.npy, (part_)segmentation.npy,
-            observation.json, occlusion.json (bench)
+  observe   scene_points/scene_colors/scene_object_id/scene_part_id.npy (the whole scene cloud the
+            camera saw; sessions before the scene segmentation held only the object's cloud there
+            as points/colors/object_id/part_id.npy), rgb.png, depth.npy, (part_)segmentation.npy,
+            observation.json
+  segment_scene  segmentation.json (plane, table_z, table_normal, clusters, chosen, rule, warnings),
+            scene_labels.npy (cluster per scene point: -2 plane or below, -1 none), and the chosen
+            instance's cloud every later stage reads: points/colors/object_id/part_id.npy,
+            occlusion.json (bench)
   parse     target.json
   views     views.npz, view_<v>.png
   segment   masks_<v>.npz
@@ -78,34 +84,104 @@ class StageFiles:
         return self.session.stage_status(stage) == "complete"
 
     # --- observe ----------------------------------------------------------------------
-    def write_observation(self, obs, part_names: list[list[str]]) -> None:
-        """A rendered observation: images, ground truth, the downsampled cloud, observation.json."""
+    def write_observation(self, obs, part_names: list[list[str]], scene: bool = False) -> None:
+        """A rendered observation: images, ground truth, observation.json and its cloud: the
+        whole scene (``scene``: scene_*.npy, for segment_scene) or the object's cloud (points.npy)."""
         s = self.session
         s.save_png("observe", "rgb", obs.rgb)
         s.save_array("observe", "depth", obs.depth.astype(np.float32))
         s.save_array("observe", "segmentation", obs.segmentation)
         s.save_array("observe", "part_segmentation", obs.part_segmentation)
-        self._write_cloud(obs.cloud)
         self.write_observation_record(obs.to_record() | {
             "object_poses": np.asarray(obs.object_poses).tolist(),
             "cloud_transform": np.asarray(obs.cloud_transform).tolist(),
-            "part_names": part_names,
+            "part_names": part_names, "scene_cloud": bool(scene),
         })
-        self._keep("cloud", obs.cloud)
+        if scene:
+            self.write_scene_cloud(obs.cloud)
+        else:
+            self._write_cloud(obs.cloud)
+            self._keep("cloud", obs.cloud)
 
-    def write_sensor_cloud(self, cloud, record: dict) -> None:
+    def write_sensor_cloud(self, cloud, record: dict, scene: bool = False) -> None:
         """A sensor's cloud (no images, no ground truth) and its observation.json."""
-        self._write_cloud(cloud)
-        self.write_observation_record(record)
-        self._keep("cloud", cloud)
+        self.write_observation_record(record | {"scene_cloud": bool(scene)})
+        if scene:
+            self.write_scene_cloud(cloud)
+        else:
+            self._write_cloud(cloud)
+            self._keep("cloud", cloud)
 
-    def _write_cloud(self, cloud) -> None:
-        self.session.save_array("observe", "points", cloud.points)
-        self.session.save_array("observe", "colors", cloud.colors)
+    def write_scene_cloud(self, cloud) -> None:
+        """observe/scene_*.npy: everything the camera saw (ground-truth labels where rendered)."""
+        self._write_cloud(cloud, "observe", "scene_")
+        self._keep("scene_cloud", cloud)
+
+    def scene_cloud(self):
+        """The whole observed scene as a PointCloud (labels: ground truth, judge only); None for
+        sessions made before the scene segmentation (their observe stage holds the object alone)."""
+        def load():
+            if not self.session.has("observe", "scene_points.npy"):
+                return None
+            from ovgrasp_studio.perception.cloud import PointCloud
+
+            labels = {name: self.session.load_array("observe", f"scene_{name}") for name in LABELS
+                      if self.session.has("observe", f"scene_{name}.npy")}
+            return PointCloud(points=self.session.load_array("observe", "scene_points"),
+                              colors=self.session.load_array("observe", "scene_colors"), min_points=1, **labels)
+
+        return self._cached("scene_cloud", load)
+
+    def _write_cloud(self, cloud, stage: str = "observe", prefix: str = "") -> None:
+        self.session.save_array(stage, f"{prefix}points", cloud.points)
+        self.session.save_array(stage, f"{prefix}colors", cloud.colors)
         for name in LABELS:
             if getattr(cloud, name, None) is not None:
-                self.session.save_array("observe", name, getattr(cloud, name))
-        self.forget("points", "colors", *LABELS)
+                self.session.save_array(stage, f"{prefix}{name}", getattr(cloud, name))
+        self.forget("points", "colors", "cloud_stage", *LABELS)
+
+    # --- segment_scene ----------------------------------------------------------------
+    def write_segmentation(self, record: dict, scene_labels: np.ndarray | None, instance) -> None:
+        """segmentation.json, scene_labels.npy and the chosen instance's cloud (``instance``: a
+        PointCloud, or None to leave the observed cloud as the instance: an older session)."""
+        if scene_labels is not None:
+            self.session.save_array("segment_scene", "scene_labels", np.asarray(scene_labels, np.int32))
+        if instance is not None:
+            self._write_cloud(instance, "segment_scene")
+        self.session.save_json("segment_scene", "segmentation", record)
+        self.forget("segmentation", "scene_labels", "cloud_stage")
+        if instance is not None:
+            self._keep("cloud", instance)
+
+    def segmentation(self) -> dict | None:
+        """segmentation.json, or None for a session without a segment_scene stage."""
+        def load():
+            if not self.session.has("segment_scene", "segmentation.json"):
+                return None
+            return self.session.load_json("segment_scene", "segmentation")
+
+        return self._cached("segmentation", load)
+
+    def scene_labels(self) -> np.ndarray | None:
+        def load():
+            if not self.session.has("segment_scene", "scene_labels.npy"):
+                return None
+            return self.session.load_array("segment_scene", "scene_labels")
+
+        return self._cached("scene_labels", load)
+
+    def table_z(self) -> float | None:
+        """The table height the scene segmentation fitted (None: no plane, or no such stage)."""
+        record = self.segmentation()
+        return None if record is None or record.get("table_z") is None else float(record["table_z"])
+
+    def cloud_stage(self) -> str:
+        """The stage holding the cloud later stages read: segment_scene's chosen instance, or
+        (sessions before it, and until it ran) observe's."""
+        if "cloud_stage" in self._cache:
+            return self._cache["cloud_stage"]
+        stage = "segment_scene" if self.session.has("segment_scene", "points.npy") else "observe"
+        return self._keep("cloud_stage", stage)
 
     def write_observation_record(self, record: dict) -> None:
         self.session.save_json("observe", "observation", record)
@@ -113,43 +189,63 @@ class StageFiles:
 
     def write_occlusion(self, keep: np.ndarray, info: dict) -> None:
         """Keep only the points ``keep`` selects (their ground truth with them); occlusion.json."""
-        for name in ("points", "colors") + tuple(n for n in LABELS if self.session.has("observe", f"{n}.npy")):
-            self.session.save_array("observe", name, self.session.load_array("observe", name)[keep])
-        self.session.save_json("observe", "occlusion", info)
+        stage = self.cloud_stage()
+        for name in ("points", "colors") + tuple(n for n in LABELS if self.session.has(stage, f"{n}.npy")):
+            self.session.save_array(stage, name, self.session.load_array(stage, name)[keep])
+        self.session.save_json(stage, "occlusion", info)
         self.forget("cloud", "points", "colors", *LABELS)
 
     def has_points(self) -> bool:
-        return self.session.has("observe", "points.npy")
+        return self.session.has(self.cloud_stage(), "points.npy")
 
     def points(self) -> np.ndarray:
         if "cloud" in self._cache:
             return self._cache["cloud"].points
-        return self._cached("points", lambda: self.session.load_array("observe", "points").astype(np.float32))
+        return self._cached("points", lambda: self.session.load_array(self.cloud_stage(), "points").astype(np.float32))
 
     def colors(self) -> np.ndarray:
-        return self._cached("colors", lambda: self.session.load_array("observe", "colors"))
+        if "cloud" in self._cache:
+            return self._cache["cloud"].colors
+        return self._cached("colors", lambda: self.session.load_array(self.cloud_stage(), "colors"))
 
     def cloud(self):
-        """The observed PointCloud, with its ground-truth labels where the session has them."""
+        """The cloud every stage after segment_scene reads (the chosen instance; in older sessions
+        the observed object), with its ground-truth labels where the session has them."""
         def load():
             from ovgrasp_studio.perception.cloud import PointCloud
 
-            labels = {name: self.session.load_array("observe", name) for name in LABELS
-                      if self.session.has("observe", f"{name}.npy")}
-            return PointCloud(points=self.session.load_array("observe", "points"),
-                              colors=self.session.load_array("observe", "colors"), **labels)
+            stage = self.cloud_stage()
+            labels = {name: self.session.load_array(stage, name) for name in LABELS
+                      if self.session.has(stage, f"{name}.npy")}
+            return PointCloud(points=self.session.load_array(stage, "points"),
+                              colors=self.session.load_array(stage, "colors"), min_points=1, **labels)
 
         return self._cached("cloud", load)
 
     def observation(self) -> dict:
         return self._cached("observation", lambda: self.session.load_json("observe", "observation"))
 
-    def part_names(self) -> list[str]:
-        """The observed object's part names (ground truth)."""
-        return self.observation()["part_names"][0]
+    def judged_object(self) -> int:
+        """The scene object the chosen instance actually is: the majority ground-truth object id
+        of its points (judge only; 0 for a one-object session or one without labels)."""
+        pc = self.cloud()
+        if pc.object_id is None:
+            return 0
+        ids = pc.object_id[pc.object_id >= 0]
+        if len(ids) == 0:
+            return 0
+        values, counts = np.unique(ids, return_counts=True)
+        return int(values[np.argmax(counts)])
 
-    def object_pose(self) -> np.ndarray:
-        return np.asarray(self.observation()["object_poses"][0], dtype=np.float64)
+    def part_names(self, k: int | None = None) -> list[str]:
+        """Part names (ground truth) of scene object ``k`` (default: the judged object)."""
+        names = self.observation()["part_names"]
+        return names[self.judged_object() if k is None and len(names) > 1 else (k or 0)]
+
+    def object_pose(self, k: int | None = None) -> np.ndarray:
+        """Pose (ground truth) of scene object ``k`` (default: the judged object)."""
+        poses = self.observation()["object_poses"]
+        return np.asarray(poses[self.judged_object() if k is None and len(poses) > 1 else (k or 0)], dtype=np.float64)
 
     def camera_png(self) -> bytes | None:
         return self.session.file("observe", "rgb.png").read_bytes() if self.session.has("observe", "rgb.png") else None

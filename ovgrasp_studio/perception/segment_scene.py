@@ -1,0 +1,290 @@
+"""The scene is segmented by the method: support plane, what stands on it, the target instance.
+
+Input: the whole cloud the camera saw (table, objects, anything else inside the working
+volume), no labels. Output: the fitted plane, a cluster label per point and the chosen
+instance. Nothing here reads ground truth; ``evaluate`` (below, for the judge and the
+benchmarks only) compares a result with the simulator's labels.
+
+1. **Support plane**: open3d's RANSAC ``segment_plane`` (``plane_threshold_m``), refitted by
+   least squares on its inliers; the normal is oriented towards the camera (when known), else
+   towards the side most off-plane points lie on (what stands on a table is above it). A plane
+   is refused as a support when it holds under ``min_plane_fraction`` of the cloud or when it
+   does not extend past what stands on it (its in-plane footprint must be at least
+   ``min_support_ratio`` times theirs: a box's top face is no table).
+2. **Removal**: every point closer to the plane than ``max(min_height_m, 4 sigma)`` (sigma: the
+   inliers' robust residual spread, i.e. the sensor's noise on the table) or below it.
+3. **Clusters**: open3d's DBSCAN ``cluster_dbscan`` on a ``voxel_m`` downsample (eps
+   ``cluster_eps_m``), labels carried back to every point by its nearest voxel point; clusters
+   under ``min_cluster_points`` points are noise (label -1).
+4. **The target instance** (``pick``): with a relation from the instruction, the cluster it
+   names: left / right (smallest / largest camera x of the centroid; the cloud's own x without
+   a camera), front / nearest (closest centroid to the camera; without one, to the origin),
+   back (farthest), largest (most points). Without a relation: the largest cluster; when
+   several clusters hold at least half its points, the most central of those (closest to the
+   camera's optical axis, else to the cloud's centroid), and the record says several objects
+   stood there and the instruction named none.
+
+``table_z`` is the plane's height under the chosen instance's centroid (the world z at which
+the generator's table filter cuts), ``table_normal`` its unit normal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ovgrasp_studio.errors import InvalidInputError
+
+PLANE_LABEL = -2      # per-point label of the support plane (and what lies below it)
+NOISE_LABEL = -1      # above the plane, in no cluster
+RELATIONS = ("left", "right", "front", "back", "nearest", "largest")
+
+
+@dataclass(frozen=True)
+class SegmentationParams:
+    plane_threshold_m: float = 0.005      # RANSAC inlier distance (sensor sigma ~1.5-2.5 mm at 0.5-0.9 m)
+    ransac_iterations: int = 1000
+    min_plane_fraction: float = 0.15
+    min_support_ratio: float = 1.5
+    min_height_m: float = 0.004
+    max_height_m: float = 0.6             # above the plane: taller is not on the table top
+    voxel_m: float = 0.002
+    cluster_eps_m: float = 0.01
+    cluster_min_points: int = 8           # DBSCAN's min_points on the voxel cloud
+    min_cluster_points: int = 150         # full-resolution points of a kept cluster
+
+
+@dataclass(frozen=True, eq=False)
+class SceneSegmentation:
+    labels: np.ndarray                    # (N,) int32: PLANE_LABEL, NOISE_LABEL or cluster index
+    plane: np.ndarray | None              # (4,) a, b, c, d with (a, b, c) the unit normal: n.x + d = 0
+    table_z: float | None
+    clusters: list[dict]                  # per cluster: points, centroid, extent, height_m
+    chosen: int | None                    # cluster index of the target instance
+    rule: str                             # how it was chosen
+    warnings: list[str] = field(default_factory=list)
+    plane_inliers: int = 0
+    plane_sigma_m: float | None = None
+
+    @property
+    def table_normal(self) -> list[float] | None:
+        return None if self.plane is None else [float(v) for v in self.plane[:3]]
+
+    def chosen_mask(self) -> np.ndarray:
+        if self.chosen is None:
+            return np.zeros(len(self.labels), bool)
+        return self.labels == self.chosen
+
+    def to_record(self) -> dict:
+        return {"plane": None if self.plane is None else [float(v) for v in self.plane],
+                "table_z": self.table_z, "table_normal": self.table_normal, "plane_inliers": int(self.plane_inliers),
+                "plane_sigma_m": self.plane_sigma_m, "clusters": self.clusters, "chosen": self.chosen,
+                "rule": self.rule, "warnings": list(self.warnings)}
+
+
+def _o3d_cloud(points: np.ndarray):
+    import open3d as o3d
+
+    return o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, np.float64)))
+
+
+def _plane_basis(normal: np.ndarray) -> np.ndarray:
+    a = np.array([1.0, 0, 0]) if abs(normal[0]) < 0.9 else np.array([0, 1.0, 0])
+    u = np.cross(normal, a)
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(normal, u)])
+
+
+def _footprint_area(points_2d: np.ndarray) -> float:
+    if len(points_2d) < 3:
+        return 0.0
+    lo, hi = np.percentile(points_2d, [2, 98], axis=0)
+    return float(np.prod(np.maximum(hi - lo, 1e-6)))
+
+
+def fit_support_plane(points: np.ndarray, params: SegmentationParams, camera_position=None, seed: int = 0):
+    """(plane (4,), inlier mask, residual sigma) of the support, or (None, None, reason)."""
+    import open3d as o3d
+
+    if len(points) < 3 * 100:
+        return None, None, f"the cloud holds {len(points)} points, too few to find a table in"
+    o3d.utility.random.seed(int(seed))
+    pc = _o3d_cloud(points)
+    model, inliers = pc.segment_plane(distance_threshold=params.plane_threshold_m, ransac_n=3,
+                                      num_iterations=params.ransac_iterations)
+    model = np.asarray(model, np.float64)
+    model /= np.linalg.norm(model[:3])
+    pts = np.asarray(points, np.float64)
+    inlier = np.abs(pts @ model[:3] + model[3]) < params.plane_threshold_m
+    # least squares on the inliers (RANSAC's three points are noisy)
+    sel = pts[inlier]
+    centre = sel.mean(axis=0)
+    normal = np.linalg.svd(sel - centre, full_matrices=False)[2][-1]
+    dist = (pts - centre) @ normal
+    if camera_position is not None:
+        if float(np.dot(np.asarray(camera_position, np.float64) - centre, normal)) < 0:
+            normal = -normal
+    else:
+        off = dist[np.abs(dist) > 3 * params.plane_threshold_m]
+        off = off[np.abs(off) < params.max_height_m]
+        if (off < 0).sum() > (off > 0).sum():
+            normal = -normal
+    plane = np.append(normal, -float(normal @ centre))
+    dist = pts @ plane[:3] + plane[3]
+    inlier = np.abs(dist) < params.plane_threshold_m
+    resid = dist[inlier]
+    sigma = float(1.4826 * np.median(np.abs(resid - np.median(resid)))) if inlier.any() else 0.0
+    fraction = float(inlier.mean())
+    if fraction < params.min_plane_fraction:
+        return None, None, (f"no support plane: the largest plane holds {fraction:.0%} of the points "
+                            f"(at least {params.min_plane_fraction:.0%} needed)")
+    above = (dist > max(params.min_height_m, 4 * sigma)) & (dist < params.max_height_m)
+    if above.sum() >= 50:
+        basis = _plane_basis(normal)
+        ratio = _footprint_area(pts[inlier] @ basis.T) / max(_footprint_area(pts[above] @ basis.T), 1e-9)
+        if ratio < params.min_support_ratio:
+            return None, None, (f"no support plane: the largest plane ({fraction:.0%} of the points) is not wider "
+                                f"than what lies on it (footprint ratio {ratio:.2f} < {params.min_support_ratio}); "
+                                "it looks like a face of the object, not a table")
+    return plane, inlier, sigma
+
+
+def cluster_above(points: np.ndarray, params: SegmentationParams) -> np.ndarray:
+    """(M,) cluster label per point (NOISE_LABEL for none), clusters ordered by size."""
+    from scipy.spatial import cKDTree
+
+    if len(points) == 0:
+        return np.zeros(0, np.int32)
+    voxel = _o3d_cloud(points).voxel_down_sample(params.voxel_m)
+    vpts = np.asarray(voxel.points)
+    vlab = np.asarray(voxel.cluster_dbscan(eps=params.cluster_eps_m, min_points=params.cluster_min_points),
+                      np.int64)
+    _, nearest = cKDTree(vpts).query(points, k=1)
+    labels = vlab[nearest]
+    out = np.full(len(points), NOISE_LABEL, np.int32)
+    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+    order = np.argsort(-counts, kind="stable")
+    k = 0
+    for i in order:
+        if counts[i] < params.min_cluster_points:
+            continue
+        out[labels == ids[i]] = k
+        k += 1
+    return out
+
+
+def _describe(points: np.ndarray, plane: np.ndarray | None) -> dict:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    record = {"points": int(len(points)), "centroid": [round(float(v), 5) for v in points.mean(axis=0)],
+              "extent": [round(float(v), 5) for v in hi - lo]}
+    if plane is not None:
+        record["height_m"] = round(float((points @ plane[:3] + plane[3]).max()), 5)
+    return record
+
+
+def pick(clusters: list[dict], relation: str | None, camera_pose=None) -> tuple[int | None, str, list[str]]:
+    """(index, rule, warnings) of the target instance among ``clusters`` (module docstring, 4.)."""
+    if not clusters:
+        return None, "none", []
+    c = np.array([cl["centroid"] for cl in clusters], np.float64)
+    n = np.array([cl["points"] for cl in clusters])
+    if camera_pose is not None:
+        T = np.asarray(camera_pose, np.float64)
+        cam = (c - T[:3, 3]) @ T[:3, :3]          # centroids in the camera frame (OpenCV: x right, z forward)
+        origin = T[:3, 3]
+    else:
+        cam, origin = c, np.zeros(3)
+    dist = np.linalg.norm(c - origin, axis=1)
+    warnings = []
+    if relation in ("left", "right"):
+        i = int(np.argmin(cam[:, 0]) if relation == "left" else np.argmax(cam[:, 0]))
+        return i, f"relation {relation}: the cluster with the {'smallest' if relation == 'left' else 'largest'} camera x", warnings
+    if relation in ("front", "nearest"):
+        return int(np.argmin(dist)), f"relation {relation}: the cluster nearest the camera", warnings
+    if relation == "back":
+        return int(np.argmax(dist)), "relation back: the cluster farthest from the camera", warnings
+    if relation == "largest":
+        return int(np.argmax(n)), "relation largest: the cluster with the most points", warnings
+    if relation is not None:
+        warnings.append(f"relation {relation!r} is not one the scene segmentation knows; the default rule applies")
+    big = np.flatnonzero(n >= 0.5 * n.max())
+    if len(big) == 1:
+        return int(big[0]), "default: the largest cluster", warnings
+    if camera_pose is not None:
+        off_axis = np.linalg.norm(cam[big, :2] / np.maximum(cam[big, 2:3], 1e-6), axis=1)
+    else:
+        off_axis = np.linalg.norm(c[big] - c.mean(axis=0), axis=1)
+    i = int(big[np.argmin(off_axis)])
+    warnings.append(f"{len(clusters)} objects stand on the table and the instruction names no relation "
+                    f"(left, right, front, back, nearest, largest): took the most central of the "
+                    f"{len(big)} largest")
+    return i, "default: the most central of the clusters with at least half the largest's points", warnings
+
+
+def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pose=None, seed: int = 0,
+                  params: SegmentationParams = SegmentationParams(), require_plane: bool = True) -> SceneSegmentation:
+    """Plane, clusters and the chosen instance of a scene cloud (module docstring).
+
+    Without a support plane: ``require_plane`` raises with a hint; otherwise the whole cloud is
+    one cluster (a cloud of the object alone), table_z is None and a warning says so.
+    """
+    pts = np.asarray(points, np.float64)
+    camera_position = None if camera_pose is None else np.asarray(camera_pose, np.float64)[:3, 3]
+    plane, inlier, sigma = fit_support_plane(pts, SegmentationParams() if params is None else params,
+                                             camera_position, seed)
+    if plane is None:
+        reason = sigma
+        if require_plane:
+            raise InvalidInputError(reason, hint="aim the camera so the table shows around the objects, or pass "
+                                                 "a cloud of the object alone (it is then used whole)")
+        labels = np.zeros(len(pts), np.int32)
+        clusters = [_describe(pts, None)]
+        return SceneSegmentation(labels=labels, plane=None, table_z=None, clusters=clusters, chosen=0,
+                                 rule="no support plane: the whole cloud is the object",
+                                 warnings=[reason + "; the whole cloud is taken as the object and no table "
+                                           "filter applies"])
+    dist = pts @ plane[:3] + plane[3]
+    height = max(params.min_height_m, 4.0 * sigma)
+    above = (dist > height) & (dist < params.max_height_m)
+    labels = np.full(len(pts), PLANE_LABEL, np.int32)
+    labels[dist >= params.max_height_m] = NOISE_LABEL
+    labels[above] = cluster_above(pts[above], params)
+    n_clusters = int(labels.max()) + 1 if (labels >= 0).any() else 0
+    clusters = [_describe(pts[labels == k], plane) for k in range(n_clusters)]
+    chosen, rule, warnings = pick(clusters, relation, camera_pose)
+    table_z = None
+    if chosen is None:
+        warnings.append("the table holds nothing: no cluster of at least "
+                        f"{params.min_cluster_points} points stands on the plane")
+    if abs(plane[2]) < np.cos(np.radians(20)):
+        warnings.append(f"the table's normal is {np.degrees(np.arccos(abs(plane[2]))):.0f} deg off the cloud's z "
+                        "axis: no table height in this frame, the generator's table filter is off")
+    else:
+        at = np.asarray(clusters[chosen]["centroid"]) if chosen is not None else pts[labels == PLANE_LABEL].mean(0)
+        table_z = float(-(plane[0] * at[0] + plane[1] * at[1] + plane[3]) / plane[2])
+    return SceneSegmentation(labels=labels, plane=plane, table_z=table_z, clusters=clusters, chosen=chosen,
+                             rule=rule, warnings=warnings, plane_inliers=int(inlier.sum()),
+                             plane_sigma_m=round(float(sigma), 6))
+
+
+# --- evaluation only (reads ground truth) ---------------------------------------------------
+def instance_of(object_id: np.ndarray, mask: np.ndarray) -> int | None:
+    """The ground-truth object a set of points mostly is (majority id, objects only)."""
+    ids = np.asarray(object_id)[np.asarray(mask, bool)]
+    ids = ids[ids >= 0]
+    if len(ids) == 0:
+        return None
+    values, counts = np.unique(ids, return_counts=True)
+    return int(values[np.argmax(counts)])
+
+
+def evaluate(seg: SceneSegmentation, object_id: np.ndarray, table_id: int = -2) -> dict:
+    """The chosen instance against ground truth: which object it is, IoU, table points kept."""
+    chosen = seg.chosen_mask()
+    obj = instance_of(object_id, chosen)
+    truth = np.asarray(object_id) == obj if obj is not None else np.zeros(len(chosen), bool)
+    inter, union = int((chosen & truth).sum()), int((chosen | truth).sum())
+    return {"object_index": obj, "instance_iou": inter / union if union else 0.0,
+            "precision": inter / max(int(chosen.sum()), 1), "recall": inter / max(int(truth.sum()), 1),
+            "table_points_in_instance": int((chosen & (np.asarray(object_id) == table_id)).sum())}

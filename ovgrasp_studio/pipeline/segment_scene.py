@@ -1,0 +1,73 @@
+"""The segment_scene stage: the method finds the table and the target instance in what it saw.
+
+Files (``stages/segment_scene/``, through pipeline/files):
+  segmentation.json   plane [a, b, c, d] (n.x + d = 0, n the unit normal towards the camera),
+                      table_z, table_normal, plane_inliers, plane_sigma_m, clusters [{points,
+                      centroid, extent, height_m}], chosen, rule, warnings, relation, n_points
+  scene_labels.npy    (N_scene,) int32 per observe/scene_points.npy: -2 plane (or below it),
+                      -1 in no cluster, k the cluster
+  points/colors/object_id/part_id.npy   the chosen instance, farthest-point sampled to n_points:
+                      the cloud every later stage reads (object_id / part_id: ground truth, kept
+                      for the judge only)
+
+The rule is perception/segment_scene.py's (plane fit, removal, DBSCAN, pick); nothing of it reads
+ground truth. table_z and the table normal come from the fit, so the generator's table filter
+uses the fitted table for library objects, user meshes and sensor clouds alike. A session made
+before this stage (its observe stage holds the object's cloud alone) gets a record saying so and
+keeps that cloud; its table_z is then unknown (None).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ovgrasp_studio.errors import OvgraspError
+
+STAGE = "segment_scene"
+
+
+def _relation(ctx) -> str | None:
+    instruction = ctx.inputs.get("instruction")
+    if not instruction:
+        return None
+    return ctx.models.parser().parse(instruction).relation
+
+
+def segment_into(files, *, seed: int, n_points: int, relation: str | None = None, camera_pose=None,
+                 sensor: bool = False) -> dict:
+    """Segment ``files``' scene cloud and write the stage's files; returns the stage summary."""
+    from ovgrasp_studio.perception.downsample import farthest_point_sample
+    from ovgrasp_studio.perception.segment_scene import segment_scene
+
+    scene = files.scene_cloud()
+    if scene is None:
+        record = {"legacy": True, "plane": None, "table_z": None, "table_normal": None, "clusters": [],
+                  "chosen": None, "rule": "none: this session's observation holds the object alone (made "
+                  "before the scene segmentation)", "warnings": ["no scene cloud: the observed cloud is kept "
+                                                                 "as the instance and the table height is unknown"]}
+        files.write_segmentation(record, None, None)
+        return {"legacy": True}
+    seg = segment_scene(scene.points, relation=relation, camera_pose=camera_pose, seed=seed,
+                        require_plane=not sensor)
+    record = seg.to_record() | {"relation": relation, "scene_points": int(len(scene))}
+    if seg.chosen is None:
+        files.write_segmentation(record | {"n_points": 0}, seg.labels, None)
+        raise OvgraspError("the table holds nothing the method could segment: "
+                           + "; ".join(seg.warnings or ["no cluster above the plane"]),
+                           hint="aim the camera at the objects on the table (the segmentation stage "
+                                "records the plane it found)")
+    instance = scene.subset(seg.chosen_mask(), min_points=1)
+    n = min(int(n_points), len(instance))
+    sample_ss = np.random.SeedSequence(seed).spawn(5)[3]          # observe's sampling stream, as before
+    instance = farthest_point_sample(instance, n, rng=np.random.default_rng(sample_ss))
+    files.write_segmentation(record | {"n_points": n}, seg.labels, instance)
+    return {"table_z": seg.table_z, "clusters": len(seg.clusters), "chosen": seg.chosen, "points": n,
+            "rule": seg.rule, "warnings": seg.warnings}
+
+
+def run_segment_scene(ctx) -> dict:
+    observation = ctx.files.observation()
+    camera = observation.get("camera")
+    return segment_into(ctx.files, seed=ctx.params.seed, n_points=ctx.params.n_points, relation=_relation(ctx),
+                        camera_pose=None if camera is None else np.asarray(camera["pose"], np.float64),
+                        sensor=ctx.source.kind == "points")
