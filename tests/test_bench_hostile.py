@@ -177,3 +177,26 @@ def test_a_killed_bench_leaves_no_worker_running(tmp_path):
     finally:
         if parent.poll() is None:
             parent.kill()
+
+
+def test_the_reaper_ends_every_process_of_this_runs_ray_when_the_bench_dies():
+    """Ray's agents outlive a `kill -9` of the driver and ignore SIGTERM (seen here with Ray 2.61):
+    the reaper kills whatever carries this run's token once the bench's pipe closes."""
+    mark, other = ray_setup.plan(None, allow_local=True).env[ray_setup.RUN_MARK], "f" * 16
+    sleeper = [sys.executable, "-c", "import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); "
+                                     "time.sleep(120)"]
+    ours = subprocess.Popen(sleeper, env=dict(os.environ, **{ray_setup.RUN_MARK: mark}), start_new_session=True)
+    theirs = subprocess.Popen(sleeper, env=dict(os.environ, **{ray_setup.RUN_MARK: other}), start_new_session=True)
+    try:
+        reaper = ray_setup.start_reaper(mark)
+        time.sleep(0.5)
+        assert ours.poll() is None                      # nothing is swept while the bench lives
+        reaper.stdin.close()                            # what the kernel does when the bench dies
+        assert ours.wait(timeout=15) == -signal.SIGKILL
+        reaper.wait(timeout=40)
+        assert theirs.poll() is None                    # another run's processes are left alone
+    finally:
+        for p in (ours, theirs):
+            if p.poll() is None:
+                p.kill()
+                p.wait()

@@ -173,13 +173,16 @@ class RayExecutor:
             except ImportError:
                 raise InvalidInputError("--executor ray needs the ray package",
                                         hint="pip install -r requirements.lock (it pins ray)") from None
-            if plan is not None:
-                ray.init(**(plan.init | self.init_kwargs))
+            reaper = ray_setup.start_reaper(plan.env[ray_setup.RUN_MARK]) if plan and plan.owns_cluster else None
             try:
+                if plan is not None:
+                    ray.init(**(plan.init | self.init_kwargs))
                 yield from self._map(ray, specs, store_root, fn)
             finally:
                 if plan is not None and plan.owns_cluster:
                     ray.shutdown()                                       # the local Ray ends with the bench
+                if reaper is not None:
+                    ray_setup.stop_reaper(reaper)                        # ... and nothing of it outlives it
         finally:
             for key, value in saved.items():
                 if value is None:
