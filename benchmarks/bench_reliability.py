@@ -2,8 +2,9 @@
 
     .venv/bin/python benchmarks/bench_reliability.py [--seconds 240] [--scale 20] [--seed 0]
 
-1. The regression cases: every test of tests/test_*_hostile.py, tests/test_escape.py and the
-   #19 tests of the PLY reader and `view`, run by pytest in a child process (junit XML).
+1. The regression cases: every test of tests/test_*_hostile.py, tests/test_escape.py, the
+   #19 tests of the PLY reader and `view`, and the CI-sized fuzz test (one case per target),
+   run by pytest in a child process (junit XML).
 2. The fuzz of tests/support/fuzz.py (the same strategies and judge as the test), driven by
    Hypothesis for ``--seconds`` in all (split evenly between the targets), at most
    ``scale`` x the test's examples per target, every outcome counted instead of asserted.
@@ -36,7 +37,8 @@ from ovgrasp_studio.atomic import write_json  # noqa: E402
 CASES = ["tests/test_store_hostile.py", "tests/test_inputs_hostile.py", "tests/test_bench_hostile.py",
          "tests/test_escape.py",
          "tests/test_perception_io.py::test_ascii_rows_with_the_wrong_number_of_values_are_refused",
-         "tests/test_recording_viewer.py::test_sigterm_and_sighup_stop_the_viewer_too"]
+         "tests/test_recording_viewer.py::test_sigterm_and_sighup_stop_the_viewer_too",
+         "tests/test_fuzz_reliability.py"]
 TEST_EXAMPLES = {"manifest": 150, "stage file": 200, "ply": 300, "npz": 150, "mesh": 200, "instruction": 300,
                  "cli flags": 150}
 
