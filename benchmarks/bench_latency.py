@@ -1,6 +1,6 @@
 """Latency of one instruction, parse through rank, with models loaded (the paper's Sec. IV-G).
 
-    .venv/bin/python benchmarks/bench_latency.py [--repeats 3] [--threads 2]
+    .venv/bin/python benchmarks/bench_latency.py [--repeats 3] [--threads 2] [--cold-repeats 3]
 
 Runs the real pipeline (run_pipeline: every stage, MuJoCo included) on a few objects and
 instructions with one shared ModelRegistry, after a warm-up run that loads the models
@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, command_line, machine_info  # noqa: E402
+from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
 from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
 from ovgrasp_studio.pipeline.live import LiveSession  # noqa: E402
@@ -155,12 +155,40 @@ def side_by_side(live: LiveSession, models: ModelRegistry, repeats: int = 20) ->
     return out
 
 
+COLD_COMMAND = ["run", "--object", "mug/003", "--instruction", "grasp the mug by its handle", "--json"]
+
+
+def cold_runs(repeats: int) -> list[dict]:
+    """``ovgrasp-studio run`` as a user types it, each in a fresh process (models not loaded,
+    nothing of this process shared): the wall time around the process and the run's own
+    import / model-load / recording times (timings_ms)."""
+    import os
+    import subprocess
+
+    out = []
+    with tempfile.TemporaryDirectory(prefix="ovgrasp-cold-") as store:
+        for _ in range(repeats):
+            started = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "ovgrasp_studio.cli", *COLD_COMMAND, "--store", store],
+                                  capture_output=True, text=True, timeout=600, env=os.environ.copy())
+            wall = time.perf_counter() - started
+            if proc.returncode != 0:
+                raise RuntimeError(f"cold run failed: {proc.stderr[-2000:]}")
+            t = json.loads(proc.stdout)["timings_ms"]
+            out.append({"wall_s": round(wall, 2)} | {k: t.get(k) for k in ("import", "load", "total", "record", "wall")})
+            print(f"cold run: {wall:.1f} s (imports {t.get('import')} ms, model loading {t.get('load')} ms, "
+                  f"stages {t.get('total'):.0f} ms, recording {t.get('record'):.0f} ms)", flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cold-repeats", type=int, default=3, help="fresh-process `run`s timed (0: skip)")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per case")
     ap.add_argument("--cases", type=int, default=len(CASES))
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
+    cold = cold_runs(args.cold_repeats) if args.cold_repeats else []
     torch.set_num_threads(args.threads)
     models = ModelRegistry()
     runs, rerank_fast, rerank_slow = [], [], []
@@ -190,6 +218,10 @@ def main() -> None:
     med = {k: round(statistics.median(r["stage_ms"][k] for r in runs), 1) for k in SCOPE + ("simulate",)}
     grouped = {g: round(sum(med[k] for k in keys), 1) for g, keys in GROUPS.items()}
     results = {
+        "warm_total_ms_median": round(statistics.median(r["total_ms"] for r in runs), 1),
+        "cold_run_wall_s": round(statistics.median(c["wall_s"] for c in cold), 2) if cold else None,
+        "cold_runs": cold, "cold_command": "ovgrasp-studio " + " ".join(
+            repr(a) if " " in a else a for a in COLD_COMMAND),
         "total_ms": round(statistics.median(r["total_ms"] for r in runs), 1),
         "total_ms_p90": round(float(np.percentile([r["total_ms"] for r in runs], 90)), 1),
         "stage_ms": med, "grouped_ms": grouped, "simulate_ms": med["simulate"],
@@ -198,10 +230,10 @@ def main() -> None:
         "side_by_side_ms": compared,
         "model_load_ms": dict(models.load_ms), "warmup_run_s": round(warmup_s, 1),
         "runs": runs, "failure_types": {t: outcomes.count(t) for t in sorted(set(outcomes), key=str)},
-        "paper_ms_rtx3090": PAPER, "targets": {"total_ms": 3000, "rerank_ms": 10},
+        "paper_ms_rtx3090": PAPER, "targets": {"warm_total_ms_median": 1200, "cold_run_wall_s": 6, "rerank_ms": 10},
         "params": PipelineParams().to_dict(), "command": command_line(), "machine": machine_info(),
     }
-    write_json(RESULTS / "latency.json", results)
+    merge_json(RESULTS / "latency.json", results)       # bench_threads owns the busy_vs_idle keys
     write_text(RESULTS / "latency.md", markdown(results))
     print(markdown(results))
 
@@ -223,9 +255,15 @@ def markdown(r: dict) -> str:
         parts = ", ".join(f"{k} {r['stage_ms'][k]:.0f}" for k in keys)
         lines.append(f"| {g} ({parts}) | {r['grouped_ms'][g]:.0f} | {PAPER[g]} |")
     lines += [
-        f"| **total, parse through rank** | **{r['total_ms']:.0f}** (p90 {r['total_ms_p90']:.0f}; target ≤ 3000) "
+        f"| **total, parse through rank** | **{r['total_ms']:.0f}** (p90 {r['total_ms_p90']:.0f}; target ≤ 1200) "
         f"| **{PAPER['total']}** |",
         "",
+        *([f"- Cold `{r['cold_command']}` in a fresh process (models not loaded): **{r['cold_run_wall_s']:.1f} s** "
+           f"wall, median of {len(r['cold_runs'])} (target ≤ 6 s); of it imports "
+           + ", ".join(f"{c['import']:.0f}" for c in r["cold_runs"]) + " ms, model loading (in a background thread "
+           "beside observe and SAM) " + ", ".join(f"{c['load']:.0f}" for c in r["cold_runs"]) + " ms, stages "
+           + ", ".join(f"{c['total']:.0f}" for c in r["cold_runs"]) + " ms, recording "
+           + ", ".join(f"{c['record']:.0f}" for c in r["cold_runs"]) + " ms."] if r.get("cold_runs") else []),
         f"- MuJoCo judging of all K candidates (evaluation, not in the total): {r['simulate_ms']:.0f} ms.",
         f"- Re-rank after a parameter change: {r['rerank_ms']:.2f} ms cached vs {r['rerank_naive_ms']:.0f} ms for the "
         f"per-candidate loop ({r['rerank_speedup']:.0f}×; target ≤ 10 ms).",

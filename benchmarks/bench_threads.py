@@ -32,7 +32,7 @@ from pathlib import Path
 import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, command_line, machine_info  # noqa: E402
+from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
 from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
 
@@ -165,6 +165,13 @@ def main() -> None:
         "command": command_line(), "machine": machine_info(),
     }
     write_json(RESULTS / "threads.json", results)
+    new, old = table.get("new"), table.get("old")
+    merge_json(RESULTS / "latency.json", {   # the keys beside bench_latency's, from this run
+        "busy_vs_idle_max_ratio": results["busy_vs_idle_max_ratio"],
+        "busy_vs_idle_max_ratio_old": results["busy_vs_idle_max_ratio_old"],
+        "stage_ms_idle_busy": {"new": new and {"idle": new["idle_ms"], "busy": new["busy_ms"]},
+                               "old": old and {"idle": old["idle_ms"], "busy": old["busy_ms"]}},
+        "threads_command": results["command"]})
     write_text(RESULTS / "threads.md", markdown(results))
     print(markdown(results))
 
