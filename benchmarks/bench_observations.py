@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, command_line, machine_info  # noqa: E402
+from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
-from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
+from ovgrasp_studio.atomic import write_text  # noqa: E402
 from ovgrasp_studio.bench.suite import INSTRUCTIONS  # noqa: E402
 from ovgrasp_studio.objects.library import list_objects  # noqa: E402
 from ovgrasp_studio.pipeline.models import ModelRegistry  # noqa: E402
@@ -125,7 +125,7 @@ def main() -> None:
                               "val_raw": {p: summary(r)["raw_success"] for p, r in rows.items()}},
                "minutes": round((time.perf_counter() - started) / 60, 1),
                "command": command_line(), "machine": machine_info()}
-    write_json(RESULTS / "observations.json", results)
+    merge_json(RESULTS / "observations.json", results)      # the segmentation benchmark owns its own key
     write_text(RESULTS / "observations.md", markdown(results))
     print(markdown(results))
 
