@@ -131,8 +131,8 @@ def test_the_occluded_trial_saw_the_cut_cloud(tiny_run):
     out, store, _ = tiny_run
     record = json.loads((out / "trials" / "visible-050-0000.json").read_text())
     session = SessionStore(store).open(record["session"])
-    points = session.load_array("observe", "points")
-    assert len(points) == record["occlusion"]["kept"] == session.load_array("observe", "part_id").shape[0]
+    points = session.load_array("segment_scene", "points")
+    assert len(points) == record["occlusion"]["kept"] == session.load_array("segment_scene", "part_id").shape[0]
     assert session.load_json("observe", "occlusion")["visible_ratio"] == 0.5
     assert session.annotations("occlusion")
     assert session.load_array("contacts", "contact_dist").shape[1] == len(points)   # later stages used it

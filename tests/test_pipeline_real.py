@@ -118,7 +118,7 @@ def test_the_tuning_panel_reranks_the_real_session(small, store):
 
 def test_a_sensor_cloud_runs_without_simulation_or_ground_truth(small, store, tmp_path):
     with SessionStore(store).open(small["session"]) as s:
-        points = s.load_array("observe", "points")
+        points = s.load_array("segment_scene", "points")
     from ovgrasp_studio.perception.cloud import PointCloud
     from ovgrasp_studio.perception.io import write_ply
 

@@ -92,7 +92,7 @@ def test_every_stage_has_its_entities(rec, session):
 def test_scene_context_is_static_and_matches_the_cloud(rec, session):
     df = frame(rec, "/world/cloud")
     positions = np.stack(cell(df, "/world/cloud:Points3D:positions"))
-    np.testing.assert_allclose(positions, session.load_array("observe", "points"), atol=1e-6)
+    np.testing.assert_allclose(positions, session.load_array("segment_scene", "points"), atol=1e-6)
     static = {line.split(" rows=")[0] for line in str(rec.summary()).splitlines() if "static=True" in line}
     assert {"/world/cloud", "/world/grounding/scores", "/world/grasps/ranked", "/views/0/masks"} <= static
 
@@ -182,7 +182,7 @@ def test_target_points_are_s_above_tau_s(rec, session):
     scores = session.load_array("fuse", "point_scores")
     tau = session.manifest["params"]["tau_s"]
     got = np.stack(cell(frame(rec, "/world/grounding/target"), "/world/grounding/target:Points3D:positions"))
-    np.testing.assert_allclose(got, session.load_array("observe", "points")[scores > tau], atol=1e-6)
+    np.testing.assert_allclose(got, session.load_array("segment_scene", "points")[scores > tau], atol=1e-6)
     variant_tau = session.manifest["variants"]["strict"]["params"]["tau_s"]
     got = cell(frame(rec, "/world/variants/strict/target"), "/world/variants/strict/target:Points3D:positions")
     assert len(got) == int((scores > variant_tau).sum())
@@ -243,8 +243,8 @@ def test_a_sensor_cloud_session_says_what_it_lacks(tmp_path, session):
     from ovgrasp_studio.pipeline.source import Source
 
     ply = tmp_path / "scan.ply"
-    write_cloud(ply, PointCloud(points=session.load_array("observe", "points"),
-                                colors=session.load_array("observe", "colors")))
+    write_cloud(ply, PointCloud(points=session.load_array("segment_scene", "points"),
+                                colors=session.load_array("segment_scene", "colors")))
     # the stand-in SAM masks come from part labels a scan does not have: stop before segment
     sid = build_session(tmp_path / "store", source=Source.points(ply), stop_after="views")
     notes = []

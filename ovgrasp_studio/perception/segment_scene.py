@@ -9,8 +9,9 @@ benchmarks only) compares a result with the simulator's labels.
    least squares on its inliers; the normal is oriented towards the camera (when known), else
    towards the side most off-plane points lie on (what stands on a table is above it). A plane
    is refused as a support when it holds under ``min_plane_fraction`` of the cloud or when it
-   does not extend past what stands on it (its in-plane footprint must be at least
-   ``min_support_ratio`` times theirs: a box's top face is no table).
+   does not surround what stands on it (it must reach past them in at least
+   ``min_support_sectors`` of 8 directions in the plane: a box's top face or a mug's flat side
+   is no table).
 2. **Removal**: every point closer to the plane than ``max(min_height_m, 4 sigma)`` (sigma: the
    inliers' robust residual spread, i.e. the sensor's noise on the table) or below it.
 3. **Clusters**: open3d's DBSCAN ``cluster_dbscan`` on a ``voxel_m`` downsample (eps
@@ -46,7 +47,7 @@ class SegmentationParams:
     plane_threshold_m: float = 0.005      # RANSAC inlier distance (sensor sigma ~1.5-2.5 mm at 0.5-0.9 m)
     ransac_iterations: int = 1000
     min_plane_fraction: float = 0.15
-    min_support_ratio: float = 1.5
+    min_support_sectors: int = 6          # of 8 directions around the objects the table reaches past them
     min_height_m: float = 0.004
     max_height_m: float = 0.6             # above the plane: taller is not on the table top
     voxel_m: float = 0.002
@@ -96,11 +97,20 @@ def _plane_basis(normal: np.ndarray) -> np.ndarray:
     return np.stack([u, np.cross(normal, u)])
 
 
-def _footprint_area(points_2d: np.ndarray) -> float:
-    if len(points_2d) < 3:
-        return 0.0
-    lo, hi = np.percentile(points_2d, [2, 98], axis=0)
-    return float(np.prod(np.maximum(hi - lo, 1e-6)))
+SECTORS = 8
+
+
+def surrounding_sectors(plane_2d: np.ndarray, above_2d: np.ndarray, margin_m: float = 0.01,
+                        min_points: int = 20) -> int:
+    """In how many of 8 angular sectors about what stands on the plane the plane reaches past it
+    (by ``margin_m``, with at least ``min_points`` points): a table surrounds its objects, a face
+    of an object does not reach past the rest of the object."""
+    c = np.median(above_2d, axis=0)
+    reach = np.percentile(np.linalg.norm(above_2d - c, axis=1), 95)
+    off = plane_2d - c
+    far = np.linalg.norm(off, axis=1) > reach + margin_m
+    sector = ((np.arctan2(off[far, 1], off[far, 0]) + np.pi) / (2 * np.pi) * SECTORS).astype(int) % SECTORS
+    return int((np.bincount(sector, minlength=SECTORS) >= min_points).sum())
 
 
 def fit_support_plane(points: np.ndarray, params: SegmentationParams, camera_position=None, seed: int = 0):
@@ -142,11 +152,11 @@ def fit_support_plane(points: np.ndarray, params: SegmentationParams, camera_pos
     above = (dist > max(params.min_height_m, 4 * sigma)) & (dist < params.max_height_m)
     if above.sum() >= 50:
         basis = _plane_basis(normal)
-        ratio = _footprint_area(pts[inlier] @ basis.T) / max(_footprint_area(pts[above] @ basis.T), 1e-9)
-        if ratio < params.min_support_ratio:
-            return None, None, (f"no support plane: the largest plane ({fraction:.0%} of the points) is not wider "
-                                f"than what lies on it (footprint ratio {ratio:.2f} < {params.min_support_ratio}); "
-                                "it looks like a face of the object, not a table")
+        sectors = surrounding_sectors(pts[inlier] @ basis.T, pts[above] @ basis.T)
+        if sectors < params.min_support_sectors:
+            return None, None, (f"no support plane: the largest plane ({fraction:.0%} of the points) reaches past "
+                                f"what lies on it in {sectors} of {SECTORS} directions (at least "
+                                f"{params.min_support_sectors} needed); it looks like a face of the object, not a table")
     return plane, inlier, sigma
 
 

@@ -155,7 +155,7 @@ def build_session(store_root, *, source: Source | None = None, stop_after: str |
     source = source or Source.library("mug/003")
     store = SessionStore(store_root)
     inputs = source.inputs | {"instruction": INSTRUCTION, "seed": params.seed}
-    if source.kind == "object":
+    if source.kind == "object" and "object" in inputs:
         inputs["category"] = inputs["object"].split("/")[0]
     session = store.create("pipeline", inputs, params.to_dict(), label=source.label)
     try:
