@@ -11,7 +11,7 @@ from ovgrasp_studio import gripper
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.library import load_object
 from ovgrasp_studio.simulation import REASONS, Rollout, TrialOutcome, TrialParams, run_trial, run_trials
-from ovgrasp_studio.simulation.trial import scene_for
+from ovgrasp_studio.simulation.trial import APPROACH_SPEED, scene_for
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,10 @@ def test_outcomes_written_before_contact_positions_still_read():
     outcome = TrialOutcome.from_dict(legacy)
     assert outcome.finger_points == (None, None)
     assert outcome.to_dict()["finger_points"] == [None, None]
-    assert set(REASONS) == {"success", "collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake"}
+    # protocol 2 appended two reasons; the first five (and their codes) are protocol 1's
+    assert REASONS == ("success", "collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake",
+                       "approach_collision", "knocked_over")
+    assert outcome.protocol == 1 and outcome.rotation_deg == 0.0      # written before protocol 2
 
 
 def test_same_seed_same_outcome_even_after_other_trials(box):
@@ -102,11 +105,17 @@ def test_rollout_records_close_lift_and_shake(box):
     roll = outcome.rollout
     p = TrialParams()
     assert roll is not None and outcome.success
-    duration = p.close_time + p.settle_time + p.lift_time + p.shake_time + p.hold_time
+    # protocol 2: the open hand first comes in along its approach axis from approach_distance back
+    approach = p.approach_distance / APPROACH_SPEED
+    duration = approach + p.close_time + p.settle_time + p.lift_time + p.shake_time + p.hold_time
     assert roll.times[0] == 0.0 and roll.times[-1] == pytest.approx(duration, abs=p.timestep)
     steps = np.diff(roll.times)
     assert np.all(steps > 0) and np.median(steps) == pytest.approx(1 / p.rollout_hz, rel=0.1)
-    np.testing.assert_allclose(roll.hand_poses[0], grasp, atol=1e-6)
+    back = grasp.copy()
+    back[:3, 3] -= grasp[:3, 2] * p.approach_distance
+    np.testing.assert_allclose(roll.hand_poses[0], back, atol=1e-6)
+    at_grasp = int(np.argmin(np.abs(roll.times - approach)))
+    np.testing.assert_allclose(roll.hand_poses[at_grasp], grasp, atol=1e-6)
     assert roll.width[0] == pytest.approx(p.open_width, abs=1e-6)
     assert roll.width[-1] == pytest.approx(box.meta["dims"]["narrow_side"], abs=0.003)   # pads on the lid
     lift = roll.hand_poses[-1, :3, 3] - grasp[:3, 3]

@@ -12,9 +12,12 @@ from ovgrasp_studio.bench.executor import make_executor
 from ovgrasp_studio.bench.machine import command_line, machine_info
 from ovgrasp_studio.bench.methods import METHODS, method_verdicts, resolve_methods
 from ovgrasp_studio.bench.results import ResultsFolder, new_out
+from ovgrasp_studio.bench.schema import RUN_FILE, read_json
 from ovgrasp_studio.bench.suite import BenchConfig
 from ovgrasp_studio.bench.trial import run_trial
-from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.errors import InvalidInputError, OvgraspError
+from ovgrasp_studio.simulation.outcome import check_protocol
+from ovgrasp_studio.simulation.params import TRIAL_PROTOCOL
 
 
 def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, methods=None,
@@ -27,9 +30,11 @@ def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, 
     out = new_out() if out is None else out
     store = SessionStore(store_root).root
     executor = executor or make_executor("local")
+    refuse_other_protocol(out)
     folder = ResultsFolder.for_run(out, config, store, command=command or command_line(prog="ovgrasp-studio"),
                                    machine=machine_info())
     try:
+        folder.run["trial_protocol"] = TRIAL_PROTOCOL
         records = folder.records()
         trials = folder.trials()
         todo = [t.to_dict() for t in trials if records.get(t.id, {}).get("status") != "ok"]
@@ -54,13 +59,32 @@ def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, 
     return {"out": str(folder.path), "trials": counts, "skipped": len(trials) - len(todo), "outputs": outputs}
 
 
+def run_protocol(run: dict) -> int:
+    """The trial protocol a results folder's run.json was judged by (folders before protocol 2: 1)."""
+    return int(run.get("trial_protocol", 1))
+
+
+def refuse_other_protocol(out) -> None:
+    """A results folder whose trials another trial protocol judged is never resumed with this one."""
+    run_file = Path(out).expanduser() / RUN_FILE
+    if not run_file.exists():
+        return
+    old = run_protocol(read_json(run_file, "benchmark run file"))
+    if old != TRIAL_PROTOCOL:
+        raise InvalidInputError(
+            f"{out} holds a run judged by trial protocol {old}; this version judges by protocol {TRIAL_PROTOCOL} "
+            "and never mixes the two in one run",
+            hint=f"its tables can still be re-read (ovgrasp-studio bench tables {out}); start the new protocol's run "
+                 "in a new --out (docs/simulation.md, 'Protocols')")
+
+
 def main_rows(folder: ResultsFolder, methods, progress: bool = False,
               ranking_changes: dict | None = None) -> tuple[list[dict], dict]:
     """Per main trial: every method's verdict; and Q_geo's predictions against MuJoCo."""
     from ovgrasp_studio.pipeline.live import LiveSession
 
     records = folder.ok_records("main")
-    rows, q_all, s_all = [], [], []
+    rows, q_all, s_all, outcome_lists = [], [], [], []
     it = records
     if progress:
         from tqdm import tqdm
@@ -78,9 +102,13 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
         if live.outcomes is not None:
             from ovgrasp_studio.simulation.table import BELOW_TABLE
 
+            outcome_lists.append(live.outcomes)
+
             judged = [i for i, o in enumerate(live.outcomes) if o.get("detail") != BELOW_TABLE]
             q_all.append(np.asarray(live.files.q_geo())[judged])
             s_all.append(np.array([bool(live.outcomes[i]["success"]) for i in judged]))
+    check_protocol((o for live_outcomes in outcome_lists for o in live_outcomes[:1]), str(folder.path),
+                   expected=run_protocol(folder.run))
     q = np.concatenate(q_all) if q_all else np.zeros(0)
     s = np.concatenate(s_all) if s_all else np.zeros(0, bool)
     return rows, tables.qgeo_accuracy(q, s)
@@ -97,7 +125,8 @@ def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = Fa
     changes = {k: v for k, v in (ranking_changes or {}).items() if v is not None}
     out = folder.path
     stamp = {"schema": folder.run["schema"], "command": folder.run["command"], "machine": folder.run["machine"],
-             "run": str(out), "ranking_changes": changes or None, "tables_command": command}
+             "run": str(out), "ranking_changes": changes or None, "tables_command": command,
+             "trial_protocol": run_protocol(folder.run)}
     written: dict[str, str] = {}
 
     def save(name, obj):

@@ -14,7 +14,8 @@ Failure taxonomy (per candidate, and for g*):
   grounding_miss  P_target empty, or mostly off the ground-truth part (its points' GT part)
   semantic_miss   held, but a finger's contact lies more than 2 cm from the part asked for
                   (pipeline/alignment.py: the paper's SAR rule)
-  geometric_miss  collision_at_start, no_contact, slipped_during_lift, dropped_in_shake
+  geometric_miss  collision_at_start, approach_collision, no_contact, knocked_over,
+                  slipped_during_lift, dropped_in_shake (simulation.outcome.REASONS)
   success         held by the asked-for part (or anywhere, when the instruction names no part)
 """
 
@@ -24,7 +25,8 @@ import numpy as np
 
 from ovgrasp_studio.pipeline.graph import RunContext
 
-GEOMETRIC_REASONS = ("collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake")
+GEOMETRIC_REASONS = ("collision_at_start", "approach_collision", "no_contact", "knocked_over",
+                     "slipped_during_lift", "dropped_in_shake")
 GROUNDING_MIN_PRECISION = 0.5    # P_target counts as "on the part" when ≥ half its points are
 
 
@@ -248,6 +250,9 @@ def run_rollouts(ctx: RunContext) -> dict:
     ranking = ctx.memo.get("ranking") or rank_now(ctx)
     top = [int(i) for i in ranking.order[:ctx.params.record_rollouts]]
     poses, outcomes = ctx.files.poses(), load_outcomes(ctx)
+    from ovgrasp_studio.simulation.outcome import check_protocol
+
+    check_protocol(outcomes, f"session {ctx.session.id}")   # rollouts of this protocol, outcomes of another
     for k in top:
         if ctx.files.has_rollout(k) or outcomes[k]["reason"] == "collision_at_start":
             continue

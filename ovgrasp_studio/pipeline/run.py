@@ -72,12 +72,25 @@ def resume(session_id: str, *, store_root=None, progress: bool = True, models=No
     session = SessionStore(store_root).open(session_id, write=True)
     try:
         params = PipelineParams.of_session(session.manifest)
+        _refuse_other_trial_protocol(session)
         source = Source.from_inputs(session.manifest["inputs"])
         source.ensure_copies(session)      # a run killed while copying its inputs
         return _execute(session, params, Source.from_inputs(session.manifest["inputs"]), progress, models,
                         stop_after, loaded_before, keep_sam_embeddings)
     finally:
         session.close()
+
+
+def _refuse_other_trial_protocol(session: Session) -> None:
+    """A session simulated by an older trial protocol is read as it is, never resumed by this one
+    (its later stages, the rollouts, would be simulated by another protocol than its outcomes)."""
+    if session.manifest["stages"].get("simulate", {}).get("status") != "complete":
+        return
+    from ovgrasp_studio.simulation.outcome import check_protocol
+
+    check_protocol(StageFiles(session).outcomes() or [], f"session {session.id}",
+                   hint="its outcomes, verdict and report can still be read; run the instruction again "
+                        "as a new session to judge it by this protocol (docs/simulation.md, 'Protocols')")
 
 
 def _execute(session: Session, params: PipelineParams, source: Source, progress: bool, models,

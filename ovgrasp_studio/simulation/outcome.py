@@ -7,8 +7,39 @@ from dataclasses import dataclass
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.simulation.params import TRIAL_PROTOCOL
 
-REASONS = ("success", "collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake")
+# Every outcome has exactly one reason, the first check it failed (docs/simulation.md):
+#   success              held through the shake and the hold
+#   collision_at_start   the open hand at the grasp pose penetrates the object or the table
+#   approach_collision   (v2) the open hand touches the object or the table on its way in
+#   no_contact           after closing, a finger (or both) touches nothing
+#   knocked_over         (v2) the closing fingers tipped or pushed the object away before holding it
+#   slipped_during_lift  lost, moved or turned in the hand during the lift
+#   dropped_in_shake     lost, moved or turned in the hand in the shake or the hold
+# New reasons are appended, so a reason's index (datagen's int8 codes) never changes.
+REASONS = ("success", "collision_at_start", "no_contact", "slipped_during_lift", "dropped_in_shake",
+           "approach_collision", "knocked_over")
+PROTOCOL_2_REASONS = ("approach_collision", "knocked_over")
+
+
+def outcome_protocol(record: dict) -> int:
+    """The trial protocol an outcome record was judged by (records before protocol 2 carry none)."""
+    return int(record.get("protocol", 1))
+
+
+def check_protocol(records, where: str, *, expected: int = TRIAL_PROTOCOL, hint: str | None = None) -> int | None:
+    """Refuse outcome records judged by another trial protocol than ``expected`` (None when empty)."""
+    found = sorted({outcome_protocol(r) for r in records if r is not None})
+    if not found:
+        return None
+    if found != [expected]:
+        raise InvalidInputError(
+            f"{where} holds outcomes of trial protocol {', '.join(map(str, found))}, "
+            f"and they would be mixed with protocol {expected}'s; the two are never mixed",
+            hint=hint or "what it holds can still be read as it is; re-simulate it (a new session, or a new "
+                         "--out for a bench run) to compare it with this protocol (docs/simulation.md, 'Protocols')")
+    return expected
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,8 +101,14 @@ class TrialOutcome:
     # (left, right): object-frame centre of pressure (m) of each finger's contacts after closing,
     # None where it touched nothing (and in records written before positions were stored)
     finger_points: tuple[tuple[float, float, float] | None, tuple[float, float, float] | None] = (None, None)
+    rotation_deg: float = 0.0                    # object rotation in the hand frame when judged (v2; 0 in v1 records)
+    protocol: int = TRIAL_PROTOCOL               # the trial protocol that judged it (records without one: 1)
 
     def __post_init__(self):
+        if self.protocol not in (1, 2):
+            raise InvalidInputError(f"unknown trial protocol {self.protocol!r} in an outcome", hint="1 or 2")
+        if self.protocol == 1 and self.reason in PROTOCOL_2_REASONS:
+            raise InvalidInputError(f"reason {self.reason!r} does not exist in trial protocol 1")
         if self.reason not in REASONS:
             raise InvalidInputError(f"unknown trial outcome reason {self.reason!r}", hint=f"one of {', '.join(REASONS)}")
         if self.success != (self.reason == "success"):
@@ -88,6 +125,8 @@ class TrialOutcome:
             "finger_points": [None if p is None else [float(x) for x in p] for p in self.finger_points],
             "detail": self.detail,
             "seed": int(self.seed),
+            "rotation_deg": float(self.rotation_deg),
+            "protocol": int(self.protocol),
             "rollout": None if self.rollout is None else self.rollout.to_dict(),
         }
 
@@ -109,6 +148,8 @@ class TrialOutcome:
                 seed=int(data.get("seed", 0)),
                 rollout=None if data.get("rollout") is None else Rollout.from_dict(data["rollout"]),
                 finger_points=tuple(None if p is None else tuple(float(x) for x in p) for p in points),
+                rotation_deg=float(data.get("rotation_deg", 0.0)),
+                protocol=outcome_protocol(data),
             )
         except (KeyError, ValueError, TypeError) as err:
             raise InvalidInputError(f"malformed trial outcome record: {err}", hint="write it with TrialOutcome.to_dict()") from None

@@ -1,6 +1,7 @@
-"""The MuJoCo grasp scene, built with MjSpec: a floating object and a free Panda hand.
+"""The MuJoCo grasp scene, built with MjSpec: the object (on a table in protocol 2) and a free Panda hand.
 
-World frame: +z up, gravity along -z (switched on by the trial after closing).
+World frame: +z up, gravity along -z (protocol 2: from the start; protocol 1: switched on by
+the trial after closing).
 Bodies:
     hand_target  mocap body the trial moves (a mocap body has no velocity, so it never
                  drags the object; the hand follows it through a weld)
@@ -8,9 +9,11 @@ Bodies:
     left_finger / right_finger  slide joints along the hand's +y / -y, coupled by an equality,
                  driven together by one position servo on their summed opening (the width)
     object       free body in the object frame, one mesh geom per convex part
+    table        (protocol 2) a mocap body holding a box geom; the trial puts its top under
+                 the object's lowest point
 
 Collision bits: hand geoms (contype 1, conaffinity 2) only touch object geoms (contype 2,
-conaffinity 1), so the hand never collides with itself. Object geoms have priority 1: the
+conaffinity 1) and the table (contype 4, conaffinity 3), so the hand never collides with itself. Object geoms have priority 1: the
 contact's friction and condim come from the object (its friction, plus the calibrated
 torsional and rolling friction).
 """
@@ -32,6 +35,8 @@ from ovgrasp_studio.simulation.params import TrialParams
 
 HAND_BITS = dict(contype=1, conaffinity=2)
 OBJECT_BITS = dict(contype=2, conaffinity=1)
+TABLE_BITS = dict(contype=4, conaffinity=3)      # touches the hand and the object
+TABLE_HALF = (0.5, 0.5, 0.02)                    # m: a 1 m square top, 4 cm thick
 WELD_DATA = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]   # anchor, relative pos, relative quat, torquescale (facts.md)
 
 
@@ -175,10 +180,36 @@ def build_spec(obj: ObjectModel, params: TrialParams, hulls: list[trimesh.Trimes
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0        # stiffer friction relative to normal: less creep in a held grasp
-    spec.option.gravity = [0, 0, 0]    # the trial switches gravity on after the fingers close
+    spec.option.gravity = [0, 0, 0]    # the trial sets gravity (protocol 1: on after the fingers close)
     _add_hand(spec, params)
     _add_object(spec, obj, hulls, params)
+    if params.protocol >= 2:
+        _add_table(spec, params)
     return spec
+
+
+def _add_table(spec: mujoco.MjSpec, params: TrialParams) -> None:
+    # a mocap body, not a world geom: MuJoCo bounds the world body's geoms at compile time, so
+    # a world geom moved per trial would be missed by the broad phase
+    body = spec.worldbody.add_body()
+    body.name = "table"
+    body.mocap = True                           # its frame is the table top's centre (set per trial)
+    geom = body.add_geom()
+    geom.name = "table"
+    geom.type = mujoco.mjtGeom.mjGEOM_BOX
+    geom.size = TABLE_HALF
+    geom.pos = [0.0, 0.0, -TABLE_HALF[2]]
+    geom.contype, geom.conaffinity = TABLE_BITS["contype"], TABLE_BITS["conaffinity"]
+    geom.condim = 4
+    geom.solref = params.contact_solref
+    geom.solimp = params.contact_solimp
+    geom.rgba = [0.55, 0.45, 0.35, 1]
+
+
+def _quat_mat(quat) -> np.ndarray:
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, np.float64))
+    return mat.reshape(3, 3)
 
 
 class PartLabeller:
@@ -229,6 +260,13 @@ class TrialScene:
         self.hand_geoms = frozenset(i for i in range(m.ngeom) if m.geom_bodyid[i] in hand_bodies)
         self.geom_side = {i: ("left", "right")[self.finger_bodies.index(m.geom_bodyid[i])]
                           for i in self.hand_geoms if m.geom_bodyid[i] in self.finger_bodies}
+        self.table_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "table")   # -1 in protocol 1
+        self.table_mocap = m.body_mocapid[body("table")] if self.table_geom >= 0 else -1
+        # the object's collision vertices (object frame): where its lowest point is for the table
+        self.object_vertices = np.concatenate([
+            m.mesh_vert[m.mesh_vertadr[m.geom_dataid[g]]: m.mesh_vertadr[m.geom_dataid[g]] + m.mesh_vertnum[m.geom_dataid[g]]]
+            @ _quat_mat(m.geom_quat[g]).T + m.geom_pos[g]
+            for g in sorted(self.object_geoms)])
 
     @classmethod
     def build(cls, obj: ObjectModel, params: TrialParams = TrialParams(), hulls=None) -> "TrialScene":

@@ -1,8 +1,10 @@
 """The table the object stands on in every observation.
 
-The MuJoCo trial floats the object without a table (the hand lifts it straight away), so a
-grasp that reaches under the table top would succeed there but is not executable: this check
-rejects it before simulation, with the same reason a start collision gets.
+Trial protocol 2 has this table in the simulation (its top under the object's lowest point),
+so a hand at the grasp reaching into it is a start collision there too; this check rejects
+such grasps before simulating, in a fraction of a millisecond, with the same reason (any box
+corner below the top, where the simulation tolerates 1 mm). Protocol 1 floated the object
+without a table, and this check was the only thing that kept the table out of reach.
 """
 
 from __future__ import annotations
