@@ -160,3 +160,45 @@ def test_outcomes_of_another_protocol_are_refused_when_mixed(box):
         with pytest.raises(InvalidInputError, match="protocol") as err:
             check_protocol(mixed, "a session")
         assert err.value.hint
+
+
+def test_a_bench_folder_of_another_protocol_is_not_resumed(tmp_path):
+    from ovgrasp_studio.bench.run import refuse_other_protocol, run_protocol
+    from ovgrasp_studio.bench.schema import SCHEMA
+
+    refuse_other_protocol(tmp_path / "new")                       # nothing there yet
+    (tmp_path / "run.json").write_text(json.dumps({"schema": SCHEMA, "status": "complete"}))
+    assert run_protocol(json.loads((tmp_path / "run.json").read_text())) == 1   # before protocol 2
+    with pytest.raises(InvalidInputError, match="trial protocol 1") as err:
+        refuse_other_protocol(tmp_path)
+    assert "bench tables" in err.value.hint and "--out" in err.value.hint
+    (tmp_path / "run.json").write_text(json.dumps({"schema": SCHEMA, "trial_protocol": TRIAL_PROTOCOL}))
+    refuse_other_protocol(tmp_path)
+
+
+def test_a_session_simulated_by_protocol_1_is_read_but_not_resumed(tmp_path):
+    from support.synthetic import build_session
+
+    from ovgrasp_studio.pipeline.models import ModelRegistry
+    from ovgrasp_studio.pipeline.run import resume
+    from ovgrasp_studio.session import SessionStore
+
+    sid = build_session(tmp_path, variant=False)
+    session = SessionStore(tmp_path).open(sid, write=True)
+    try:
+        outcomes = session.load_json("simulate", "outcomes")
+        assert {o["protocol"] for o in outcomes} == {TRIAL_PROTOCOL}
+        # what a session written before protocol 2 holds: no version in its outcomes
+        session.save_json("simulate", "outcomes", [{k: v for k, v in o.items() if k != "protocol"} for o in outcomes])
+    finally:
+        session.close()
+    with pytest.raises(InvalidInputError, match="trial protocol 1") as err:
+        resume(sid, store_root=tmp_path, progress=False, models=ModelRegistry())
+    assert "new session" in err.value.hint
+    from ovgrasp_studio.pipeline.files import StageFiles
+
+    reader = SessionStore(tmp_path).open(sid)
+    try:
+        assert len(StageFiles(reader).outcomes()) == len(outcomes)   # still read as it is
+    finally:
+        reader.close()
