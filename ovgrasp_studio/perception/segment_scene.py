@@ -9,11 +9,15 @@ benchmarks only) compares a result with the simulator's labels.
    least squares on its inliers; the normal is oriented towards the camera (when known), else
    towards the side most off-plane points lie on (what stands on a table is above it). A plane
    is refused as a support when it holds under ``min_plane_fraction`` of the cloud or when it
-   does not surround what stands on it (it must reach past them in at least
-   ``min_support_sectors`` of 8 directions in the plane: a box's top face or a mug's flat side
-   is no table).
+   does not surround what stands on it (after 3., it must reach past the largest cluster in at
+   least ``min_support_sectors`` of 8 directions in the plane: a box's top face or a mug's flat
+   side is no table).
 2. **Removal**: every point closer to the plane than ``max(min_height_m, 4 sigma)`` (sigma: the
    inliers' robust residual spread, i.e. the sensor's noise on the table) or below it.
+   With the colours, the flat parts of objects in that band are given back
+   (``recover_flat_parts``: chromaticity unlike the table's, joined to the cluster they touch;
+   a spatula's blade lying flat on the table is within a few mm of it: without this step the
+   chosen spatula/030 kept 35 % of its points, with it 99.6 %).
 3. **Clusters**: open3d's DBSCAN ``cluster_dbscan`` on a ``voxel_m`` downsample (eps
    ``cluster_eps_m``), labels carried back to every point by its nearest voxel point; clusters
    under ``min_cluster_points`` points are noise (label -1).
@@ -31,7 +35,7 @@ the generator's table filter cuts), ``table_normal`` its unit normal.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -54,6 +58,8 @@ class SegmentationParams:
     cluster_eps_m: float = 0.01
     cluster_min_points: int = 8           # DBSCAN's min_points on the voxel cloud
     min_cluster_points: int = 150         # full-resolution points of a kept cluster
+    chroma_min: float = 0.02              # a band point is not table when its chromaticity is this far off
+    chroma_sigmas: float = 6.0            # ... and this many robust spreads of the table's own
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,14 +155,6 @@ def fit_support_plane(points: np.ndarray, params: SegmentationParams, camera_pos
     if fraction < params.min_plane_fraction:
         return None, None, (f"no support plane: the largest plane holds {fraction:.0%} of the points "
                             f"(at least {params.min_plane_fraction:.0%} needed)")
-    above = (dist > max(params.min_height_m, 4 * sigma)) & (dist < params.max_height_m)
-    if above.sum() >= 50:
-        basis = _plane_basis(normal)
-        sectors = surrounding_sectors(pts[inlier] @ basis.T, pts[above] @ basis.T)
-        if sectors < params.min_support_sectors:
-            return None, None, (f"no support plane: the largest plane ({fraction:.0%} of the points) reaches past "
-                                f"what lies on it in {sectors} of {SECTORS} directions (at least "
-                                f"{params.min_support_sectors} needed); it looks like a face of the object, not a table")
     return plane, inlier, sigma
 
 
@@ -181,6 +179,47 @@ def cluster_above(points: np.ndarray, params: SegmentationParams) -> np.ndarray:
             continue
         out[labels == ids[i]] = k
         k += 1
+    return out
+
+
+def _chroma(colors: np.ndarray) -> np.ndarray:
+    c = np.asarray(colors, np.float64) + 1.0
+    return (c / c.sum(axis=1, keepdims=True))[:, :2]
+
+
+def recover_flat_parts(pts: np.ndarray, colors: np.ndarray, dist: np.ndarray, labels: np.ndarray, band_m: float,
+                       params: SegmentationParams) -> np.ndarray:
+    """Labels with the flat parts of objects given back: points in the removal band (closer to
+    the plane than ``band_m``, not below it) whose chromaticity is not the table's (a shadow keeps
+    the table's chromaticity; a steel blade or a white handle does not), joined to the cluster
+    they touch (DBSCAN over them and the clusters), or a new cluster when they touch none (a knife
+    lying flat)."""
+    table = labels == PLANE_LABEL
+    band = table & (dist > -params.plane_threshold_m) & (dist < band_m)
+    ref = _chroma(colors[table & (np.abs(dist) < band_m)][:: max(1, int(table.sum()) // 50_000)])
+    centre = np.median(ref, axis=0)
+    spread = 1.4826 * np.median(np.linalg.norm(ref - centre, axis=1))
+    off = np.linalg.norm(_chroma(colors[band]) - centre, axis=1) > max(params.chroma_min, params.chroma_sigmas * spread)
+    cand = np.flatnonzero(band)[off]
+    if len(cand) < params.min_cluster_points // 3:
+        return labels
+    kept = np.flatnonzero(labels >= 0)
+    both = np.concatenate([kept, cand])
+    sub = cluster_above(pts[both], replace(params, min_cluster_points=1))
+    out = labels.copy()
+    is_cand = np.zeros(len(both), bool)
+    is_cand[len(kept):] = True
+    n_old = int(labels.max()) + 1 if len(kept) else 0
+    new = n_old
+    for comp in np.unique(sub[sub >= 0]):
+        members = sub == comp
+        old = labels[both[members & ~is_cand]]
+        if len(old):
+            values, counts = np.unique(old, return_counts=True)
+            out[both[members & is_cand]] = values[np.argmax(counts)]
+        elif (members & is_cand).sum() >= params.min_cluster_points:
+            out[both[members & is_cand]] = new
+            new += 1
     return out
 
 
@@ -232,8 +271,16 @@ def pick(clusters: list[dict], relation: str | None, camera_pose=None) -> tuple[
     return i, "default: the most central of the clusters with at least half the largest's points", warnings
 
 
+def _whole(pts: np.ndarray, reason: str) -> SceneSegmentation:
+    return SceneSegmentation(labels=np.zeros(len(pts), np.int32), plane=None, table_z=None,
+                             clusters=[_describe(pts, None)], chosen=0,
+                             rule="no support plane: the whole cloud is the object",
+                             warnings=[reason + "; the whole cloud is taken as the object and no table filter applies"])
+
+
 def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pose=None, seed: int = 0,
-                  params: SegmentationParams = SegmentationParams(), require_plane: bool = True) -> SceneSegmentation:
+                  params: SegmentationParams = SegmentationParams(), require_plane: bool = True,
+                  colors: np.ndarray | None = None) -> SceneSegmentation:
     """Plane, clusters and the chosen instance of a scene cloud (module docstring).
 
     Without a support plane: ``require_plane`` raises with a hint; otherwise the whole cloud is
@@ -248,18 +295,26 @@ def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pos
         if require_plane:
             raise InvalidInputError(reason, hint="aim the camera so the table shows around the objects, or pass "
                                                  "a cloud of the object alone (it is then used whole)")
-        labels = np.zeros(len(pts), np.int32)
-        clusters = [_describe(pts, None)]
-        return SceneSegmentation(labels=labels, plane=None, table_z=None, clusters=clusters, chosen=0,
-                                 rule="no support plane: the whole cloud is the object",
-                                 warnings=[reason + "; the whole cloud is taken as the object and no table "
-                                           "filter applies"])
+        return _whole(pts, reason)
     dist = pts @ plane[:3] + plane[3]
     height = max(params.min_height_m, 4.0 * sigma)
     above = (dist > height) & (dist < params.max_height_m)
     labels = np.full(len(pts), PLANE_LABEL, np.int32)
     labels[dist >= params.max_height_m] = NOISE_LABEL
     labels[above] = cluster_above(pts[above], params)
+    if colors is not None:
+        labels = recover_flat_parts(pts, np.asarray(colors), dist, labels, height, params)
+    if (labels >= 0).sum() >= 50:
+        basis = _plane_basis(plane[:3])
+        sectors = surrounding_sectors(pts[labels == PLANE_LABEL] @ basis.T, pts[labels == 0] @ basis.T)
+        if sectors < params.min_support_sectors:
+            reason = (f"no support plane: the largest plane ({float(inlier.mean()):.0%} of the points) reaches past "
+                      f"what stands on it in {sectors} of {SECTORS} directions (at least "
+                      f"{params.min_support_sectors} needed); it looks like a face of the object, not a table")
+            if require_plane:
+                raise InvalidInputError(reason, hint="aim the camera so the table shows around the objects, or "
+                                                     "pass a cloud of the object alone (it is then used whole)")
+            return _whole(pts, reason)
     n_clusters = int(labels.max()) + 1 if (labels >= 0).any() else 0
     clusters = [_describe(pts[labels == k], plane) for k in range(n_clusters)]
     chosen, rule, warnings = pick(clusters, relation, camera_pose)

@@ -48,7 +48,7 @@ def segment_into(files, *, seed: int, n_points: int, relation: str | None = None
         files.write_segmentation(record, None, None)
         return {"legacy": True}
     seg = segment_scene(scene.points, relation=relation, camera_pose=camera_pose, seed=seed,
-                        require_plane=not sensor)
+                        require_plane=not sensor, colors=scene.colors)
     record = seg.to_record() | {"relation": relation, "scene_points": int(len(scene))}
     if seg.chosen is None:
         files.write_segmentation(record | {"n_points": 0}, seg.labels, None)
