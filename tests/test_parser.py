@@ -46,22 +46,51 @@ def test_parses_canonical_names(text, obj, part, relation):
     assert (t.object, t.part, t.relation, t.raw) == (obj, part, relation, text)
 
 
+OPEN = [   # open vocabulary: words the vocabulary does not know pass through verbatim, no part is dropped
+    ("lift the kettle using its handle", "kettle", "handle", False, False),
+    ("grab the hammer by the heavy end", "hammer", "heavy end", True, False),
+    ("the spout of the mug", "mug", "spout", True, False),
+    ("grasp the mug near the spout", "mug", "spout", True, False),
+    ("grasp the knob of the pan", "pan", "knob", True, False),
+    ("grasp the mug by the wing", "mug", "wing", True, False),
+    ("grasp the mug by its cap", "mug", "cap", True, False),        # a bottle's part, not a mug's: verbatim
+    ("the kettle spout", "kettle", "spout", False, False),
+    ("hold the watering can near the spout", "watering can", "spout", False, False),
+    ("grasp the handle", "object", "handle", False, False),         # no object named: the scene's target
+    ("hold the skillet by its long grip", "pan", "handle", True, True),
+]
+
+
+@pytest.mark.parametrize("text,obj,part,object_known,part_known", OPEN)
+def test_unknown_words_pass_through_and_no_part_is_dropped(text, obj, part, object_known, part_known):
+    t = parse_instruction(text)
+    assert (t.object, t.part, t.object_known, t.part_known) == (obj, part, object_known, part_known)
+
+
+def test_modifiers_and_references_are_kept_for_the_record():
+    t = parse_instruction("hold the skillet by its long grip")
+    assert t.passed_through == ("long",)
+    t = parse_instruction("grasp the mug near the bowl by its handle")
+    assert (t.object, t.part, t.reference) == ("mug", "handle", "bowl")
+    assert parse_instruction("the pan near the bowl").part == "pan"      # a pan's bowl is its own part
+    assert TargetPhrase.from_dict(t.to_dict()) == t
+    old = {"object": "mug", "part": "handle", "relation": None, "raw": "x"}   # a parse stage of an older session
+    assert TargetPhrase.from_dict(old).part_known is True
+
+
 @pytest.mark.parametrize("text,understood", [
-    ("grasp the mug by its", "found the object 'mug' but no part"),
-    ("grasp the mug by the wing", "found the object 'mug' but no part I know in 'by the wing'"),
-    ("grasp the handle", "found the part 'handle' but no object"),
-    ("grasp the mug by its cap", "'cap' is not a part of a mug; its parts are handle, body, rim"),
-    ("grasp the mug next to the bottle", "several objects"),
-    ("grasp the mug by the handle and the rim", "several parts (handle, rim)"),
+    ("grasp the mug by its", "ends where its part should be named"),
+    ("grasp the mug by the handle and the rim", "several parts"),
     ("the left nearest mug", "several relations (left, nearest)"),
-    ("hello robot", "found no object I know"),
+    ("hello robot", "found no object or part named"),
+    ("grasp it", "found no object or part named"),
     ("   ", "empty"),
 ])
 def test_unreadable_instructions_say_what_was_understood(text, understood):
     with pytest.raises(InvalidInputError) as err:
         parse_instruction(text)
     assert understood in err.value.message
-    assert "grasp the mug by its handle" in err.value.hint       # the accepted forms
+    assert "grasp the mug by its handle" in err.value.hint or "name the part" in err.value.hint
 
 
 def test_deterministic_and_json_round_trip():

@@ -107,8 +107,26 @@ RELATIONS: dict[str, list[str]] = {
     "back": ["back", "rear", "rearmost", "at the back", "in the back", "behind", "backmost"],
     "nearest": ["nearest", "closest", "nearer", "closer", "nearest to me", "closest to me"],
     "largest": ["largest", "biggest", "large", "big", "larger", "bigger", "huge"],
+    "smallest": ["smallest", "small", "smaller", "tiny", "little", "littlest"],
 }
 
-# Words that introduce the part a hand should hold: "by its handle", "at the neck", "on the lid".
-PART_PREPOSITIONS = ["by", "at", "on", "from", "around", "near"]
-DETERMINERS = ["the", "its", "their", "a", "an", "his", "her", "this", "that"]
+# Words that introduce the part a hand should hold: "by its handle", "at the neck", "on the lid",
+# "using its handle", "with the grip", "near the spout".
+PART_PREPOSITIONS = ["by", "at", "on", "from", "around", "near", "using", "with", "via", "holding", "gripping",
+                     "grabbing", "grasping"]
+DETERMINERS = ["the", "its", "their", "a", "an", "his", "her", "this", "that", "these", "those", "my", "your",
+               "one", "some", "any", "each", "both", "of"]
+# Words around the noun phrases that name nothing: the request, politeness, the robot.
+FILLER = ["please", "kindly", "could", "can", "would", "will", "you", "i", "we", "want", "need", "like", "to",
+          "me", "us", "for", "robot", "now", "then", "go", "and", "just", "try", "carefully", "gently", "slowly",
+          "firmly", "quickly", "grasp", "grab", "pick", "up", "take", "hold", "lift", "get", "seize", "pinch",
+          "carry", "pull", "move", "fetch", "bring", "raise", "catch", "clutch", "grip", "hand", "pass", "give",
+          "it", "let", "lets", "let's", "hello", "hi", "hey", "thanks", "thank", "ok", "okay", "do", "should",
+          "must", "over", "there", "here", "that", "object", "thing", "item"]
+# Words after which another object is named for reference, not as a part: "the mug next to the bowl".
+REFERENCE_WORDS = ["next", "beside", "besides", "between", "under", "inside", "in", "into", "onto", "than", "near"]
+# Part words of objects the library does not have (open vocabulary: "the kettle spout", "the
+# pot's knob"); a trailing one in a single noun phrase is read as its part.
+COMMON_PARTS = ["handle", "handles", "spout", "lid", "rim", "neck", "cap", "head", "blade", "base", "stem", "knob",
+                "shaft", "tip", "tines", "grip", "trigger", "nozzle", "bail", "chuck", "jaw", "body", "bowl", "edge",
+                "top", "bottom", "side", "end", "arm", "leg", "ear", "loop", "bristles", "cork", "stopper", "mouth"]
