@@ -110,3 +110,17 @@ def test_record_prints_its_notes_escaped(tmp_path, monkeypatch, capsys):
     assert main(["record", "20261218-000000-x-000000", "--store", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "\x1b" not in out and "\u202e" not in out and "\\x1b[2J" in out and out.count("\n") == 2
+
+
+def test_a_nan_pose_is_called_non_finite_not_a_shape_error():
+    import numpy as np
+
+    from ovgrasp_studio.errors import InvalidInputError
+    from ovgrasp_studio.simulation.trial import check_pose
+
+    pose = np.eye(4)
+    pose[0, 3] = np.nan
+    with pytest.raises(InvalidInputError, match="grasp holds NaN or infinite values"):
+        check_pose(pose, "grasp")
+    with pytest.raises(InvalidInputError, match=r"must be a 4x4 matrix, got shape \(3, 3\)"):
+        check_pose(np.eye(3), "grasp")

@@ -56,8 +56,10 @@ def scene_for(obj: ObjectModel, params: TrialParams) -> TrialScene:
 
 def check_pose(pose, what: str) -> np.ndarray:
     pose = np.asarray(pose, dtype=np.float64)
-    if pose.shape != (4, 4) or not np.isfinite(pose).all():
-        raise InvalidInputError(f"{what} must be a finite 4x4 matrix, got shape {pose.shape}", hint="pass a homogeneous transform")
+    if pose.shape != (4, 4):
+        raise InvalidInputError(f"{what} must be a 4x4 matrix, got shape {pose.shape}", hint="pass a homogeneous transform")
+    if not np.isfinite(pose).all():        # its own message: a NaN pose has the right shape
+        raise InvalidInputError(f"{what} holds NaN or infinite values", hint="drop or fix the non-finite pose first")
     rot = pose[:3, :3]
     if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-3) or np.linalg.det(rot) < 0.99 or not np.allclose(pose[3], [0, 0, 0, 1]):
         raise InvalidInputError(
