@@ -95,3 +95,13 @@ def test_datagen_then_train_one_step_then_a_tiny_bench(tmp_path, capsys):
     assert _json(capsys)["trials"]["ok"] == 1
     assert main(["bench", "tables", out, "--w-sem", "0.5", "--json"]) == 0
     assert "table2" in json.dumps(_json(capsys)["outputs"])
+
+
+def test_parse_prints_what_was_read_and_which_words_passed_through(capsys):
+    assert main(["parse", "lift the kettle using its handle", "--json"]) == 0
+    out = _json(capsys)
+    assert (out["object"], out["part"], out["object_known"]) == ("kettle", "handle", False)
+    assert main(["parse", "hold the skillet by its long grip"]) == 0
+    text = capsys.readouterr().out
+    assert "'pan' (vocabulary)" in text and "long" in text
+    assert main(["parse", "hello robot"]) == 2 and "no object or part named" in capsys.readouterr().err

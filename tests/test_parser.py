@@ -138,3 +138,18 @@ def test_vocabulary_names_exactly_the_library_categories_and_parts():
     from ovgrasp_studio.objects.library import categories
 
     assert {c: set(p) for c, p in categories().items()} == {c: set(e["parts"]) for c, e in VOCABULARY.items()}
+
+
+def test_the_committed_instruction_bank_is_read_whole_without_dropping_a_part():
+    """benchmarks/data/instructions.json: >= 300 instructions in many styles, annotated by template."""
+    import json
+    from pathlib import Path
+
+    bank = json.loads((Path(__file__).resolve().parents[1] / "benchmarks/data/instructions.json").read_text())
+    rows = bank["instructions"]
+    assert len(rows) >= 300 and sum(not r["object_known"] for r in rows) >= 100
+    parser = RuleBasedParser()
+    parsed = [parser.parse(r["text"]) for r in rows]           # every one is accepted
+    assert not [r["text"] for r, t in zip(rows, parsed) if r["part"] is not None and t.part is None]
+    exact = sum((t.object, t.part) == (r["object"], r["part"]) for r, t in zip(rows, parsed))
+    assert exact / len(rows) >= 0.95

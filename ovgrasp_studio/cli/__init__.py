@@ -11,11 +11,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ovgrasp_studio.cli import (bench, datagen, demo, objects, observe, record, report, rerank, run, sessions,
-                                train, view)
+from ovgrasp_studio.cli import (bench, datagen, demo, objects, observe, parse, record, report, rerank, run,
+                                sessions, train, view)
 from ovgrasp_studio.errors import OvgraspError
 
-VERBS = (objects, observe, sessions, demo, run, rerank, datagen, train, report, bench, record, view)
+VERBS = (objects, observe, sessions, demo, parse, run, rerank, datagen, train, report, bench, record, view)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -232,6 +232,8 @@ class RuleBasedParser:
         stop = next((j for j, t in enumerate(tokens) if t in PART_PREPOSITIONS or t in REFERENCE_WORDS), len(tokens))
         mentions = self.lexicon.scan(self._np(tokens[:stop]))
         head_category = next((m.category for m in self.lexicon.scan(head) if m.category), None)
+        if head_category is None:      # an object we know no parts of: "the spoon near the bowl" keeps its part
+            return False
         return any(m.category and head_category not in m.parts for m in mentions)
 
     def _np(self, tokens: list[str] | None, leading: bool = False) -> list[str]:
@@ -293,7 +295,8 @@ class RuleBasedParser:
     def _forms_hint(self) -> str:
         objects = ", ".join(self.vocabulary)
         return ("write e.g. 'grasp the mug by its handle', 'the handle of the mug', 'the left mug's handle' "
-                f"or 'take the box'; objects: {objects}; relations: {', '.join(RELATIONS)}")
+                f"or 'take the box'; any object and part words are read (these have synonyms: {objects}); "
+                f"relations: {', '.join(RELATIONS)}")
 
 
 _PARSERS: dict[str, Callable[[], InstructionParser]] = {"rules": RuleBasedParser}
