@@ -103,16 +103,18 @@ def test_the_hand_touching_the_object_on_its_way_in_is_an_approach_collision(box
     assert run_trial(box, grasp, params=replace(params, approach_distance=0.0)).reason == "no_contact"
 
 
-def test_closing_off_centre_on_the_mug_handle_knocks_the_mug_round(mug):
-    # the first pad meets the handle 2.5 cm early and spins the mug on the table before the
-    # other pad arrives: protocol 1 (floating, no table) re-centred it for free
+def test_closing_off_centre_on_the_mug_handle_spins_the_mug_but_does_not_knock_it_over(mug):
+    # the first pad meets the handle 2.5 cm early and spins the mug ~17 deg on the table
+    # before the other pad arrives (protocol 1 floated it round for free): a spin is not a tip,
+    # and the grasp that results still holds
     bar = np.array(mug.meta["anchors"]["handle_grip_bar"])
-    grasp = pose_from_tcp(bar + [0.0, 0.025, 0.0], [0, 0, -1], [0, 1, 0])
-    outcome = run_trial(mug, grasp)
-    assert outcome.reason == "knocked_over", outcome.detail
-    assert "turned the object" in outcome.detail and outcome.rotation_deg > 10
-    centred = run_trial(mug, pose_from_tcp(bar, [0, 0, -1], [0, 1, 0]))
-    assert centred.success, centred.detail
+    outcome = run_trial(mug, pose_from_tcp(bar + [0.0, 0.025, 0.0], [0, 0, -1], [0, 1, 0]), record=True)
+    assert outcome.success, outcome.detail
+    roll = outcome.rollout
+    closed = int(np.argmin(np.abs(roll.times - (TrialParams().approach_distance / 0.4 + TrialParams().close_time))))
+    spin = roll.object_poses[closed, :3, :3].astype(float) @ roll.object_poses[0, :3, :3].astype(float).T
+    assert np.degrees(np.arccos((np.trace(spin) - 1) / 2)) > 10          # it did turn on the table
+    assert np.degrees(np.arccos(np.clip(spin[2, 2], -1, 1))) < 5          # about the vertical
 
 
 def test_an_object_that_turns_in_the_hand_fails_even_when_its_centre_stays(mug):

@@ -14,7 +14,7 @@ from ovgrasp_studio.simulation.params import TRIAL_PROTOCOL
 #   collision_at_start   the open hand at the grasp pose penetrates the object or the table
 #   approach_collision   (v2) the open hand touches the object or the table on its way in
 #   no_contact           after closing, a finger (or both) touches nothing
-#   knocked_over         (v2) the closing fingers tipped or pushed the object away before holding it
+#   knocked_over         (v2) the closing fingers tipped the object over (> max_rotation_deg) before holding it
 #   slipped_during_lift  lost, moved or turned in the hand during the lift
 #   dropped_in_shake     lost, moved or turned in the hand in the shake or the hold
 # New reasons are appended, so a reason's index (datagen's int8 codes) never changes.
@@ -101,7 +101,7 @@ class TrialOutcome:
     # (left, right): object-frame centre of pressure (m) of each finger's contacts after closing,
     # None where it touched nothing (and in records written before positions were stored)
     finger_points: tuple[tuple[float, float, float] | None, tuple[float, float, float] | None] = (None, None)
-    rotation_deg: float = 0.0                    # object rotation in the hand frame when judged (v2; 0 in v1 records)
+    rotation_deg: float = 0.0                    # object rotation in the hand frame when judged (knocked_over: its tilt; 0 in old records)
     protocol: int = TRIAL_PROTOCOL               # the trial protocol that judged it (records without one: 1)
 
     def __post_init__(self):

@@ -14,7 +14,7 @@ from ovgrasp_studio.errors import InvalidInputError
 #      teleported to the grasp, drift is judged at the centre of mass only, 0.1 s hold
 #   2  the object rests on the table under gravity from the start, the open hand comes in
 #      along its approach axis from approach_distance back (touching anything on the way:
-#      approach_collision), an object the closing fingers tip or push away is knocked_over,
+#      approach_collision), an object the closing fingers tip over is knocked_over,
 #      the object must also not turn more than max_rotation_deg in the hand, 0.5 s hold
 TRIAL_PROTOCOL = 2
 PROTOCOLS = (1, 2)
@@ -56,8 +56,8 @@ class TrialParams:
     gravity: float = 9.81                # m/s^2
     # judging
     max_drift: float = 0.02              # m: object centre-of-mass motion in the hand frame
-    max_rotation_deg: float = 10.0       # deg (v2): object rotation in the hand frame; also the tip
-                                         # (and max_drift the push) allowed while the fingers close
+    max_rotation_deg: float = 10.0       # deg (v2): object rotation in the hand frame; also the tilt
+                                         # allowed while the fingers close (more: knocked_over)
     # execution noise for robustness studies (v2; off by default): the executed grasp is the
     # commanded one moved by up to +-noise_m along each hand axis and turned by up to
     # +-noise_deg about a random axis, drawn from the trial's seed

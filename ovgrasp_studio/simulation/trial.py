@@ -346,18 +346,18 @@ def _approach(run: _Run) -> str | None:
     return None
 
 
-def _knocked_over(run: _Run, start_pos: np.ndarray, start_rot: np.ndarray) -> tuple[str | None, float, float]:
-    """Protocol 2: did the closing fingers tip, spin or push the object away? (detail, moved m, turned deg)."""
-    p = run.p
-    moved = float(np.linalg.norm(run.d.xipos[run.s.object_body] - start_pos))
-    turned = _rotation_deg(start_rot.T @ run.d.xmat[run.s.object_body].reshape(3, 3))
-    if turned > p.max_rotation_deg:
-        return (f"the closing fingers turned the object {turned:.0f} deg on the table "
-                f"(limit {p.max_rotation_deg:.0f} deg)"), moved, turned
-    if moved > p.max_drift:
-        return (f"the closing fingers pushed the object {moved * 1000:.0f} mm "
-                f"(limit {p.max_drift * 1000:.0f} mm)"), moved, turned
-    return None, moved, turned
+def _knocked_over(run: _Run, start_rot: np.ndarray) -> tuple[str | None, float]:
+    """Protocol 2: did the closing fingers tip the object over? (detail, tilt deg).
+
+    Tilt is the angle its upright axis (the object direction that pointed up at the start)
+    turned while the fingers closed. Spinning it about the vertical or sliding it on the table
+    is not tilting: it costs friction against the table now, and whether the grasp still holds
+    is for the lift to tell (a bowl spun on its rim is the same bowl)."""
+    rel = run.d.xmat[run.s.object_body].reshape(3, 3) @ start_rot.T
+    tilt = float(np.degrees(np.arccos(np.clip(rel[2, 2], -1.0, 1.0))))
+    if tilt > run.p.max_rotation_deg:
+        return f"the closing fingers tipped the object {tilt:.0f} deg over (limit {run.p.max_rotation_deg:.0f} deg)", tilt
+    return None, tilt
 
 
 def _simulate(run: _Run) -> tuple[str, float, float, tuple, str]:
@@ -374,7 +374,6 @@ def _simulate(run: _Run) -> tuple[str, float, float, tuple, str]:
         if detail is not None:
             return "approach_collision", 0.0, 0.0, none, detail
         run._record(force=True)
-    start_pos = run.d.xipos[run.s.object_body].copy()
     start_rot = run.d.xmat[run.s.object_body].reshape(3, 3).copy()
 
     # close onto whatever is between the pads: the target sweeps to 0 at a finite speed, then
@@ -387,9 +386,9 @@ def _simulate(run: _Run) -> tuple[str, float, float, tuple, str]:
         what = f"only the {touching[0]} finger touches" if touching else "neither finger touches"
         return "no_contact", 0.0, 0.0, touch, f"{what} the object after closing (width {run.width() * 1000:.1f} mm)"
     if run.v2:
-        detail, moved, turned = _knocked_over(run, start_pos, start_rot)
+        detail, tilt = _knocked_over(run, start_rot)
         if detail is not None:
-            return "knocked_over", moved, turned, touch, detail
+            return "knocked_over", 0.0, tilt, touch, detail
     run.ref_com, run.ref_rot = run.object_pose_in_hand()
 
     run.m.opt.gravity[:] = (0.0, 0.0, -p.gravity)
