@@ -117,6 +117,24 @@ def test_closing_off_centre_on_the_mug_handle_spins_the_mug_but_does_not_knock_i
     assert np.degrees(np.arccos(np.clip(spin[2, 2], -1, 1))) < 5          # about the vertical
 
 
+@pytest.mark.slow   # the pan's convex decomposition the first time (then cached)
+def test_closing_fingers_that_tip_the_pan_knock_it_over():
+    # a verified positive of the grasp dataset (protocol 1: it held); on the table the first
+    # pad to arrive tips the pan about 18 deg before the grasp closes
+    from pathlib import Path
+
+    from ovgrasp_studio.datagen.dataset import read_instance
+
+    data = read_instance(Path(__file__).resolve().parents[1] / "data" / "grasps", "train", "pan/000")
+    row = int(np.flatnonzero(data.trial_seed == 848702479)[0])
+    pan, pose, seed = load_object("pan/000"), data.poses[row].astype(np.float64), 848702479
+    assert data.label[row] == 1
+    assert run_trial(pan, pose, seed=seed, params=TrialParams.v1()).success
+    outcome = run_trial(pan, pose, seed=seed)
+    assert outcome.reason == "knocked_over", outcome.detail
+    assert "tipped the object" in outcome.detail and outcome.rotation_deg > TrialParams().max_rotation_deg
+
+
 def test_an_object_that_turns_in_the_hand_fails_even_when_its_centre_stays(mug):
     # a pinch on the mug handle from outside with little torsional friction: the mug turns
     # ~8 deg about the pads while its centre of mass moves ~1 cm (< the 2 cm drift limit)
