@@ -153,3 +153,15 @@ def test_the_committed_instruction_bank_is_read_whole_without_dropping_a_part():
     assert not [r["text"] for r, t in zip(rows, parsed) if r["part"] is not None and t.part is None]
     exact = sum((t.object, t.part) == (r["object"], r["part"]) for r, t in zip(rows, parsed))
     assert exact / len(rows) >= 0.95
+
+
+def test_the_offline_scorer_says_which_phrases_it_never_learned():
+    from ovgrasp_studio.grounding.familiarity import FAMILIAR_SIMILARITY, familiarity
+    from ovgrasp_studio.grounding.scorer import make_scorer
+
+    scorer = make_scorer("offline")
+    known = familiarity(scorer, "the handle of a mug")
+    assert known["familiar"] and known["nearest"][0]["concept"] == "the handle of a mug"
+    unseen = familiarity(scorer, "the bristles of a toothbrush")
+    assert not unseen["familiar"] and unseen["similarity"] < FAMILIAR_SIMILARITY
+    assert len(unseen["nearest"]) == 3 and unseen["nearest"][0]["similarity"] >= unseen["nearest"][1]["similarity"]

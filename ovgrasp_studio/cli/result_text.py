@@ -24,10 +24,21 @@ def format_result(result: dict) -> str:
             if away:
                 parts += f" ({away})"
             lines.append(f"MuJoCo       {held}; fingers on {parts}; {result['failure_type']}")
-    if result.get("grounding"):
-        g = result["grounding"]
+    g = result.get("grounding") or {}
+    if g.get("evaluable") is False:
+        lines.append(f"grounding    not judged: {g['reason']}")
+    elif "precision" in g:
         lines.append(f"grounding    |P_target| {g.get('target_points', 0)}, on the part: precision {g['precision']:.2f}, "
                      f"IoU {g['iou']:.2f}")
+    if g.get("status") == "unfamiliar":
+        near = ", ".join(f"{n['concept']!r} {n['similarity']:.2f}" for n in g["familiarity"]["nearest"])
+        lines.append(f"warning      the offline scorer never learned anything near {result['target']['prompt']!r} "
+                     f"(nearest: {near}; familiar from {g['familiarity']['threshold']:.2f}): its masks are a guess")
+    elif g.get("status") == "no_target":
+        best = g.get("best_point_score")
+        lines.append("grounding    no point clears tau_s " + f"{g['tau_s']:.3f}"
+                     + (f"; the best S(p) is {best:.3f}: `rerank SESSION --tau-s {best - 0.005:.3f}` would admit it"
+                        if best is not None else "; no view has a scored mask"))
     t = result["timings_ms"]
     apart = ("total", "record", "load", "import", "wall")
     shown = [f"{k} {v:.0f}" for k, v in t.items() if v is not None and k not in apart]

@@ -172,7 +172,13 @@ def grounding_check(ctx: RunContext, tau_s: float) -> dict:
         return {"ok": False, "reason": "P_target is empty", "precision": 0.0, "recall": 0.0, "iou": 0.0}
     names = ctx.files.part_names()
     k = ctx.files.judged_object()
-    if target["part"] is None or pc.part_id is None or target["part"] not in names:
+    if target["part"] is not None and pc.part_id is not None and target["part"] not in names:
+        # an open-vocabulary part the object's labels do not have ("the spout of a mug"): nothing
+        # to check P_target against, so no grounding can be credited
+        return {"ok": False, "reason": f"the object has no labelled part {target['part']!r} (its parts: "
+                f"{', '.join(names)}): the grounding cannot be judged", "precision": 0.0, "recall": 0.0, "iou": 0.0,
+                "target_points": int(in_target.sum()), "evaluable": False}
+    if target["part"] is None or pc.part_id is None:
         on_part = pc.object_id == k if pc.object_id is not None else np.ones(len(in_target), bool)
     else:
         on_part = (pc.part_id == names.index(target["part"])) & (pc.object_id == k)

@@ -159,6 +159,24 @@ def _timings(session: Session, ctx: RunContext | None) -> dict:
     return out
 
 
+def grounding_status(session: Session, files: StageFiles, best: dict) -> dict:
+    """What the method itself can say about its grounding, ground truth or not: "ok", "unfamiliar"
+    (the offline scorer was never trained on anything near the phrase; grounding.familiarity) or
+    "no_target" (no point's S(p) clears tau_s: the best score and the tau_s that would admit it)."""
+    known = ((session.manifest["stages"].get("score") or {}).get("summary") or {}).get("familiarity")
+    status = {"status": "ok", "familiarity": known}
+    if known is not None and not known["familiar"]:
+        status["status"] = "unfamiliar"
+    if best["best"] is None and files.completed("fuse"):
+        scores = files.point_scores(stored=True)
+        finite = scores[np.isfinite(scores)]
+        tau_s = best["params"]["tau_s"]
+        if finite.size == 0 or float(finite.max()) <= tau_s:
+            status |= {"status": "no_target", "best_point_score": float(finite.max()) if finite.size else None,
+                       "tau_s": tau_s}
+    return status
+
+
 def result_record(session: Session, ctx: RunContext | None = None, stage: str = "rank",
                   judge_stage: str = "judge") -> dict:
     """The --json document of demo / run / rerank (read back from the files, as written)."""
@@ -193,7 +211,7 @@ def result_record(session: Session, ctx: RunContext | None = None, stage: str = 
         "best": record_best,
         "failure": best["failure"],
         "failure_type": verdict["failure_type"] if verdict else None,
-        "grounding": verdict["grounding"] if verdict else None,
+        "grounding": (verdict["grounding"] if verdict else {}) | grounding_status(session, files, best),
         "instance": verdict.get("instance") if verdict else None,
         "segmentation": _segmentation_summary(files),
         "candidates": int(len(poses)),

@@ -65,7 +65,8 @@ def run_segment(ctx: RunContext) -> dict:
 
 
 def run_score(ctx: RunContext) -> dict:
-    from ovgrasp_studio.grounding.instruction import TargetPhrase
+    from ovgrasp_studio.grounding.familiarity import familiarity
+    from ovgrasp_studio.grounding.instruction import TargetPhrase, part_prompt
     from ovgrasp_studio.grounding.scorer import score_views
 
     scorer = ctx.models.scorer(ctx.params)
@@ -73,7 +74,9 @@ def run_score(ctx: RunContext) -> dict:
     per_view = score_views(scorer, target, ctx.files.views(),
                            ctx.files.all_masks(ctx.params.n_views))   # Eq. (2), prompt ensemble
     scores = ctx.files.write_mask_scores(per_view)
-    return {"scored_masks": len(scores), "max_score": max(scores.score.tolist(), default=None)}
+    known = familiarity(scorer, part_prompt(target))          # does the scorer know this phrase at all?
+    return {"scored_masks": len(scores), "max_score": max(scores.score.tolist(), default=None),
+            "familiarity": known}
 
 
 def mask_scores_by_view(ctx: RunContext) -> list[np.ndarray]:

@@ -26,10 +26,12 @@ from ovgrasp_studio.session import SessionStore
 
 K, T, VIEWS = 8, 5, 2
 INSTRUCTION = "grasp the mug by its handle"
+# The stand-ins are not the method: the fixture keeps the renderer's exact depth so the outcomes
+# planted in its copies (support/studio.py) stay where the studio tests expect them.
 PARAMS = PipelineParams(candidates=K, steps=T, n_views=VIEWS, view_size=128, n_points=1024, record_rollouts=3,
-                        tau_s=0.25)
+                        tau_s=0.25, clean_depth=True)
 DROPPED = K - 1       # the stand-in collision filter drops the last candidate
-DEMO_PARAMS = PipelineParams(tau_s=0.25)   # the demo's size: K = 100, T = 25, 6 views of 256², 4096 points, 5 rollouts
+DEMO_PARAMS = PipelineParams(tau_s=0.25, clean_depth=True)   # the demo's size: K = 100, T = 25, 6 views of 256², 4096 points, 5 rollouts
 
 
 # --- stand-ins for the stages that need trained models ----------------------------------
