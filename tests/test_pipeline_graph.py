@@ -115,9 +115,10 @@ def test_an_empty_record_is_todays_defaults_and_schema_1_migrates():
 
 
 def test_a_session_says_which_schema_its_params_have():
-    manifest = {"params": PipelineParams().to_dict(), "params_version": 2}
+    manifest = {"params": PipelineParams().to_dict(), "params_version": PipelineParams.SCHEMA_VERSION}
     assert PipelineParams.of_session(manifest) == PipelineParams()
     older = {"params": {k: v for k, v in PipelineParams().to_dict().items() if k != "waist"}}
     assert PipelineParams.of_session(older).waist is False        # no params_version: schema 1
-    with pytest.raises(InvalidInputError, match="schema version 3"):
-        PipelineParams.from_dict({}, version=3)
+    newer = PipelineParams.SCHEMA_VERSION + 1
+    with pytest.raises(InvalidInputError, match=f"schema version {newer}"):
+        PipelineParams.from_dict({}, version=newer)

@@ -106,12 +106,8 @@ class PipelineParams:
     @property
     def ranking(self) -> RankingParams:
         if self.tau_s is None:
-            raise InvalidInputError("tau_s is not resolved yet", hint="PipelineParams.resolved(scorer) sets it")
+            raise InvalidInputError("tau_s is not resolved yet", hint="run_pipeline sets it from the scorer (ModelRegistry.default_tau_s)")
         return RankingParams(tau_s=self.tau_s, delta=self.delta, r_grip=self.r_grip, w_sem=self.w_sem)
-
-    def resolved(self, scorer) -> "PipelineParams":
-        """tau_s from the scorer's calibrated default when the user gave none."""
-        return self if self.tau_s is not None else replace(self, tau_s=float(scorer.default_tau_s))
 
     def to_dict(self) -> dict:
         return configs.to_dict(self)
