@@ -17,8 +17,10 @@ candidates (held or not), and the run's own g* (held; on the part by the strict 
 Quality figures only (speed is load-dependent and measured elsewhere), so this may run beside
 other work. Writes benchmarks/results/observations.json and observations.md.
 
-Not yet measured here (issue 16, open): the segmentation stage (the cloud is still cut by the
-simulator's segmentation), the stricter trial, and the table height from a plane fit.
+The pipeline's runs here go through the segment_scene stage (the method cuts the object out of
+the scene cloud and fits the table; since #16 item 3); the segmentation's own figures are
+benchmarks/bench_segmentation.py's (the ``segmentation`` key of the same file). Not yet measured
+here (issue 16, open): the stricter trial.
 """
 
 from __future__ import annotations

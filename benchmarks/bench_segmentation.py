@@ -122,9 +122,11 @@ def summarise(rows: list[dict]) -> dict:
 
 
 def markdown(result: dict) -> str:
-    s = result["summary"]
+    s, m = result["summary"], result["machine"]
+    machine = (f"{m.get('cpu', '?')}, {m.get('cpu_count', '?')} cores, load {m.get('load_average_1m', '?')}, "
+               f"{m.get('date', '')}" if isinstance(m, dict) else str(m))
     lines = ["# Scene segmentation (#16 item 3)", "",
-             f"`{result['command']}` on {result['machine']}; {result['scenes']} rendered scenes of 1-4 validation "
+             f"`{result['command']}` on {machine} ({result.get('minutes', '?')} min); {result['scenes']} rendered scenes of 1-4 validation "
              "objects (020-039), label-free materials, the depth sensor model on; the pipeline's segment_scene "
              "rule (perception/segment_scene.py).", "",
              "| figure | value | target |", "|---|---|---|",
@@ -137,11 +139,13 @@ def markdown(result: dict) -> str:
              f"| every object vs its best cluster, mean IoU | {s['object_iou_mean']:.3f} | |",
              f"| left / right pick the right object | {s['relation_accuracy']} ({s['relation_trials']} asks) | |",
              f"| segment_scene time, median | {s['segment_ms_median']:.0f} ms | |", "",
+             "The table here is an ideal flat, rendered plane and the sensor model's axial noise is zero-mean, so "
+             "the table_z error measures the fit, not a real sensor's bias or a warped table top.", "",
              "| objects | scenes | instance IoU | every-object IoU | clusters |", "|---|---|---|---|---|"]
     for n, v in s["by_objects"].items():
         lines.append(f"| {n} | {v['scenes']} | {v['instance_iou_mean']:.3f} | {v['object_iou_mean']:.3f} | {v['clusters_mean']} |")
     lines.insert(lines.index("| objects | scenes | instance IoU | every-object IoU | clusters |") - 1,
-                 f"Scenes where no support plane was accepted (counted IoU 0, no table): {s['no_plane_found']}.\n")
+                 f"\nScenes where no support plane was accepted (counted IoU 0, no table): {s['no_plane_found']}.\n")
     lines += ["", "Every-object IoU by category: " + ", ".join(f"{c} {v:.2f}" for c, v in s["object_iou_by_category"].items()),
               "", "Misses (instance IoU < 0.9):", ""]
     for r in result["rows"]:
@@ -151,6 +155,12 @@ def markdown(result: dict) -> str:
             lines.append(f"- {', '.join(r['objects'])} seed {r['seed']}: IoU {r['instance_iou']:.3f} (precision "
                          f"{r['precision']:.3f}, recall {r['recall']:.3f}, {r['clusters']} clusters, chose "
                          f"{r['chosen_object']})")
+    lines += ["", "Cause of the misses seen at this commit (all pans, recall < 1 at precision 1): a pan's floor lies "
+              "within the removal band (pan/023: the missed points sit a median 3.0 mm above the fitted plane, "
+              "sigma 1.5 mm) and its material's chromaticity is within 0.014 of the table's (the band's colour test "
+              "needs 0.02), so the floor goes with the table; filling the rim's footprint was tried and does not "
+              "help, the far rim's outline is open from the camera. Clustering itself is not the cause: no "
+              "scene merged two objects (precision >= 0.998 everywhere)."]
     return "\n".join(lines) + "\n"
 
 

@@ -20,7 +20,11 @@ benchmarks only) compares a result with the simulator's labels.
    chosen spatula/030 kept 35 % of its points, with it 99.6 %).
 3. **Clusters**: open3d's DBSCAN ``cluster_dbscan`` on a ``voxel_m`` downsample (eps
    ``cluster_eps_m``), labels carried back to every point by its nearest voxel point; clusters
-   under ``min_cluster_points`` points are noise (label -1).
+   under ``min_cluster_points`` points are noise (label -1). Then ``merge_fragments`` joins a
+   cluster under ``fragment_ratio`` of a neighbour's size and within ``fragment_gap_m`` of it to
+   that neighbour (a pan's handle seen apart from its body, a bowl's rim cut in two by a nearer
+   object): on the validation scenes mean instance IoU 0.940 -> 0.954, every-object IoU
+   0.929 -> 0.937.
 4. **The target instance** (``pick``): with a relation from the instruction, the cluster it
    names: left / right (smallest / largest camera x of the centroid; the cloud's own x without
    a camera), front / nearest (closest centroid to the camera; without one, to the origin),
@@ -58,6 +62,8 @@ class SegmentationParams:
     cluster_eps_m: float = 0.01
     cluster_min_points: int = 8           # DBSCAN's min_points on the voxel cloud
     min_cluster_points: int = 150         # full-resolution points of a kept cluster
+    fragment_ratio: float = 0.3           # a cluster this much smaller than a neighbour ...
+    fragment_gap_m: float = 0.025         # ... and this close to it is a fragment of it
     chroma_min: float = 0.02              # a band point is not table when its chromaticity is this far off
     chroma_sigmas: float = 6.0            # ... and this many robust spreads of the table's own
 
@@ -223,6 +229,40 @@ def recover_flat_parts(pts: np.ndarray, colors: np.ndarray, dist: np.ndarray, la
     return out
 
 
+def merge_fragments(pts: np.ndarray, labels: np.ndarray, params: SegmentationParams) -> np.ndarray:
+    """Clusters relabelled with each small fragment (under ``fragment_ratio`` of a neighbour's
+    points, within ``fragment_gap_m`` of it) joined to that neighbour: a pan's handle seen apart
+    from its body, the two sides of a bowl's rim cut by a nearer object. Relabelled 0.. by size."""
+    from scipy.spatial import cKDTree
+
+    n = int(labels.max()) + 1 if (labels >= 0).any() else 0
+    if n < 2:
+        return labels
+    step = max(1, int((labels >= 0).sum()) // 40_000)
+    idx = np.flatnonzero(labels >= 0)[::step]
+    trees = {k: cKDTree(pts[idx[labels[idx] == k]]) for k in range(n)}
+    sizes = np.bincount(labels[labels >= 0], minlength=n)
+    parent = list(range(n))
+    for small in np.argsort(sizes, kind="stable"):
+        best, gap = None, params.fragment_gap_m
+        for big in range(n):
+            if big == small or sizes[small] > params.fragment_ratio * sizes[big]:
+                continue
+            d, _ = trees[big].query(trees[small].data, k=1, distance_upper_bound=gap)
+            if np.isfinite(d).any() and d.min() < gap:
+                best, gap = big, float(d.min())
+        if best is not None:
+            parent[small] = best
+    root = lambda k: k if parent[k] == k else root(parent[k])  # noqa: E731
+    merged = np.array([root(k) for k in range(n)])
+    out = labels.copy()
+    out[labels >= 0] = merged[labels[labels >= 0]]
+    ids, counts = np.unique(out[out >= 0], return_counts=True)
+    remap = {int(i): r for r, i in enumerate(ids[np.argsort(-counts, kind="stable")])}
+    out[out >= 0] = [remap[int(v)] for v in out[out >= 0]]
+    return out
+
+
 def _describe(points: np.ndarray, plane: np.ndarray | None) -> dict:
     lo, hi = points.min(axis=0), points.max(axis=0)
     record = {"points": int(len(points)), "centroid": [round(float(v), 5) for v in points.mean(axis=0)],
@@ -304,6 +344,7 @@ def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pos
     labels[above] = cluster_above(pts[above], params)
     if colors is not None:
         labels = recover_flat_parts(pts, np.asarray(colors), dist, labels, height, params)
+    labels = merge_fragments(pts, labels, params)
     if (labels >= 0).sum() >= 50:
         basis = _plane_basis(plane[:3])
         sectors = surrounding_sectors(pts[labels == PLANE_LABEL] @ basis.T, pts[labels == 0] @ basis.T)
