@@ -86,6 +86,9 @@ def instance_check(ctx: RunContext) -> dict | None:
 def run_simulate(ctx: RunContext) -> dict:
     from ovgrasp_studio.simulation.table import BELOW_TABLE, run_trials_on_table
 
+    # the trials fork worker processes: no thread of ours may be inside an import (holding its
+    # module lock) at that moment, or a child that imports the same module waits forever
+    ctx.models.settle()
     results = run_trials_on_table(_object(ctx), ctx.files.poses(), object_pose=ctx.files.object_pose(),
                                   seed=ctx.params.seed, progress=ctx.progress)
     outcomes = [o.to_dict() for o in results]

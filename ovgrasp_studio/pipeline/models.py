@@ -21,6 +21,7 @@ class ModelRegistry:
         self._guard = threading.Lock()
         self.load_ms: dict[str, float] = {}
         self.prefetched: set[str] = set()          # loaded by prefetch's thread, not on the run's path
+        self._prefetch: threading.Thread | None = None
 
     def _get(self, key: tuple, load):
         if key in self._models:
@@ -62,7 +63,14 @@ class ModelRegistry:
 
         thread = threading.Thread(target=work, name=PREFETCH_THREAD, daemon=True)
         thread.start()
+        self._prefetch = thread
         return thread
+
+    def settle(self) -> None:
+        """Wait for prefetch's thread (before a fork: a child must not inherit a held import lock)."""
+        thread = getattr(self, "_prefetch", None)
+        if thread is not None:
+            thread.join()
 
     def parser(self):
         from ovgrasp_studio.grounding.instruction import make_parser
