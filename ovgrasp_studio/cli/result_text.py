@@ -11,8 +11,9 @@ def format_result(result: dict) -> str:
     if best is None:
         lines.append(f"no grasp     {result['failure']}")
     else:
-        lines.append(f"best grasp   #{best['index']} of {result['candidates']}: Score_final {best['score_final']:.3f} "
-                     f"(Score_sem {best['score_sem']:.3f}, Score_geo {best['score_geo']:.3f})")
+        ranked = f"rank 1 of {result['ranked']} ranked, " if result.get("ranked") else ""
+        lines.append(f"best grasp   #{best['index']} of {result['candidates']} ({ranked}g*): Score_final "
+                     f"{best['score_final']:.3f} (Score_sem {best['score_sem']:.3f}, Score_geo {best['score_geo']:.3f})")
         outcome = best["outcome"]
         if outcome is None:
             lines.append("outcome      not simulated (sensor cloud: no mesh, no ground truth)")
@@ -23,7 +24,13 @@ def format_result(result: dict) -> str:
             away = distance_text(outcome.get("contact_dist_m"), part) if part else None
             if away:
                 parts += f" ({away})"
-            lines.append(f"MuJoCo       {held}; fingers on {parts}; {result['failure_type']}")
+            lines.append(f"MuJoCo       {held}; fingers on {parts}")
+            if outcome["success"] and part:
+                yes = lambda v: "?" if v is None else ("yes" if v else "no")  # noqa: E731
+                lines.append(f"verdict      {result['failure_type']}: both fingers on the {part} (strict) "
+                             f"{yes(outcome.get('fingers_on_part'))}, within 2 cm {yes(outcome.get('semantic_ok'))}")
+            else:
+                lines.append(f"verdict      {result['failure_type']}")
     g = result.get("grounding") or {}
     if g.get("evaluable") is False:
         lines.append(f"grounding    not judged: {g['reason']}")
