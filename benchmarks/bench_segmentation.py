@@ -160,7 +160,7 @@ def markdown(result: dict) -> str:
               "sigma 1.5 mm) and its material's chromaticity is within 0.014 of the table's (the band's colour test "
               "needs 0.02), so the floor goes with the table; filling the rim's footprint was tried and does not "
               "help, the far rim's outline is open from the camera. Clustering itself is not the cause: no "
-              "scene merged two objects (precision >= 0.998 everywhere)."]
+              "scene merged two objects (precision >= 0.98 in every scene)."]
     return "\n".join(lines) + "\n"
 
 

@@ -4,7 +4,8 @@
     │ 3D tabs: Scene (S(p),        │ grid: camera + per-view    │
     │ P_target, denoising          │ image, SAM masks, m_v*     │
     │ candidates, ranked grasps,   ├────────────────────────────┤
-    │ g*) | rollouts | variants    │ tabs: ranked-grasp table | │
+    │ g*) | scene segmentation |   │ tabs: ranked-grasp table | │
+    │ rollouts | variants          │                            │
     │                              │ variant tables | log       │
     ├──────────┬───────────────────┴──────┬─────────────────────┤
     │ summary  │ noise levels (denoise)   │ prediction norms    │
@@ -41,6 +42,7 @@ class Layout:
     eye: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None   # (position, target)
     initial_timeline: str = "denoise_step"
     rollout_names: dict = field(default_factory=dict)
+    has_segmentation: bool = False
 
 
 def plan_layout(data: SessionData, ranked_order: list[int] | None = None) -> Layout:
@@ -59,6 +61,7 @@ def plan_layout(data: SessionData, ranked_order: list[int] | None = None) -> Lay
                   has_camera=s.has("observe", "rgb.png") and data.inputs.get("source") != "points",
                   has_scores=s.stage_status("fuse") == "complete" and s.has("fuse", "point_scores.npy"),
                   rollouts=rollouts, variants=variants, eye=eye,
+                  has_segmentation=s.stage_status("segment_scene") == "complete" and s.has("segment_scene", "scene_labels.npy"),
                   initial_timeline="denoise_step" if s.has("generate", "trajectory.npz") else "rank",
                   rollout_names={k: f"Rollout: grasp {k}" + (f" (rank {ranked_order.index(k) + 1})"
                                                             if ranked_order and k in ranked_order else "")
@@ -80,7 +83,8 @@ def scene_view(layout: Layout) -> rrb.Spatial3DView:
     # S(p) and the RGB cloud share positions: show S(p) and keep the RGB cloud one click away.
     overrides = {"/world/cloud": rrb.EntityBehavior(visible=False)} if layout.has_scores else None
     return rrb.Spatial3DView(name="Scene: S(p), P_target, candidates, ranked grasps, g*", origin="/world",
-                             contents=["+ /world/**", "- /world/rollouts/**", "- /world/variants/**"],
+                             contents=["+ /world/**", "- /world/rollouts/**", "- /world/variants/**",
+                                       "- /world/segmentation/**"],
                              overrides=overrides, eye_controls=_eye(layout))
 
 
@@ -88,6 +92,16 @@ def rollout_view(layout: Layout, candidate: int) -> rrb.Spatial3DView:
     return rrb.Spatial3DView(name=layout.rollout_names.get(candidate, f"Rollout: grasp {candidate}"), origin="/world",
                              contents=[f"+ {rollout_root(candidate)}/**", "+ /world/table"],
                              eye_controls=_eye(layout, ROLLOUT_ZOOM_OUT))
+
+
+def segmentation_view(layout: Layout) -> rrb.Spatial3DView:
+    """segment_scene: the fitted plane's points, the clusters, the chosen instance (the whole scene)."""
+    return rrb.Spatial3DView(name="Scene segmentation: plane, clusters, chosen instance", origin="/world",
+                             contents=["+ /world/segmentation/**", "+ /world/table"],
+                             eye_controls=_eye(layout, SEGMENTATION_ZOOM_OUT))
+
+
+SEGMENTATION_ZOOM_OUT = 3.0   # the scene is wider than the instance
 
 
 def variant_view(layout: Layout, name: str, paths: RankingPaths) -> rrb.Spatial3DView:
@@ -117,7 +131,8 @@ def tables(layout: Layout) -> rrb.Tabs:
 
 
 def build_blueprint(layout: Layout) -> rrb.Blueprint:
-    spatial = rrb.Tabs(scene_view(layout), *(rollout_view(layout, k) for k in layout.rollouts),
+    segmentation = (segmentation_view(layout),) if layout.has_segmentation else ()
+    spatial = rrb.Tabs(scene_view(layout), *segmentation, *(rollout_view(layout, k) for k in layout.rollouts),
                        *(variant_view(layout, name, paths) for name, paths in layout.variants), active_tab=0)
     top = rrb.Horizontal(spatial, rrb.Vertical(image_grid(layout), tables(layout), row_shares=[3, 2]),
                          column_shares=[3, 2])
