@@ -7,6 +7,15 @@ def format_result(result: dict) -> str:
     from ovgrasp_studio.pipeline.alignment import distance_text
 
     lines = [f"instruction  {result['instruction']!r} -> {result['target']['prompt']!r}"]
+    seg = result.get("segmentation")
+    if seg:
+        table = "no table found" if seg.get("table_z") is None else f"table z {seg['table_z']:.4f} m"
+        lines.append(f"scene        {table}, {seg.get('clusters', 0)} object(s) on it; chose #{seg.get('chosen')} "
+                     f"({seg.get('rule')})")
+        lines += [f"warning      {w}" for w in seg.get("warnings") or []]
+    inst = result.get("instance") or {}
+    if inst.get("wrong_object"):
+        lines.append(f"wrong object {inst['note']}")
     best = result["best"]
     if best is None:
         lines.append(f"no grasp     {result['failure']}")

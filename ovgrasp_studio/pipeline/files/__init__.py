@@ -17,11 +17,10 @@ Files (``stages/<stage>/``; the stage modules say what the values mean):
   observe   scene_points/scene_colors/scene_object_id/scene_part_id.npy (the whole scene cloud the
             camera saw; sessions before the scene segmentation held only the object's cloud there
             as points/colors/object_id/part_id.npy), rgb.png, depth.npy, (part_)segmentation.npy,
-            observation.json
+            observation.json, occlusion.json (bench: the cut applied to the instance's cloud)
   segment_scene  segmentation.json (plane, table_z, table_normal, clusters, chosen, rule, warnings),
             scene_labels.npy (cluster per scene point: -2 plane or below, -1 none), and the chosen
-            instance's cloud every later stage reads: points/colors/object_id/part_id.npy,
-            occlusion.json (bench)
+            instance's cloud every later stage reads: points/colors/object_id/part_id.npy
   parse     target.json
   views     views.npz, view_<v>.png
   segment   masks_<v>.npz
@@ -192,7 +191,7 @@ class StageFiles:
         stage = self.cloud_stage()
         for name in ("points", "colors") + tuple(n for n in LABELS if self.session.has(stage, f"{n}.npy")):
             self.session.save_array(stage, name, self.session.load_array(stage, name)[keep])
-        self.session.save_json(stage, "occlusion", info)
+        self.session.save_json("observe", "occlusion", info)      # where bench readers have always looked
         self.forget("cloud", "points", "colors", *LABELS)
 
     def has_points(self) -> bool:
