@@ -258,6 +258,8 @@ class TrialScene:
         self.object_geoms = frozenset(np.flatnonzero(m.geom_bodyid == self.object_body).tolist())
         hand_bodies = {self.hand_body, *self.finger_bodies}
         self.hand_geoms = frozenset(i for i in range(m.ngeom) if m.geom_bodyid[i] in hand_bodies)
+        self.hand_mask = np.zeros(m.ngeom, bool)
+        self.hand_mask[sorted(self.hand_geoms)] = True
         self.geom_side = {i: ("left", "right")[self.finger_bodies.index(m.geom_bodyid[i])]
                           for i in self.hand_geoms if m.geom_bodyid[i] in self.finger_bodies}
         self.table_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "table")   # -1 in protocol 1

@@ -76,11 +76,12 @@ def _quat(rot: np.ndarray) -> np.ndarray:
 
 
 def _axis_rot(axis: int, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    rot = np.eye(3)
-    rot[i, i], rot[i, j], rot[j, i], rot[j, j] = c, -s, s, c
-    return rot
+    c, s = float(np.cos(angle)), float(np.sin(angle))   # the same entries as before, built in one go
+    if axis == 0:
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    if axis == 1:
+        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _rotation_deg(rot: np.ndarray) -> float:
@@ -172,9 +173,14 @@ class _Run:
         d, s = self.d, self.s
         others = s.object_geoms if others is None else others
         n = d.ncon
+        if n == 0:
+            return []
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        hand = s.hand_mask
+        if not (hand[g1] | hand[g2]).any():      # most steps of a lost or rejected grasp: no hand contact
+            return []
         out = []
-        for i in range(n):
+        for i in np.flatnonzero(hand[g1] | hand[g2]).tolist():
             a, b = int(g1[i]), int(g2[i])
             if a in others and b in s.hand_geoms:
                 out.append((i, b, a))
