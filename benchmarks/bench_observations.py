@@ -47,6 +47,7 @@ from ovgrasp_studio.pipeline.params import PipelineParams  # noqa: E402
 from ovgrasp_studio.pipeline.run import run_pipeline  # noqa: E402
 from ovgrasp_studio.pipeline.source import Source  # noqa: E402
 from ovgrasp_studio.session import SessionStore  # noqa: E402
+from ovgrasp_studio.simulation.params import TRIAL_PROTOCOL  # noqa: E402
 
 PROTOCOLS = {"oracle": {"appearance": "oracle_tints", "clean_depth": True},
              "colours": {"appearance": "materials", "clean_depth": True},
@@ -125,6 +126,7 @@ def main() -> None:
                                                    "untinted_noisy": summary(rows["sensor"])["mean_part_iou"]}},
                "generation": {"val_top1": {p: summary(r)["top1_qgeo_success"] for p, r in rows.items()},
                               "val_raw": {p: summary(r)["raw_success"] for p, r in rows.items()}},
+               "trial_protocol_version": TRIAL_PROTOCOL,
                "minutes": round((time.perf_counter() - started) / 60, 1),
                "command": command_line(), "machine": machine_info()}
     merge_json(RESULTS / "observations.json", results)      # the segmentation benchmark owns its own key
