@@ -70,7 +70,7 @@ def measure_scene(names: list[str], seed: int) -> dict:
            "recall": round(truth["recall"], 4),
            "table_z_error_mm": None if seg.table_z is None else round(abs(seg.table_z - TABLE_TOP_Z) * 1e3, 3),
            "normal_error_deg": round(float(np.degrees(np.arccos(min(1.0, abs(seg.plane[2]))))), 3),
-           "segment_ms": round(seg_ms, 1), "warnings": seg.warnings}
+           "segment_ms": round(seg_ms, 1), "support_sectors": seg.support_sectors, "warnings": seg.warnings}
     ious = []
     for k in range(len(names)):
         mine = cloud.object_id == k
@@ -113,6 +113,8 @@ def summarise(rows: list[dict]) -> dict:
             "table_z_error_mm_max": round(float(tz.max()), 3),
             "normal_error_deg_max": round(float(max(r["normal_error_deg"] for r in rows if r["normal_error_deg"] is not None)), 3),
             "no_plane_found": sum(1 for r in rows if r.get("error")),
+            "support_sectors_min": min((r["support_sectors"] for r in rows if r.get("support_sectors") is not None),
+                                       default=None),
             "object_iou_mean": round(float(np.mean([v for r in rows for v in r["object_iou"]])), 4),
             "relation_accuracy": round(float(np.mean(rel)), 4) if rel else None, "relation_trials": len(rel),
             "by_objects": by_n,
@@ -145,7 +147,9 @@ def markdown(result: dict) -> str:
     for n, v in s["by_objects"].items():
         lines.append(f"| {n} | {v['scenes']} | {v['instance_iou_mean']:.3f} | {v['object_iou_mean']:.3f} | {v['clusters_mean']} |")
     lines.insert(lines.index("| objects | scenes | instance IoU | every-object IoU | clusters |") - 1,
-                 f"\nScenes where no support plane was accepted (counted IoU 0, no table): {s['no_plane_found']}.\n")
+                 f"\nScenes where no support plane was accepted (counted IoU 0, no table): {s['no_plane_found']}; the fewest "
+                 f"directions a scene's table reached past its largest object: {s.get('support_sectors_min')} of 8 "
+                 "(5 needed; object-only clouds reach 3 at most).\n")
     lines += ["", "Every-object IoU by category: " + ", ".join(f"{c} {v:.2f}" for c, v in s["object_iou_by_category"].items()),
               "", "Misses (instance IoU < 0.9):", ""]
     for r in result["rows"]:

@@ -11,7 +11,9 @@ benchmarks only) compares a result with the simulator's labels.
    is refused as a support when it holds under ``min_plane_fraction`` of the cloud or when it
    does not surround what stands on it (after 3., it must reach past the largest cluster in at
    least ``min_support_sectors`` of 8 directions in the plane: a box's top face or a mug's flat
-   side is no table).
+   side is no table; the extent is taken per direction, so a long hammer filling the image's
+   width still has its table: object-only clouds of ten categories reached past the rest of
+   the object in at most 3 directions, the 48 scenes of benchmarks/bench_segmentation.py in 8).
 2. **Removal**: every point closer to the plane than ``max(min_height_m, 4 sigma)`` (sigma: the
    inliers' robust residual spread, i.e. the sensor's noise on the table) or below it.
    With the colours, the flat parts of objects in that band are given back
@@ -55,7 +57,7 @@ class SegmentationParams:
     plane_threshold_m: float = 0.005      # RANSAC inlier distance (sensor sigma ~1.5-2.5 mm at 0.5-0.9 m)
     ransac_iterations: int = 1000
     min_plane_fraction: float = 0.15
-    min_support_sectors: int = 6          # of 8 directions around the objects the table reaches past them
+    min_support_sectors: int = 5          # of 8 directions around the objects the table reaches past them
     min_height_m: float = 0.004
     max_height_m: float = 0.6             # above the plane: taller is not on the table top
     voxel_m: float = 0.002
@@ -79,6 +81,7 @@ class SceneSegmentation:
     warnings: list[str] = field(default_factory=list)
     plane_inliers: int = 0
     plane_sigma_m: float | None = None
+    support_sectors: int | None = None    # directions the plane reaches past the largest cluster
 
     @property
     def table_normal(self) -> list[float] | None:
@@ -92,7 +95,7 @@ class SceneSegmentation:
     def to_record(self) -> dict:
         return {"plane": None if self.plane is None else [float(v) for v in self.plane],
                 "table_z": self.table_z, "table_normal": self.table_normal, "plane_inliers": int(self.plane_inliers),
-                "plane_sigma_m": self.plane_sigma_m, "clusters": self.clusters, "chosen": self.chosen,
+                "plane_sigma_m": self.plane_sigma_m, "support_sectors": self.support_sectors, "clusters": self.clusters, "chosen": self.chosen,
                 "rule": self.rule, "warnings": list(self.warnings)}
 
 
@@ -114,15 +117,22 @@ SECTORS = 8
 
 def surrounding_sectors(plane_2d: np.ndarray, above_2d: np.ndarray, margin_m: float = 0.01,
                         min_points: int = 20) -> int:
-    """In how many of 8 angular sectors about what stands on the plane the plane reaches past it
-    (by ``margin_m``, with at least ``min_points`` points): a table surrounds its objects, a face
-    of an object does not reach past the rest of the object."""
+    """In how many of 8 directions (in the plane, about what stands on it) the plane reaches past
+    it: has at least ``min_points`` points beyond its extent in that direction (95th percentile,
+    plus ``margin_m``), within the direction's 45 deg sector. A table surrounds its objects (an
+    elongated one too: the extent is taken per direction); a face of an object does not reach
+    past the rest of the object."""
     c = np.median(above_2d, axis=0)
-    reach = np.percentile(np.linalg.norm(above_2d - c, axis=1), 95)
-    off = plane_2d - c
-    far = np.linalg.norm(off, axis=1) > reach + margin_m
-    sector = ((np.arctan2(off[far, 1], off[far, 0]) + np.pi) / (2 * np.pi) * SECTORS).astype(int) % SECTORS
-    return int((np.bincount(sector, minlength=SECTORS) >= min_points).sum())
+    off_plane, off_above = plane_2d - c, above_2d - c
+    angle = np.arctan2(off_plane[:, 1], off_plane[:, 0])
+    count = 0
+    for k in range(SECTORS):
+        theta = -np.pi + (k + 0.5) * 2 * np.pi / SECTORS
+        u = np.array([np.cos(theta), np.sin(theta)])
+        extent = np.percentile(off_above @ u, 95)
+        in_sector = np.abs((angle - theta + np.pi) % (2 * np.pi) - np.pi) <= np.pi / SECTORS
+        count += int(((off_plane[in_sector] @ u) > extent + margin_m).sum() >= min_points)
+    return count
 
 
 def fit_support_plane(points: np.ndarray, params: SegmentationParams, camera_position=None, seed: int = 0):
@@ -345,6 +355,7 @@ def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pos
     if colors is not None:
         labels = recover_flat_parts(pts, np.asarray(colors), dist, labels, height, params)
     labels = merge_fragments(pts, labels, params)
+    sectors = None
     if (labels >= 0).sum() >= 50:
         basis = _plane_basis(plane[:3])
         sectors = surrounding_sectors(pts[labels == PLANE_LABEL] @ basis.T, pts[labels == 0] @ basis.T)
@@ -371,7 +382,7 @@ def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pos
         table_z = float(-(plane[0] * at[0] + plane[1] * at[1] + plane[3]) / plane[2])
     return SceneSegmentation(labels=labels, plane=plane, table_z=table_z, clusters=clusters, chosen=chosen,
                              rule=rule, warnings=warnings, plane_inliers=int(inlier.sum()),
-                             plane_sigma_m=round(float(sigma), 6))
+                             plane_sigma_m=round(float(sigma), 6), support_sectors=sectors)
 
 
 # --- evaluation only (reads ground truth) ---------------------------------------------------
