@@ -156,3 +156,15 @@ def test_a_scene_naming_an_unknown_or_too_many_objects_is_refused():
     with pytest.raises(InvalidInputError, match="1 to 4"):
         Source.library(["mug/001", "mug/002", "mug/003", "mug/004", "mug/005"])
     assert Source.library(["mug/003"]).inputs == Source.library("mug/003").inputs
+
+
+def test_an_instance_at_the_image_border_is_said_so(scene_one):
+    from ovgrasp_studio.pipeline.segment_scene import touches_border
+
+    camera = scene_one.camera.to_dict()
+    obj = scene_one.cloud.points[scene_one.cloud.object_id == 0]
+    assert touches_border(obj, camera) == 0                      # framed: inside the image
+    uv, _ = scene_one.camera.project(scene_one.cloud.points)
+    edge = scene_one.cloud.points[uv[:, 0] < 1.5]                # the table's points at the left border
+    assert touches_border(edge, camera) == len(edge) > 0
+    assert touches_border(obj, None) == 0

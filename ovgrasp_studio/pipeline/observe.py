@@ -74,7 +74,7 @@ def observe_into_session(object_name, *, seed: int = 0, n_points: int = 4096,
             with session.stage(SEGMENT_STAGE, input_hash=input_hash(SEGMENT_STAGE, observe_hash),
                                params=params) as seg_record:
                 seg_record["summary"] = segment_into(files, seed=seed, n_points=n_points,
-                                                     camera_pose=obs.camera.pose)
+                                                     camera_pose=obs.camera.pose, camera=obs.camera.to_dict())
         except BaseException:
             session.finish("failed")
             raise

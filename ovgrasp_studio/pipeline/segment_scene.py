@@ -33,9 +33,26 @@ def _relation(ctx) -> str | None:
     return ctx.models.parser().parse(instruction).relation
 
 
+BORDER_PX = 2
+
+
+def touches_border(points: np.ndarray, camera: dict | None) -> int:
+    """How many of ``points`` project within BORDER_PX of the image border (0 without a camera)."""
+    if not camera:
+        return 0
+    from ovgrasp_studio.perception.camera import Camera
+
+    cam = Camera.from_dict(camera)
+    uv, _ = cam.project(points)
+    w, h = cam.intrinsics.size
+    near = (uv[:, 0] < BORDER_PX) | (uv[:, 1] < BORDER_PX) | (uv[:, 0] > w - 1 - BORDER_PX) | (uv[:, 1] > h - 1 - BORDER_PX)
+    return int(near.sum())
+
+
 def segment_into(files, *, seed: int, n_points: int, relation: str | None = None, camera_pose=None,
-                 sensor: bool = False) -> dict:
-    """Segment ``files``' scene cloud and write the stage's files; returns the stage summary."""
+                 sensor: bool = False, camera: dict | None = None) -> dict:
+    """Segment ``files``' scene cloud and write the stage's files; returns the stage summary.
+    ``camera``: observation.json's camera record (for the image-border check), when rendered."""
     from ovgrasp_studio.perception.downsample import farthest_point_sample
     from ovgrasp_studio.perception.segment_scene import segment_scene
 
@@ -57,6 +74,11 @@ def segment_into(files, *, seed: int, n_points: int, relation: str | None = None
                            hint="aim the camera at the objects on the table (the segmentation stage "
                                 "records the plane it found)")
     instance = scene.subset(seg.chosen_mask(), min_points=1)
+    border = touches_border(instance.points, camera)
+    if border:
+        seg.warnings.append(f"the chosen instance touches the image border ({border} of its points within "
+                            f"{BORDER_PX} px of it): part of the object may be out of view")
+        record["warnings"] = list(seg.warnings)
     n = min(int(n_points), len(instance))
     sample_ss = np.random.SeedSequence(seed).spawn(5)[3]          # observe's sampling stream, as before
     instance = farthest_point_sample(instance, n, rng=np.random.default_rng(sample_ss))
@@ -70,4 +92,4 @@ def run_segment_scene(ctx) -> dict:
     camera = observation.get("camera")
     return segment_into(ctx.files, seed=ctx.params.seed, n_points=ctx.params.n_points, relation=_relation(ctx),
                         camera_pose=None if camera is None else np.asarray(camera["pose"], np.float64),
-                        sensor=ctx.source.kind == "points")
+                        sensor=ctx.source.kind == "points", camera=camera)
