@@ -35,6 +35,12 @@ benchmarks only) compares a result with the simulator's labels.
    camera's optical axis, else to the cloud's centroid), and the record says several objects
    stood there and the instruction named none.
 
+The instruction's object name does not pick among clusters: scoring each cluster's projected
+mask in the camera image against "a <category>" with the shipped offline scorer picked the named
+object in 10 of 35 asks on validation scenes of 2-4 distinct categories (chance ~0.41), so it is
+not used; a scene whose objects the instruction tells apart only by name gets the default rule
+and, when that is the wrong object, the judge says so (pipeline.evaluation.instance_check).
+
 ``table_z`` is the plane's height under the chosen instance's centroid (the world z at which
 the generator's table filter cuts), ``table_normal`` its unit normal.
 """
