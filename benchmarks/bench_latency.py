@@ -35,7 +35,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
-from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
+from ovgrasp_studio.atomic import write_text  # noqa: E402
 from ovgrasp_studio.pipeline.live import LiveSession  # noqa: E402
 from ovgrasp_studio.pipeline.models import ModelRegistry  # noqa: E402
 from ovgrasp_studio.pipeline.params import PipelineParams  # noqa: E402

@@ -28,7 +28,6 @@ from __future__ import annotations
 import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
 
 import argparse
-import statistics
 import sys
 import tempfile
 import time

@@ -211,7 +211,7 @@ def report(r: dict) -> str:
     comp = r.get("compile_check")
     comp_line = ""
     if comp:
-        comp_line = (f"\n`torch.compile` of the first level's MLP + pooling (forward + backward, one batch): "
+        comp_line = ("\n`torch.compile` of the first level's MLP + pooling (forward + backward, one batch): "
                      + (f"eager {comp['eager_s']:.3f} s, compiled {comp['compiled_s']:.3f} s "
                         f"(first call {comp['compile_first_call_s']:.0f} s), grouped_max {comp['grouped_max_s']:.3f} s."
                         if "compiled_s" in comp else f"failed: {comp['compile_error']}") + "\n")

@@ -13,7 +13,7 @@ def cmd_parse(args) -> None:
     payload = target.to_dict() | {"prompt": part_prompt(target)}
     known = lambda flag: "vocabulary" if flag else "passed through"  # noqa: E731
     lines = [f"object     {target.object!r} ({known(target.object_known)})",
-             f"part       " + (f"{target.part!r} ({known(target.part_known)})" if target.part else "none (the whole object)"),
+             "part       " + (f"{target.part!r} ({known(target.part_known)})" if target.part else "none (the whole object)"),
              f"relation   {target.relation or 'none'}"]
     if target.reference:
         lines.append(f"reference  {target.reference!r} (named beside the target, not grasped)")

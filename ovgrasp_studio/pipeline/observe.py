@@ -12,7 +12,6 @@ The segment_scene stage (pipeline/segment_scene.py) finds the table and the targ
 
 from __future__ import annotations
 
-import numpy as np
 
 from ovgrasp_studio.pipeline.files import StageFiles
 from ovgrasp_studio.session import SessionStore

@@ -42,7 +42,6 @@ def fail_best_grasp(path: Path, reason: str = "slipped_during_lift") -> None:
 def hold_by_wrong_part(path: Path) -> None:
     """g* held, but by the body, its contacts on the body's vertices farthest from the asked-for
     part: a semantic miss."""
-    import numpy as np
     import trimesh
 
     from ovgrasp_studio.objects.library import load_object
