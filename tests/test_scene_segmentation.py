@@ -168,3 +168,18 @@ def test_an_instance_at_the_image_border_is_said_so(scene_one):
     edge = scene_one.cloud.points[uv[:, 0] < 1.5]                # the table's points at the left border
     assert touches_border(edge, camera) == len(edge) > 0
     assert touches_border(obj, None) == 0
+
+
+def test_a_scene_without_a_table_fails_its_stage_with_the_record_kept(tmp_path, scene_one):
+    from ovgrasp_studio.perception.cloud import PointCloud
+    from ovgrasp_studio.pipeline.segment_scene import segment_into
+
+    store = SessionStore(tmp_path)
+    with store.create("observation", {"object": "mug/020", "seed": 1}, {}, label="no-table") as s:
+        files = StageFiles(s)
+        obj = scene_one.cloud.object_id == 0
+        files.write_scene_cloud(PointCloud(points=scene_one.cloud.points[obj], colors=scene_one.cloud.colors[obj]))
+        with pytest.raises(InvalidInputError, match="no support plane"):
+            segment_into(files, seed=0, n_points=512, camera_pose=scene_one.camera.pose)
+        record = files.segmentation()
+        assert record["chosen"] is None and "no support plane" in record["warnings"][0]

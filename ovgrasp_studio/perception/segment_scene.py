@@ -177,6 +177,12 @@ def fit_support_plane(points: np.ndarray, params: SegmentationParams, camera_pos
     if fraction < params.min_plane_fraction:
         return None, None, (f"no support plane: the largest plane holds {fraction:.0%} of the points "
                             f"(at least {params.min_plane_fraction:.0%} needed)")
+    near_below = ((dist < -3 * params.plane_threshold_m) & (dist > -params.max_height_m)).sum()
+    near_above = ((dist > 3 * params.plane_threshold_m) & (dist < params.max_height_m)).sum()
+    if camera_position is not None and near_below > max(near_above, 0.05 * len(pts)):
+        return None, None, (f"no support plane: the largest plane ({fraction:.0%} of the points) has more of the "
+                            "cloud behind it than in front of it as the camera sees it; it looks like a face of the "
+                            "object, not a table")
     return plane, inlier, sigma
 
 

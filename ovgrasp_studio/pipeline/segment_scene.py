@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
 STAGE = "segment_scene"
 
@@ -64,8 +64,14 @@ def segment_into(files, *, seed: int, n_points: int, relation: str | None = None
                                                                  "as the instance and the table height is unknown"]}
         files.write_segmentation(record, None, None)
         return {"legacy": True}
-    seg = segment_scene(scene.points, relation=relation, camera_pose=camera_pose, seed=seed,
-                        require_plane=not sensor, colors=scene.colors)
+    try:
+        seg = segment_scene(scene.points, relation=relation, camera_pose=camera_pose, seed=seed,
+                            require_plane=not sensor, colors=scene.colors)
+    except InvalidInputError as exc:          # the session records what was (not) found
+        files.write_segmentation({"plane": None, "table_z": None, "table_normal": None, "clusters": [],
+                                  "chosen": None, "rule": "none", "warnings": [exc.message],
+                                  "relation": relation, "scene_points": int(len(scene)), "n_points": 0}, None, None)
+        raise
     record = seg.to_record() | {"relation": relation, "scene_points": int(len(scene))}
     if seg.chosen is None:
         files.write_segmentation(record | {"n_points": 0}, seg.labels, None)
