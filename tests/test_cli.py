@@ -46,10 +46,15 @@ def test_observe_json_creates_a_complete_session(store):
     rgb = np.asarray(Image.open(stage / "rgb.png"))
     depth = np.load(stage / "depth.npy", allow_pickle=False)
     assert rgb.shape == (480, 640, 3) and depth.shape == (480, 640) and rgb.std() > 10
-    points = np.load(stage / "points.npy", allow_pickle=False)
-    part_id = np.load(stage / "part_id.npy", allow_pickle=False)
+    scene_ids = np.load(stage / "scene_object_id.npy", allow_pickle=False)
+    assert (scene_ids == -2).sum() > 1000 and (scene_ids == 0).any()     # the observed cloud holds the table
+    chosen = folder / "stages" / "segment_scene"                          # the method cut the instance out
+    assert json.loads((chosen / "segmentation.json").read_text())
+    points = np.load(chosen / "points.npy", allow_pickle=False)
+    part_id = np.load(chosen / "part_id.npy", allow_pickle=False)
     assert points.shape == (4096, 3) and np.isfinite(points).all()
-    assert set(np.unique(part_id)) == {0, 1, 2}  # handle, body and rim all seen
+    assert {0, 1, 2} <= set(np.unique(part_id).tolist())   # handle, body and rim all seen
+    assert (part_id == -1).mean() < 0.05                   # the segmentation's stray table points are few
     assert out["parts"]["handle"] > 50
     listed = json.loads(cli("sessions", "list", "--json", store=store).stdout)["sessions"]
     assert out["session"] in {s["id"] for s in listed}
@@ -58,8 +63,8 @@ def test_observe_json_creates_a_complete_session(store):
 def test_same_seed_gives_the_same_cloud(store):
     a = json.loads(cli("observe", "--object", "box/001", "--seed", "3", "--json", store=store).stdout)
     b = json.loads(cli("observe", "--object", "box/001", "--seed", "3", "--json", store=store).stdout)
-    pa = np.load(store / a["session"] / "stages/observe/points.npy")
-    pb = np.load(store / b["session"] / "stages/observe/points.npy")
+    pa = np.load(store / a["session"] / "stages/segment_scene/points.npy")
+    pb = np.load(store / b["session"] / "stages/segment_scene/points.npy")
     np.testing.assert_array_equal(pa, pb)
 
 
