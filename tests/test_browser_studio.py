@@ -6,7 +6,9 @@ Needs Debian's chromium (`apt-get install chromium`); Playwright drives it (neve
 `playwright install`). JupyterLab is bound to 127.0.0.1 with a token and stopped in a
 ``finally``; the notebook runs from a temporary copy so nothing in the repository is saved
 over. WebGL is SwiftShader's, so the Rerun viewer's first frame takes 25–40 s. The screenshot
-is kept at benchmarks/results/studio_jupyterlab.png (benchmarks/results/studio.json names it).
+goes to the test's temporary folder; with OVGRASP_UPDATE_SCREENSHOTS=1 it replaces the committed
+benchmarks/results/studio_jupyterlab.png (benchmarks/results/studio.json names it), so a test run
+never dirties the working tree by accident.
 """
 
 from __future__ import annotations
@@ -179,8 +181,9 @@ def test_jupyterlab_runs_notebook_03_and_a_slider_drag_reranks(studio_store, tmp
                     counts, pixels = wait_for_scene(page)
                 page.locator("table.ovgrasp-table").first.evaluate("e => e.scrollIntoView({block: 'start'})")
                 page.wait_for_timeout(1000)
-                SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-                page.screenshot(path=str(SCREENSHOT), full_page=False)
+                shot = SCREENSHOT if os.environ.get("OVGRASP_UPDATE_SCREENSHOTS") == "1" else tmp_path / SCREENSHOT.name
+                shot.parent.mkdir(parents=True, exist_ok=True)
+                page.screenshot(path=str(shot), full_page=False)
                 assert pixels.std() > 12 and min(counts.values()) > 100, f"the viewer shows no scene: {counts}"
             finally:
                 browser.close()
