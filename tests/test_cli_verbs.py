@@ -105,3 +105,17 @@ def test_parse_prints_what_was_read_and_which_words_passed_through(capsys):
     text = capsys.readouterr().out
     assert "'pan' (vocabulary)" in text and "long" in text
     assert main(["parse", "hello robot"]) == 2 and "no object or part named" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_packaged_mesh_is_stored_under_its_own_category(tmp_path, capsys):
+    store = str(tmp_path / "s")
+    assert main(["run", "--object", "packaged/pybullet_mug", "--instruction", "grasp the mug by its handle",
+                 "--candidates", "4", "--steps", "2", "--views", "2", "--view-size", "96", "--n-points", "1024",
+                 "--record-rollouts", "0", "--store", store, "--json"]) == 0
+    from ovgrasp_studio.session import SessionStore
+
+    (row,) = SessionStore(store).list()
+    with SessionStore(store).open(row.id) as session:
+        assert session.manifest["inputs"]["category"] == "mug"
+    assert "packaged" not in capsys.readouterr().err        # no "the scene holds a packaged" warning

@@ -48,7 +48,10 @@ def run_pipeline(source: Source, instruction: str, params: PipelineParams = Pipe
     store = SessionStore(store_root)
     inputs = source.inputs | {"instruction": instruction, "seed": params.seed}
     if source.kind == "object" and "object" in inputs:
-        inputs["category"] = inputs["object"].split("/")[0]
+        from ovgrasp_studio.objects.library import load_object
+
+        # the object's own category: a packaged mesh's name starts "packaged/", its category does not
+        inputs["category"] = load_object(inputs["object"]).category       # memoised: Source.library loaded it
     session = store.create("pipeline", inputs, params.to_dict(), label=source.label)
     session.manifest["params_version"] = PipelineParams.SCHEMA_VERSION
     try:
