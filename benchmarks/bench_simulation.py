@@ -132,6 +132,18 @@ def git_commit() -> str | None:
         return None
 
 
+def sweep_table(sweep: dict, title: str) -> list[str]:
+    """The lever sweep's markdown: hammer handle grasps held (of 3 seeds) per setting and lever."""
+    levers = sweep["levers_m"]
+    lines = ["", f"## {title}: hammer handle grasps held (of 3 seeds) by distance from the centre of mass", "",
+             "| torsional friction | shake | " + " | ".join(f"{x:.2f} m" for x in levers) + " |",
+             "|---|---|" + "---|" * len(levers)]
+    for row in sweep["rows"]:
+        cells = " | ".join(str(row["held_of_3"][str(x)]) for x in levers)
+        lines.append(f"| {row['torsional_friction']} | {row['shake']} | {cells} |")
+    return lines
+
+
 def markdown(result: dict) -> str:
     m = result["machine"]
     lines = [
@@ -157,17 +169,7 @@ def markdown(result: dict) -> str:
         )
     sweep = result.get("calibration_sweep")
     if sweep:
-        levers = sweep["levers_m"]
-        lines += [
-            "",
-            "## Calibration: hammer handle grasps held (of 3 seeds) by distance from the centre of mass",
-            "",
-            "| torsional friction | shake | " + " | ".join(f"{x:.2f} m" for x in levers) + " |",
-            "|---|---|" + "---|" * len(levers),
-        ]
-        for row in sweep["rows"]:
-            cells = " | ".join(str(row["held_of_3"][str(x)]) for x in levers)
-            lines.append(f"| {row['torsional_friction']} | {row['shake']} | {cells} |")
+        lines += sweep_table(sweep, "Calibration")
         lines += ["", "Defaults: torsional friction 0.005, shake 2 cm / 0.3 rad at 2.5 Hz (see docs/simulation.md)."]
     return "\n".join(lines) + "\n"
 

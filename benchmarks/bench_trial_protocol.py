@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_simulation import OBJECTS, git_commit, lever_sweep, surface_grasps  # noqa: E402
+from bench_simulation import OBJECTS, git_commit, lever_sweep, surface_grasps, sweep_table  # noqa: E402
 
 from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
 from ovgrasp_studio.datagen.dataset import read_instance  # noqa: E402
@@ -203,17 +203,7 @@ def markdown(result: dict) -> str:
         lines += [f"* {e['object']} seed {e['seed']}: {e['reason']}: {e['detail']}" for e in c["failure_examples"][:15]]
     sweep = result.get("calibration_sweep")
     if sweep:
-        levers = sweep["levers_m"]
-        lines += [
-            "",
-            "## Calibration sweep under protocol 2: hammer handle grasps held (of 3 seeds) by distance from the centre of mass",
-            "",
-            "| torsional friction | shake | " + " | ".join(f"{x:.2f} m" for x in levers) + " |",
-            "|---|---|" + "---|" * len(levers),
-        ]
-        for row in sweep["rows"]:
-            lines.append(f"| {row['torsional_friction']} | {row['shake']} | " +
-                         " | ".join(str(row["held_of_3"][str(x)]) for x in levers) + " |")
+        lines += sweep_table(sweep, "Calibration sweep under protocol 2")
     return "\n".join(lines) + "\n"
 
 

@@ -7,6 +7,7 @@ import torch
 from support.studio import copy_session, fail_best_grasp, hold_by_wrong_part
 from support.synthetic import PARAMS, build_session
 
+from ovgrasp_studio.objects.library import load_object
 from ovgrasp_studio.session import SessionStore
 
 
@@ -18,6 +19,18 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(old)
+
+@pytest.fixture(scope="module")
+def box():
+    """Library box/000 (the trial and sampling tests' plain object)."""
+    return load_object("box/000")
+
+
+@pytest.fixture(scope="module")
+def mug():
+    """Library mug/000 (a handle, a rim and a body)."""
+    return load_object("mug/000")
+
 
 @pytest.fixture(scope="session")
 def studio_store(tmp_path_factory):

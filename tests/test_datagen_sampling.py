@@ -15,11 +15,6 @@ from ovgrasp_studio.objects.library import load_object
 
 
 @pytest.fixture(scope="module")
-def box():
-    return load_object("box/000")
-
-
-@pytest.fixture(scope="module")
 def box_candidates(box):
     return sample_antipodal(box, 1500, np.random.default_rng(0))
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import os
 import signal
 import subprocess
@@ -85,22 +87,29 @@ def test_bad_input_gets_a_clear_error(tmp_path, rrd, root):
             start_viewer(rrd, web_port=busy.getsockname()[1])
 
 
-def test_ctrl_c_stops_the_viewer(rrd):
+@contextmanager
+def served(rrd):
+    """`view` of ``rrd`` in a child process: (the process, its web port, its gRPC port), killed after."""
     code = ("from ovgrasp_studio.recording import serve_viewer; import sys; "
             f"serve_viewer({str(rrd)!r}, out=lambda s: print(s, flush=True))")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         lines = [proc.stdout.readline() for _ in range(2)]
         url = lines[1].strip()
-        web_port = int(url.split("127.0.0.1:")[1].split("/")[0])
-        assert _port_open(web_port)
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20) == 0
-        assert not _port_open(web_port)
+        yield (proc, int(url.split("127.0.0.1:")[1].split("/")[0]),
+               int(url.split("127.0.0.1%3A")[1].split("%2F")[0]))
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_ctrl_c_stops_the_viewer(rrd):
+    with served(rrd) as (proc, web_port, _grpc_port):
+        assert _port_open(web_port)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0
+        assert not _port_open(web_port)
 
 
 @pytest.mark.slow
@@ -117,20 +126,9 @@ def test_the_served_stream_renders_in_a_headless_viewer(root, tmp_path_factory):
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_sigterm_and_sighup_stop_the_viewer_too(rrd, sig):
     """A closed terminal or a `kill` of `view` leaves no rerun server listening (issue #19)."""
-    code = ("from ovgrasp_studio.recording import serve_viewer; import sys; "
-            f"serve_viewer({str(rrd)!r}, out=lambda s: print(s, flush=True))")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
-    try:
-        lines = [proc.stdout.readline() for _ in range(2)]
-        url = lines[1].strip()
-        web_port = int(url.split("127.0.0.1:")[1].split("/")[0])
-        grpc_port = int(url.split("127.0.0.1%3A")[1].split("%2F")[0])
+    with served(rrd) as (proc, web_port, grpc_port):
         assert _port_open(web_port) and _port_open(grpc_port)
         proc.send_signal(sig)
         assert proc.wait(timeout=20) == 0
         assert not _port_open(web_port) and not _port_open(grpc_port)
         assert listening(web_port) == [] and listening(grpc_port) == []
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()

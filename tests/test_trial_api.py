@@ -9,14 +9,8 @@ import pytest
 
 from ovgrasp_studio import gripper
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.objects.library import load_object
 from ovgrasp_studio.simulation import REASONS, Rollout, TrialOutcome, TrialParams, run_trial, run_trials
 from ovgrasp_studio.simulation.trial import APPROACH_SPEED, scene_for
-
-
-@pytest.fixture(scope="module")
-def box():
-    return load_object("box/000")
 
 
 def narrow(box) -> np.ndarray:

@@ -19,16 +19,6 @@ PAD_REACH = PAD_Z_MAX - TCP_Z          # fingertip beyond the TCP along the appr
 
 
 @pytest.fixture(scope="module")
-def box():
-    return load_object("box/000")
-
-
-@pytest.fixture(scope="module")
-def mug():
-    return load_object("mug/000")
-
-
-@pytest.fixture(scope="module")
 def hammer():
     return load_object("hammer/000")
 

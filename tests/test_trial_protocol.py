@@ -15,16 +15,6 @@ from ovgrasp_studio.simulation.outcome import check_protocol
 from ovgrasp_studio.simulation.params import TRIAL_PROTOCOL
 
 
-@pytest.fixture(scope="module")
-def box():
-    return load_object("box/000")
-
-
-@pytest.fixture(scope="module")
-def mug():
-    return load_object("mug/000")
-
-
 def narrow(box) -> np.ndarray:
     lo, hi = box.mesh.bounds
     return np.eye(3)[int(np.argmin((hi - lo)[:2]))]

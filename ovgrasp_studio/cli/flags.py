@@ -35,10 +35,14 @@ def _base_type(hint):
     return hint, False
 
 
+def _split(text: str, cast) -> tuple:
+    return tuple(cast(x.strip()) for x in text.split(",") if x.strip())
+
+
 def _list_of(cast, what: str):
     def parse(text: str) -> tuple:
         try:
-            return tuple(cast(x.strip()) for x in text.split(",") if x.strip())
+            return _split(text, cast)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of {what}s (e.g. 5,10,25)")
     return parse
@@ -107,6 +111,6 @@ def csv(text, cast=str, what="value") -> tuple | None:
     if text is None:
         return None
     try:
-        return tuple(cast(x.strip()) for x in text.split(",") if x.strip())
+        return _split(text, cast)
     except ValueError:
         raise OvgraspError(f"{text!r} is not a comma-separated list of {what}s", hint="e.g. 5,10,25") from None

@@ -193,7 +193,7 @@ class RuleBasedParser:
         if category is None:                          # "grasp the handle": only a part is named
             category, object_known, part_tokens, obj_rest = GENERIC_OBJECT, False, obj_tokens, []
         part, part_known, part_rest = self._part(category if object_known else None, part_tokens)
-        passed = tuple(w for w in (*obj_rest, *part_rest))
+        passed = (*obj_rest, *part_rest)
         return TargetPhrase(object=category, part=part, relation=relations[0] if relations else None, raw=text,
                             object_known=object_known, part_known=part_known, passed_through=passed,
                             reference=reference)

@@ -42,8 +42,9 @@ class ModelRegistry:
         """The scorer's calibrated tau_s; the offline scorer's is read from its config (no torch)."""
         if params.scorer == "offline":
             from ovgrasp_studio.grounding.scorer.dual_encoder import read_config
+            from ovgrasp_studio.grounding.scorer.factory import offline_directory
 
-            return float(read_config(_offline_directory(params.scorer_checkpoint)).tau_s)
+            return float(read_config(offline_directory(params.scorer_checkpoint)).tau_s)
         return float(self.scorer(params).default_tau_s)
 
     def prefetch(self, params: PipelineParams) -> threading.Thread:
@@ -102,16 +103,6 @@ class ModelRegistry:
 
 
 PREFETCH_THREAD = "ovgrasp-prefetch"
-
-
-def _offline_directory(checkpoint):
-    """The offline scorer's folder, as make_scorer reads ``checkpoint`` (a folder or its .safetensors)."""
-    from pathlib import Path
-
-    if checkpoint is None:
-        return None
-    path = Path(checkpoint)
-    return path.parent if path.suffix == ".safetensors" else path
 
 
 _DEFAULT: ModelRegistry | None = None

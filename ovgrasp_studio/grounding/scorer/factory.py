@@ -16,12 +16,9 @@ def make_scorer(name: str = "offline", checkpoint=None, **kwargs) -> Scorer:
     with the .json beside it) or CLIP's ``pretrained``.
     """
     if name == "offline":
-        from pathlib import Path
-
         from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderScorer
         if checkpoint is not None:
-            path = Path(checkpoint)
-            kwargs["directory"] = path.parent if path.suffix == ".safetensors" else path
+            kwargs["directory"] = offline_directory(checkpoint)
         return DualEncoderScorer.load(**kwargs)
     if name == "clip":
         from ovgrasp_studio.grounding.scorer.clip_backend import ClipScorer
@@ -29,6 +26,16 @@ def make_scorer(name: str = "offline", checkpoint=None, **kwargs) -> Scorer:
             kwargs["pretrained"] = checkpoint
         return ClipScorer(**kwargs)
     raise InvalidInputError(f"unknown scorer {name!r}", hint=f"choose one of: {', '.join(SCORER_NAMES)}")
+
+
+def offline_directory(checkpoint):
+    """The offline scorer's folder from ``checkpoint``: the folder itself, or its .safetensors file."""
+    from pathlib import Path
+
+    if checkpoint is None:
+        return None
+    path = Path(checkpoint)
+    return path.parent if path.suffix == ".safetensors" else path
 
 
 _DEFAULT: dict[str, Scorer] = {}
