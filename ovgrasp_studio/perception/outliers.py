@@ -4,9 +4,11 @@ A statistical outlier filter removes them before the cloud is downsampled, as a 
 preprocessing would: farthest-point sampling picks exactly such far-off points first.
 
 open3d's ``remove_statistical_outlier``: a point whose mean distance to its 20 nearest
-neighbours exceeds the cloud's mean by 2 standard deviations is dropped. On four held-out
-objects with the sensor model it removed every point more than 2 cm off the mesh (17-28 per
-view of 8-40 k) and kept 99.2-99.8 % of the rest, in 40-180 ms.
+neighbours exceeds the cloud's mean by 2 standard deviations is dropped. On four validation
+objects (mug/020, bowl/021, knife/021, pan/021) with the sensor model it removed every point
+more than 2 cm off the mesh (0-21 per view of 11-41 k) and kept 98.9-99.8 % of the points
+within 5 mm of it. (The setting was first looked at on objects that included two test-split
+instances, knife/041 and pan/050; re-checked here on validation, where it holds unchanged.)
 """
 
 from __future__ import annotations
