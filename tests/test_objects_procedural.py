@@ -100,7 +100,7 @@ def test_labels_follow_geometry():
 
 def test_display_names_and_split():
     assert SPECS["tshape"].display_name == "T-shaped part"
-    assert build_instance("knife", 39).split == "train" and build_instance("knife", 40).split == "test"
+    assert [build_instance("knife", i).split for i in (19, 20, 39, 40)] == ["train", "val", "val", "test"]
     with pytest.raises(InvalidInputError):
         build_instance("knife", 60)
 

@@ -31,7 +31,7 @@ INSTRUCTIONS: dict[str, tuple[str, str]] = {
     "tshape": ("stem", "grasp the T-shaped object by its stem"),
 }
 # suite -> the object split its instances come from
-SUITES = {"test": "test", "train": "train"}
+SUITES = {"test": "test", "val": "val", "train": "train"}
 STEPS_GRID = (5, 10, 25, 50, 100)                # Table IV
 VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the observed surface kept
 DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
@@ -65,7 +65,7 @@ class BenchConfig:
     SCHEMA_VERSION = 2              # run.json's "config_version"; older records migrate (configs.py)
     MIGRATIONS = {1: _nest_pipeline}
 
-    suite: str = knob("test", "object split the trials draw from: test (held-out) or train", choices=tuple(SUITES))
+    suite: str = knob("test", "object split the trials draw from: test (reported figures), val (choices) or train", choices=tuple(SUITES))
     categories: tuple[str, ...] = knob(tuple(INSTRUCTIONS), "categories, comma-separated")
     trials_per_category: int = knob(100, "Table II/III trials per category (the paper: 100)")
     seed: int = knob(0, "first trial seed: trial i of a category uses seed + i")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ovgrasp_studio.cli.common import add_command, emit
+from ovgrasp_studio.objects.splits import INSTANCE_SPLITS, is_heldout
 
 
 def cmd_list(args) -> None:
@@ -12,7 +13,8 @@ def cmd_list(args) -> None:
 
     infos = list_objects(category=args.category, split=args.split)
     payload = {"objects": [
-        {"name": i.name, "category": i.category, "parts": list(i.parts), "split": i.split, "source": i.source}
+        {"name": i.name, "category": i.category, "parts": list(i.parts), "split": i.split, "source": i.source,
+         "heldout_category": is_heldout(i.category)}
         for i in infos
     ]}
     by_cat: dict[str, list] = {}
@@ -22,7 +24,8 @@ def cmd_list(args) -> None:
     for cat, items in sorted(by_cat.items()):
         splits = {s: sum(1 for i in items if i.split == s) for s in sorted({i.split for i in items})}
         split_text = ", ".join(f"{n} {s}" for s, n in splits.items())
-        lines.append(f"  {cat:<10} parts: {', '.join(items[0].parts):<24} {split_text}   e.g. {items[0].name}")
+        zero_shot = "  (held out: zero-shot)" if is_heldout(cat) else ""
+        lines.append(f"  {cat:<12} parts: {', '.join(items[0].parts):<28} {split_text}   e.g. {items[0].name}{zero_shot}")
     emit(args, payload, "\n".join(lines))
 
 
@@ -44,7 +47,7 @@ def register(sub) -> None:
     objects = sub.add_parser("objects", help="the object library").add_subparsers(dest="objects_cmd", required=True)
     p = add_command(objects, "list", cmd_list, "list objects with their parts and split")
     p.add_argument("--category")
-    p.add_argument("--split", choices=["train", "test", "packaged"])
+    p.add_argument("--split", choices=[*INSTANCE_SPLITS, "packaged"])
     p = add_command(objects, "show", cmd_show, "render an object with each part in its own colour")
     p.add_argument("name", help="e.g. mug/003 or packaged/pybullet_mug")
     p.add_argument("-o", "--output", help="PNG path (default NAME.png)")

@@ -1,7 +1,7 @@
 """The object library: list and load objects by name.
 
-Names are ``<category>/<NNN>`` for procedural instances (NNN = 000-059; 000-039 train,
-040-059 held-out test) and ``packaged/<source>_<thing>`` for real meshes from installed
+Names are ``<category>/<NNN>`` for procedural instances (NNN = 000-059; splits in
+``objects/splits.py``: 000-019 train, 020-039 validation, 040-059 test) and ``packaged/<source>_<thing>`` for real meshes from installed
 packages. Listing never builds a mesh; loading builds once per process (memoised).
 """
 
@@ -16,8 +16,9 @@ from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.objects import packaged
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.objects.procedural import N_INSTANCES, SPECS, build_instance, split_of
+from ovgrasp_studio.objects.splits import INSTANCE_SPLITS
 
-SPLITS = ("train", "test", "packaged")
+SPLITS = (*INSTANCE_SPLITS, "packaged")
 _LIST_HINT = "run `ovgrasp-studio objects list` to see every object"
 _PROCEDURAL_NAME = re.compile(r"^([a-z_]+)/(\d{1,3})$")
 

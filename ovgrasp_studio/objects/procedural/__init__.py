@@ -8,7 +8,7 @@ from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.objects.procedural import bottle, bowl, box, hammer, knife, mug, pan, scissors, spatula, tshape
 from ovgrasp_studio.objects.procedural.assemble import object_frame_offset, union_with_labels
-from ovgrasp_studio.objects.procedural.spec import N_INSTANCES, N_TRAIN, CategorySpec, instance_rng, split_of
+from ovgrasp_studio.objects.procedural.spec import N_INSTANCES, CategorySpec, instance_rng, split_of
 
 _MODULES = (bottle, bowl, box, mug, hammer, scissors, tshape, pan, spatula, knife)
 SPECS: dict[str, CategorySpec] = {m.SPEC.name: m.SPEC for m in _MODULES}
@@ -45,4 +45,4 @@ def build_instance(category: str, index: int) -> ObjectModel:
     )
 
 
-__all__ = ["SPECS", "N_INSTANCES", "N_TRAIN", "build_instance", "split_of"]
+__all__ = ["SPECS", "N_INSTANCES", "build_instance", "split_of"]

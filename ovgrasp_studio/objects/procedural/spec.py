@@ -1,8 +1,8 @@
 """What a procedural category is: its parts, material, and a seeded builder.
 
 Instance ``category/NNN`` is built from a random generator seeded by (category, NNN) only,
-so a name always gives the same mesh. Instances 000-039 are the training split and
-040-059 the held-out test split; the split never changes with the code's version.
+so a name always gives the same mesh. The splits (train 000-019, validation 020-039, test
+040-059) and the held-out categories are declared in ``objects/splits.py``.
 """
 
 from __future__ import annotations
@@ -14,12 +14,7 @@ from dataclasses import dataclass, field
 import manifold3d as m3
 import numpy as np
 
-N_INSTANCES = 60
-N_TRAIN = 40
-
-
-def split_of(index: int) -> str:
-    return "train" if index < N_TRAIN else "test"
+from ovgrasp_studio.objects.splits import N_INSTANCES, split_of  # noqa: F401  (re-exported)
 
 
 def instance_rng(category: str, index: int) -> np.random.Generator:
