@@ -110,7 +110,7 @@ def main(argv=None) -> int:
     wv = render_views(warm.points, warm.colors, args.views, args.image_size)
     segment_views_fast(sam, wv, warm.points)
     encode_target(scorer, TargetPhrase("mug", "handle", None, ""))
-    scorer.encode_masks(wv[0].rgb, wv[0].index[None] >= 0)
+    scorer.encode_masks(wv[0], wv[0].index[None] >= 0)
 
     rows = []
     for name in names:
@@ -126,7 +126,7 @@ def main(argv=None) -> int:
         found = with_geometry_proposals(found, views, cloud.points, args.top_band, args.waist)   # as the pipeline does
         t2 = time.perf_counter()
         masks = [f.masks for f in found]
-        emb = [scorer.encode_masks(v.rgb, m) if len(m) else np.zeros((0, scorer.embed_dim), np.float32)
+        emb = [scorer.encode_masks(v, m) if len(m) else np.zeros((0, scorer.embed_dim), np.float32)
                for v, m in zip(views, masks)]
         t3 = time.perf_counter()
         base = {"object": name, "category": obj.category, "n_masks": [int(len(m)) for m in masks],

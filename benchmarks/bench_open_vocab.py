@@ -34,6 +34,7 @@ from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
 from ovgrasp_studio.errors import OvgraspError  # noqa: E402
 from ovgrasp_studio.grounding.instruction import make_parser  # noqa: E402
 from ovgrasp_studio.grounding.vocabulary import VOCABULARY  # noqa: E402
+from ovgrasp_studio.objects.splits import HELDOUT_SYNONYMS  # noqa: E402
 
 BANK = Path(__file__).resolve().parent / "data" / "instructions.json"
 
@@ -47,13 +48,14 @@ PART_TEMPLATES = {
 }
 WHOLE_TEMPLATES = {"take": "take the {o}", "pickup": "pick up the {o}", "polite_whole": "please hand me the {o}",
                    "nearest": "grab the nearest {o}"}
-# objects the library does not have, with parts (the open-vocabulary issue's categories)
-UNKNOWN = {"kettle": ["spout", "handle", "lid"], "teapot": ["spout", "handle"], "pitcher": ["handle", "lip"],
-           "watering can": ["spout", "handle"], "bucket": ["bail handle", "rim"], "screwdriver": ["shaft", "handle"],
-           "wrench": ["jaw", "handle"], "spoon": ["bowl", "handle"], "fork": ["tines", "handle"], "ladle": ["bowl"],
-           "toothbrush": ["head", "handle"], "paintbrush": ["bristles"], "flashlight": ["head", "body"],
-           "drill": ["grip", "chuck"], "spray bottle": ["trigger", "nozzle"], "axe": ["head", "handle"],
-           "rolling pin": ["handle"], "dumbbell": ["bar"], "wine glass": ["stem", "base"], "vase": ["neck"]}
+# objects the library does not have, with parts
+UNKNOWN = {"drill": ["grip", "chuck", "trigger"], "colander": ["handle", "rim"], "whisk": ["handle", "wires"],
+           "tongs": ["arms", "tips"], "stapler": ["top", "base"], "umbrella": ["handle", "canopy"],
+           "guitar": ["neck", "body"], "remote control": ["buttons", "end"], "thermos": ["lid", "body"],
+           "jug": ["handle", "spout"], "trowel": ["handle", "blade"], "hairbrush": ["handle", "bristles"],
+           "pliers": ["handles", "jaws"], "ice scraper": ["handle", "blade"], "candle holder": ["base", "cup"],
+           "corkscrew": ["handle", "worm"], "tennis racket": ["grip", "head"], "funnel": ["spout", "rim"],
+           "peeler": ["handle", "blade"], "pepper mill": ["top", "body"]}
 ODD_PARTS = {"hammer": ["heavy end"], "mug": ["spout", "logo"], "pan": ["knob"], "box": ["corner"],
              "bottle": ["label"], "knife": ["spine"]}
 
@@ -79,6 +81,18 @@ def _bank() -> list[dict]:
         for odd in ODD_PARTS.get(category, []):
             for name in ("by", "of", "near"):
                 add(PART_TEMPLATES[name].format(o=synonyms[0], p=odd), name, category, odd, True)
+    # words the project never saw (objects/splits.py): they pass through verbatim
+    for category, per_part in HELDOUT_SYNONYMS.items():
+        display = VOCABULARY[category]["display"]
+        for part, words in per_part.items():
+            for w_i, word in enumerate(words):
+                if part is None:
+                    add(WHOLE_TEMPLATES["pickup"].format(o=word), "heldout_whole", word, None, False)
+                    first = next(iter(VOCABULARY[category]["parts"]))
+                    add(PART_TEMPLATES["by"].format(o=word, p=first), "heldout_object", word, first, False)
+                else:
+                    for name in ("by", "of", "using")[w_i % 2:]:
+                        add(PART_TEMPLATES[name].format(o=display, p=word), "heldout_part", category, word, True)
     for obj, parts in UNKNOWN.items():
         for p_i, part in enumerate(parts):
             for t_i, (name, template) in enumerate(PART_TEMPLATES.items()):

@@ -28,7 +28,7 @@ def test_listing_is_cheap_and_split_is_fixed(monkeypatch):
     assert all(isinstance(i, ObjectInfo) for i in infos)
     mugs = [i for i in list_objects(category="mug") if i.source == "procedural"]
     assert [i.name for i in mugs] == [f"mug/{k:03d}" for k in range(60)]
-    assert [i.split for i in mugs] == ["train"] * 40 + ["test"] * 20
+    assert [i.split for i in mugs] == ["train"] * 20 + ["val"] * 20 + ["test"] * 20
     assert len(list_objects(split="test")) == 20 * len(CAT10)
     assert {i.name for i in list_objects(category="box", split="train")} == {f"box/{k:03d}" for k in range(20)}
     assert len({i.name for i in infos}) == len(infos)

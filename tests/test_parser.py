@@ -35,7 +35,7 @@ CASES = [
     ("the closest cup", "mug", None, "nearest"),
     ("the biggest box", "box", None, "largest"),
     ("grasp the knife near the handle", "knife", "handle", None),
-    ("Grasp the chef's knife by the hilt", "knife", "handle", None),
+    ("Grasp the chef's knife by the haft", "knife", "handle", None),
     ("please carefully pick up one of the mugs by the handle", "mug", "handle", None),
 ]
 

@@ -5,6 +5,7 @@ import pytest
 
 from ovgrasp_studio.grounding.scorer.data import (WHOLE, CropDatasetSpec, build_crop_dataset, imperfect_masks,
                                                   relevance)
+from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderConfig
 from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases, phrasings
 from ovgrasp_studio.grounding.scorer.train import (TextBank, calibrate_tau_s, class_relevance, contrastive_loss, fit)
 
@@ -17,7 +18,7 @@ def test_relevance_is_pixel_iou():
     half0 = exact0.copy()
     half0[:, 5:] = False
     rel = relevance(np.stack([exact0, exact1, whole, half0]), part_map, n_parts=2)
-    np.testing.assert_allclose(rel[0], [1, 0, 0, 50 / 75])
+    np.testing.assert_allclose(rel[0], [1, 0, 0, 0, 50 / 75])
     np.testing.assert_allclose(rel[1, [1, WHOLE]], [1, 25 / 75])
     np.testing.assert_allclose(rel[2, WHOLE], 1)
     np.testing.assert_allclose(rel[3, 0], 0.5)
@@ -27,8 +28,12 @@ def test_relevance_is_pixel_iou():
 
 
 def test_phrasings_cover_every_class_and_keep_val_templates_apart():
+    from ovgrasp_studio.objects.library import categories
+    from ovgrasp_studio.objects.splits import seen_categories
+
     cls = classes()
-    assert len(cls) == 32 and ("mug", "handle") in cls and ("mug", None) in cls
+    seen = seen_categories(categories())
+    assert len(cls) == sum(len(categories()[c]) + 1 for c in seen) and ("mug", "handle") in cls and ("mug", None) in cls
     train, val = phrasings("mug", "handle"), phrasings("mug", "handle", "val")
     assert "the handle of a mug" in train and "a cup's grip" in train and not set(train) & set(val)
     assert inference_phrases("mug", "handle")[0] == "the handle of a mug"
@@ -83,9 +88,11 @@ def test_calibrated_threshold_separates_right_from_wrong():
 @pytest.fixture(scope="module")
 def tiny_crops(tmp_path_factory):
     spec = CropDatasetSpec(instances=("mug/000", "hammer/001"), seed=0)
-    path = tmp_path_factory.mktemp("crops") / "tiny.npz"
-    ds = build_crop_dataset(spec, workers=1, progress=False, path=path)
-    again = build_crop_dataset(spec, workers=1, progress=False, path=path)      # read back from the cache file
+    path = tmp_path_factory.mktemp("crops")
+    ds = build_crop_dataset(spec, DualEncoderConfig(geometry=True), workers=1, progress=False, path=path)
+    assert sorted(f.name for f in path.iterdir()) == ["hammer_001-0.npz", "mug_000-0.npz"]   # one file per observation
+    (path / "hammer_001-0.npz").unlink()                                       # a killed run: only that one re-renders
+    again = build_crop_dataset(spec, DualEncoderConfig(geometry=True), workers=1, progress=False, path=path)
     assert np.array_equal(again.x, ds.x) and again.names == ds.names
     return ds
 
@@ -93,7 +100,7 @@ def tiny_crops(tmp_path_factory):
 @pytest.mark.slow
 def test_crop_set_labels(tiny_crops):
     ds = tiny_crops
-    assert ds.x.shape[1:] == (8, 48, 48) and len(ds) == len(ds.rel) == len(ds.group)
+    assert ds.x.shape[1:] == (14, 48, 48) and len(ds) == len(ds.rel) == len(ds.group)
     assert set(ds.names) == {"mug/000", "hammer/001"} and len(np.unique(ds.group)) >= 10
     rel = class_relevance(ds, np.arange(len(ds)))
     mug_handle, hammer_head = classes().index(("mug", "handle")), classes().index(("hammer", "head"))
@@ -105,12 +112,12 @@ def test_crop_set_labels(tiny_crops):
 
 @pytest.mark.slow
 def test_a_few_steps_reduce_the_loss(tiny_crops):
-    from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderConfig, build_model
+    from ovgrasp_studio.grounding.scorer.dual_encoder import build_model
     from ovgrasp_studio.grounding.scorer.text_encoder import shared_minilm
 
     bank = TextBank.build(shared_minilm(), "train", max_per_class=4)
-    assert bank.embeddings.shape == (4 * 32, 384)
-    model = build_model(DualEncoderConfig())
+    assert bank.embeddings.shape == (4 * len(classes()), 384)
+    model = build_model(DualEncoderConfig(geometry=True))
     hist = fit(model, tiny_crops, bank, steps=30, batch_size=48, lr=3e-3, seed=0)
     loss = np.asarray(hist["loss"])
     assert np.isfinite(loss).all()

@@ -25,6 +25,7 @@ from ovgrasp_studio.datagen.instance import generate_instance, software_versions
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.library import categories as library_categories
 from ovgrasp_studio.objects.library import list_objects, load_object
+from ovgrasp_studio.objects.splits import is_heldout
 
 CAT10 = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 
@@ -60,6 +61,10 @@ def select_instances(categories, train_instances: int, test_instances: int) -> l
     unknown = [c for c in cats if c not in known]
     if unknown or not cats:
         raise InvalidInputError(f"unknown or no categories: {unknown or cats}", hint=f"categories are {', '.join(known)}")
+    held = [c for c in cats if is_heldout(c)]
+    if held and train_instances:
+        raise InvalidInputError(f"{', '.join(held)} are held-out (zero-shot) categories: no training labels are made for them",
+                                hint="ask for test instances only (--train-instances 0), or leave them out")
     per_split = {}
     for split, n in (("train", train_instances), ("test", test_instances)):
         if not isinstance(n, int) or n < 0:

@@ -24,6 +24,7 @@ from ovgrasp_studio.datagen.dataset import InstanceGrasps, check_split, read_ins
 from ovgrasp_studio.datagen.views import N_POINTS, GraspView, ViewCache, prerender, view_seed
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.generation.dataset import GraspSample
+from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES
 from ovgrasp_studio.perception.augment import AugmentConfig, augment_cloud
 from ovgrasp_studio.perception.cloud import PointCloud
 
@@ -84,6 +85,10 @@ class GraspViewDataset:
         manifest = read_manifest(root)
         names = [e["name"] for e in manifest["instances"] if e["split"] == split
                  and (categories is None or e["name"].split("/")[0] in categories) and e["name"] not in set(exclude)]
+        held = sorted({n.split("/")[0] for n in names} & set(HELDOUT_CATEGORIES))
+        if split == "train" and held:
+            raise InvalidInputError(f"the training split at {root} holds held-out (zero-shot) categories: {', '.join(held)}",
+                                    hint="no weights may train on them (objects/splits.py); regenerate the data without them")
         if not names:
             raise NotFoundError(f"the dataset at {root} has no {split} instances"
                                 + (f" of {', '.join(categories)}" if categories else ""),

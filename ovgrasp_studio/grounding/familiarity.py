@@ -1,5 +1,5 @@
 """Does the offline scorer know what it is asked? The target phrase against the concepts it was
-trained on (every category and part of the vocabulary), in the scorer's own text space.
+trained on (every part and whole of its seen categories), in the scorer's own text space.
 
 An open parser passes unknown words through ("the spout of a kettle"); the offline scorer then
 maps them to whatever trained concept is nearest, and a run could report a semantic success it
@@ -20,18 +20,21 @@ from __future__ import annotations
 import numpy as np
 
 FAMILIAR_SIMILARITY = 0.70
+# weights trained before session 8 carry no category list: they knew the 10 original categories
+LEGACY_CATEGORIES = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 
 
-def trained_concepts() -> list[str]:
-    """The offline scorer's training concepts, each by its canonical inference phrase."""
-    from ovgrasp_studio.grounding.scorer.prompts import inference_phrases
-    from ovgrasp_studio.grounding.vocabulary import VOCABULARY
+def trained_concepts(scorer=None) -> list[str]:
+    """The offline scorer's training concepts, each by its canonical inference phrase: the
+    categories its config says it was trained on (older weights: the seen categories)."""
+    from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases
 
-    return [inference_phrases(c, p)[0] for c in VOCABULARY for p in [None, *VOCABULARY[c]["parts"]]]
+    trained = getattr(getattr(scorer, "config", None), "meta", {}).get("categories") or LEGACY_CATEGORIES
+    return [inference_phrases(c, p)[0] for c, p in classes() if c in trained]
 
 
 def nearest_concepts(scorer, phrase: str, k: int = 3) -> list[dict]:
-    concepts = trained_concepts()
+    concepts = trained_concepts(scorer)
     emb = np.asarray(scorer.encode_text([phrase, *concepts]), np.float64)
     emb /= np.linalg.norm(emb, axis=1, keepdims=True)
     sims = emb[1:] @ emb[0]

@@ -4,6 +4,7 @@ Every entry maps the words a user may type to the library's canonical category a
 names (ovgrasp_studio.objects.library.categories()). Part words are per category because
 the same word means different parts on different objects ("top" is a bottle's cap but a
 mug's rim; "handle" is a scissors' "handles"). Add a category or a synonym here, not in code.
+The held-out synonyms of objects/splits.py never go here: they test words the project never saw.
 """
 
 from __future__ import annotations
@@ -13,52 +14,52 @@ from __future__ import annotations
 VOCABULARY: dict[str, dict] = {
     "bottle": {
         "display": "bottle",
-        "aliases": ["bottle", "water bottle", "wine bottle", "plastic bottle", "flask"],
+        "aliases": ["bottle", "water bottle", "wine bottle", "plastic bottle"],
         "parts": {
             "body": ("body", ["body", "belly", "middle", "side", "sides", "base", "bottom"]),
-            "neck": ("neck", ["neck", "throat", "shoulder"]),
-            "cap": ("cap", ["cap", "top", "lid", "cork", "stopper", "screw cap"]),
+            "neck": ("neck", ["neck", "shoulder"]),
+            "cap": ("cap", ["cap", "top", "lid", "cork", "screw cap"]),
         },
     },
     "bowl": {
         "display": "bowl",
         "aliases": ["bowl", "salad bowl", "soup bowl"],
         "parts": {
-            "rim": ("rim", ["rim", "edge", "lip", "brim", "top"]),
+            "rim": ("rim", ["rim", "edge", "lip", "top"]),
             "body": ("body", ["body", "side", "sides", "outside", "base", "bottom"]),
         },
     },
     "box": {
         "display": "box",
-        "aliases": ["box", "carton", "crate", "package", "cardboard box"],
+        "aliases": ["box", "crate", "package", "cardboard box"],
         "parts": {
-            "lid": ("lid", ["lid", "top", "cover", "flap"]),
+            "lid": ("lid", ["lid", "top", "flap"]),
             "body": ("body", ["body", "side", "sides", "base", "bottom"]),
         },
     },
     "mug": {
         "display": "mug",
-        "aliases": ["mug", "cup", "coffee mug", "coffee cup", "tea cup", "teacup", "tea mug"],
+        "aliases": ["mug", "cup", "coffee mug", "coffee cup", "tea cup", "tea mug"],
         "parts": {
-            "handle": ("handle", ["handle", "grip", "handgrip", "ear", "loop"]),
+            "handle": ("handle", ["handle", "grip", "handgrip", "ear"]),
             "body": ("body", ["body", "side", "sides", "outside", "base", "bottom"]),
-            "rim": ("rim", ["rim", "lip", "edge", "brim", "mouth", "top"]),
+            "rim": ("rim", ["rim", "lip", "edge", "mouth", "top"]),
         },
     },
     "hammer": {
         "display": "hammer",
-        "aliases": ["hammer", "mallet", "claw hammer"],
+        "aliases": ["hammer", "claw hammer"],
         "parts": {
-            "handle": ("handle", ["handle", "grip", "shaft", "haft", "helve"]),
+            "handle": ("handle", ["handle", "grip", "shaft", "haft"]),
             "head": ("head", ["head", "hammerhead", "face", "claw", "top"]),
         },
     },
     "scissors": {
         "display": "pair of scissors",
-        "aliases": ["scissors", "pair of scissors", "shears"],
+        "aliases": ["scissors", "pair of scissors"],
         "parts": {
             "handles": ("handles", ["handles", "handle", "grip", "grips", "finger holes", "finger loops",
-                                    "loops", "rings", "bows"]),
+                                    "loops", "rings"]),
             "blades": ("blades", ["blades", "blade", "tip", "tips", "point", "edge", "edges", "jaws"]),
         },
     },
@@ -68,31 +69,31 @@ VOCABULARY: dict[str, dict] = {
                     "t-piece", "t-block", "tshape", "tee", "t-shaped"],
         "parts": {
             "stem": ("stem", ["stem", "leg", "upright", "post", "vertical bar", "long bar", "bottom bar"]),
-            "bar": ("bar", ["bar", "crossbar", "cross-bar", "top bar", "crosspiece", "cross piece",
+            "bar": ("bar", ["bar", "crossbar", "cross-bar", "top bar", "cross piece",
                             "horizontal bar", "arms", "arm", "top"]),
         },
     },
     "pan": {
         "display": "frying pan",
-        "aliases": ["pan", "frying pan", "frypan", "skillet", "saucepan", "wok"],
+        "aliases": ["pan", "frying pan", "skillet", "saucepan", "wok"],
         "parts": {
             "handle": ("handle", ["handle", "grip", "shaft"]),
-            "pan": ("pan", ["pan", "body", "base", "bottom", "rim", "edge", "side", "bowl", "cooking surface"]),
+            "pan": ("pan", ["pan", "body", "base", "bottom", "rim", "edge", "side", "bowl"]),
         },
     },
     "spatula": {
         "display": "spatula",
-        "aliases": ["spatula", "turner", "flipper", "egg flip"],
+        "aliases": ["spatula", "turner", "flipper"],
         "parts": {
             "handle": ("handle", ["handle", "grip", "shaft"]),
-            "blade": ("blade", ["blade", "head", "paddle", "flat end", "end", "tip"]),
+            "blade": ("blade", ["blade", "head", "flat end", "end", "tip"]),
         },
     },
     "knife": {
         "display": "knife",
-        "aliases": ["knife", "kitchen knife", "chef's knife", "chef knife", "cleaver", "dagger"],
+        "aliases": ["knife", "kitchen knife", "chef's knife", "chef knife", "dagger"],
         "parts": {
-            "handle": ("handle", ["handle", "grip", "hilt", "haft"]),
+            "handle": ("handle", ["handle", "grip", "haft"]),
             "blade": ("blade", ["blade", "edge", "cutting edge", "tip", "point"]),
         },
     },

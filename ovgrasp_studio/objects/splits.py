@@ -12,6 +12,10 @@ can are seen), cooking pot (two handles and a lid), axe (a tool with a head; ham
 spray bottle (trigger and nozzle: unlike any seen category), wine glass (its "bowl" is not a
 bowl object; stem and base), ladle (a long-handled bowl; spoon seen), bucket (a bail handle and
 a rim), paintbrush (bristles: a part word no seen category has).
+
+``HELDOUT_SYNONYMS`` are words a user may type that the project never saw: they are in neither
+the parser's vocabulary (so they pass through verbatim) nor any training prompt, and are used
+only by the test-time phrasing suite (benchmarks/bench_open_vocab.py).
 """
 
 from __future__ import annotations
@@ -23,6 +27,20 @@ INSTANCE_SPLITS = tuple(SPLIT_RANGES)
 HELDOUT_CATEGORIES: tuple[str, ...] = (
     "kettle", "pot", "axe", "spray_bottle", "wineglass", "ladle", "bucket", "paintbrush",
 )
+
+# category -> {part (None: the object itself) -> synonyms}
+HELDOUT_SYNONYMS: dict[str, dict[str | None, tuple[str, ...]]] = {
+    "bottle": {None: ("carafe",), "cap": ("stopper",), "neck": ("throat",)},
+    "bowl": {None: ("basin",), "rim": ("brim",)},
+    "box": {None: ("carton",), "lid": ("cover",)},
+    "mug": {None: ("teacup",), "handle": ("loop",), "rim": ("brim",)},
+    "hammer": {None: ("mallet",), "handle": ("helve",)},
+    "scissors": {None: ("shears",), "handles": ("bows",)},
+    "tshape": {"bar": ("crosspiece",)},
+    "pan": {None: ("frypan",), "pan": ("cooking surface",)},
+    "spatula": {None: ("egg flip",), "blade": ("paddle",)},
+    "knife": {None: ("cleaver",), "handle": ("hilt",)},
+}
 
 
 def split_of(index: int) -> str:

@@ -105,7 +105,8 @@ def _object_rgba(obj: ObjectModel, k: int, rgba) -> tuple[float, ...]:
 def _part_materials(obj: ObjectModel, k: int, rgba, appearance: str) -> list[Material]:
     """What each part of object ``k`` looks like: its material plan, or (oracle) part-coded tints."""
     if appearance == "materials" and rgba is None and "rgba" not in obj.meta:
-        return material_plan(obj.name, len(obj.part_names))
+        # a training set may redraw an instance's look: meta["material_salt"] (scorer/data.py)
+        return material_plan(obj.name, len(obj.part_names), salt=int(obj.meta.get("material_salt", 0)))
     colors = part_colors(_object_rgba(obj, k, rgba), len(obj.part_names))
     if appearance == "materials":              # a given colour: the whole object in it, no part tints
         colors[:] = colors[0]

@@ -25,8 +25,9 @@ class Scorer(Protocol):
     def encode_text(self, phrases: Sequence[str]) -> np.ndarray:
         """(P, D) float32, rows L2-normalised."""
 
-    def encode_masks(self, image: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        """(M, D) float32 embeddings of the masked crops of an (H,W,3) uint8 image, rows L2-normalised."""
+    def encode_masks(self, image, masks: np.ndarray) -> np.ndarray:
+        """(M, D) float32 embeddings of the masked crops of a view, rows L2-normalised. ``image``:
+        a grounding.views.View (scorers that read shape use its depth) or an (H,W,3) uint8 image."""
 
     def score(self, text_emb: np.ndarray, image_emb: np.ndarray) -> np.ndarray:
         """Cosine similarity: (P, M) for (P, D) text, (M,) for one (D,) text embedding."""
@@ -58,8 +59,8 @@ def check_phrases(phrases) -> list[str]:
 
 
 def check_image_masks(image, masks) -> tuple[np.ndarray, np.ndarray]:
-    """(H,W,3) uint8 image and (M,H,W) bool masks of the same size; a (H,W) mask means M = 1."""
-    image = np.asarray(image)
+    """(H,W,3) uint8 image (a View's rgb) and (M,H,W) bool masks of the same size; a (H,W) mask means M = 1."""
+    image = np.asarray(getattr(image, "rgb", image))
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise InvalidInputError(f"the view image must be (H,W,3) uint8, got {image.shape} {image.dtype}",
                                 hint="pass View.rgb")
@@ -95,7 +96,6 @@ def score_views(scorer: Scorer, target, views: Sequence, view_masks: Sequence) -
     out = []
     for view, vm in zip(views, view_masks, strict=True):
         masks = np.asarray(getattr(vm, "masks", vm))
-        rgb = getattr(view, "rgb", view)
         out.append(np.zeros(0, np.float32) if len(masks) == 0
-                   else scorer.score(text, scorer.encode_masks(rgb, masks)).astype(np.float32))
+                   else scorer.score(text, scorer.encode_masks(view, masks)).astype(np.float32))
     return out

@@ -1,8 +1,10 @@
 """Training crops for the offline scorer, made on the real inference path (no domain gap).
 
-For each library object: ``observe`` with a random camera and the usual cloud augmentations →
-``render_views`` (6 views, 256 px, as at inference) → per view a pool of masks labelled by the
-ground truth that rides along the cloud (``part_id``, read here and only here, for labels):
+For each library object of a seen category (objects/splits.py: held-out categories are refused):
+``observe`` with the label-free materials (redrawn per observation), the depth sensor's noise,
+a random camera and the usual cloud augmentations → ``render_views`` (6 views, 256 px, as at
+inference) → per view a pool of masks labelled by the ground truth that rides along the cloud
+(``part_id``, read here and only here, for labels):
 
 - every visible part's exact mask (pixel → point → part id) and the whole object;
 - imperfect versions, as SAM makes them: eroded/dilated parts, partial parts (a half-plane
@@ -12,9 +14,11 @@ ground truth that rides along the cloud (``part_id``, read here and only here, f
 - optionally real SAM masks (fast mode) for a fraction of the objects.
 
 Each mask's label is its pixel IoU with every part and with the whole object, so training can
-tell a perfect handle mask from a half one. Colours are varied too (another object colour, or
-part tints equalised) so the tower cannot learn "part 0 is the base tint". The set is rendered
-once into ``cache_dir()/scorer/crops-<key>.npz`` and reused.
+tell a perfect handle mask from a half one. The hard negatives are the other parts of the same
+object: they are in the same view's pool and compete with the right mask in the loss. Crops
+carry the view's normals and relative depth when the config asks for them (geometry.py). Each
+observation is rendered once into ``cache_dir()/scorer/obs-<recipe>/<name>-<k>.npz`` and reused,
+so a larger library renders only its new objects and a killed run resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -33,8 +37,8 @@ from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderConfig, tower_input
 from ovgrasp_studio.paths import cache_dir
 
-DATA_VERSION = 4          # bump when the recipe changes: the cache key includes it
-MAX_PARTS = 3             # relevance columns: parts 0..2, then the whole object
+DATA_VERSION = 5          # bump when the recipe changes: the cache key includes it
+MAX_PARTS = 4             # relevance columns: parts 0..3, then the whole object
 WHOLE = MAX_PARTS
 
 
@@ -45,23 +49,45 @@ class CropDatasetSpec:
     n_views: int = 6
     image_size: int = 256
     sam_fraction: float = 0.0           # share of observations that also get real SAM (fast mode) masks
-    recolor: float = 0.5                # chance of another object colour
-    untint: float = 0.3                 # chance of equalising the part tints
+    sensor_depth: bool = True           # the depth sensor's noise model, as every observation the method sees
     min_pixels: int = 30                # a part smaller than this in a view gets no exact mask
     seed: int = 0
 
     def key(self, config: DualEncoderConfig) -> str:
+        """The recipe of one observation's crops (everything but which instances and how many)."""
         d = dataclasses.asdict(self)
-        d["crop"] = [config.crop_size, config.local_margin, config.context_margin, config.min_side]
+        for k in ("instances", "observations"):
+            d.pop(k)
+        d["crop"] = [config.crop_size, config.local_margin, config.context_margin, config.min_side, config.geometry]
         d["version"] = DATA_VERSION
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def train_instances(categories=None, indices=range(0, 36)) -> tuple[str, ...]:
+def train_instances(categories=None, indices=range(0, 20)) -> tuple[str, ...]:
+    """Instances of the seen categories (default: every seen library category) at ``indices``."""
     from ovgrasp_studio.objects.library import categories as all_categories
+    from ovgrasp_studio.objects.splits import seen_categories
 
-    cats = list(all_categories()) if categories is None else list(categories)
+    cats = seen_categories(all_categories()) if categories is None else list(categories)
+    refuse_heldout(cats)
     return tuple(f"{c}/{i:03d}" for c in cats for i in indices)
+
+
+def refuse_heldout(categories) -> None:
+    from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES
+
+    held = sorted(set(categories) & set(HELDOUT_CATEGORIES))
+    if held:
+        raise InvalidInputError(f"{', '.join(held)} are held-out (zero-shot) categories: the scorer never trains on them",
+                                hint="see objects/splits.py; train on the seen categories")
+
+
+def seen_training_categories() -> list[str]:
+    """The categories the crop sets index: every seen library category, sorted."""
+    from ovgrasp_studio.objects.library import categories
+    from ovgrasp_studio.objects.splits import seen_categories
+
+    return sorted(seen_categories(categories()))
 
 
 # --------------------------------------------------------------------------- mask pools
@@ -132,39 +158,28 @@ def relevance(masks: np.ndarray, part_map: np.ndarray, n_parts: int) -> np.ndarr
     return rel
 
 
-def equalise_tints(colors: np.ndarray, part_id: np.ndarray) -> np.ndarray:
-    """Scale each part's colours so its median matches the object's: the parts look alike in colour."""
-    colors = colors.astype(np.float32)
-    target = np.median(colors, axis=0)
-    out = colors.copy()
-    for p in np.unique(part_id):
-        sel = part_id == p
-        med = np.maximum(np.median(colors[sel], axis=0), 1.0)
-        out[sel] = colors[sel] * (target / med)
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
-
-
 # --------------------------------------------------------------------------- one observation
 
 def observation_crops(name: str, seed: int, spec: CropDatasetSpec, config: DualEncoderConfig,
                       use_sam: bool = False) -> dict[str, np.ndarray]:
     """Crops and labels of one observation of one object (every view's pool)."""
     from ovgrasp_studio.grounding.sam.seeds import segment_cloud
+    from ovgrasp_studio.grounding.scorer.geometry import geometry_image
     from ovgrasp_studio.grounding.views import render_views
     from ovgrasp_studio.objects.library import load_object
     from ovgrasp_studio.perception.augment import AugmentConfig
+    from ovgrasp_studio.perception.depth_noise import SENSOR
     from ovgrasp_studio.perception.observe import observe
-    from ovgrasp_studio.perception.scene import PALETTE
 
+    refuse_heldout([name.split("/")[0]])                 # before anything of it is built
     rng = np.random.default_rng([spec.seed, seed, int(hashlib.sha256(name.encode()).hexdigest()[:8], 16)])
     obj = load_object(name)
-    if rng.random() < spec.recolor:
-        rgba = PALETTE[int(rng.integers(len(PALETTE)))] if rng.random() < 0.5 else (*rng.uniform(0.15, 0.9, 3), 1.0)
-        obj = dataclasses.replace(obj, meta={**obj.meta, "rgba": tuple(float(v) for v in rgba)})
-    obs = observe([obj], seed=int(rng.integers(1 << 31)), augment=AugmentConfig(random_view=True), allow_repeats=True)
+    # another draw of the label-free materials for each observation: more looks per shape
+    obj = dataclasses.replace(obj, meta={**obj.meta, "material_salt": int(rng.integers(1, 1 << 30))})
+    obs = observe([obj], seed=int(rng.integers(1 << 31)), augment=AugmentConfig(random_view=True), allow_repeats=True,
+                  depth_noise=SENSOR if spec.sensor_depth else None)
     cloud = obs.cloud
-    colors = equalise_tints(cloud.colors, cloud.part_id) if rng.random() < spec.untint else cloud.colors
-    views = render_views(cloud.points, colors, spec.n_views, spec.image_size)
+    views = render_views(cloud.points, cloud.colors, spec.n_views, spec.image_size)
     patches = segment_cloud(cloud.points, n_segments=12)           # the fast SAM mode's seed patches
     part_of_patch = np.array([np.bincount(cloud.part_id[patches == j]).argmax() if (patches == j).any() else -1
                               for j in range(int(patches.max()) + 1)])
@@ -188,34 +203,33 @@ def observation_crops(name: str, seed: int, spec: CropDatasetSpec, config: DualE
             pool += list(sam_masks[v])
             source += [2] * len(sam_masks[v])
         masks = np.stack(pool)
-        xs.append(tower_input(view.rgb, masks, config))
+        geometry = geometry_image(view) if config.geometry else None
+        xs.append(tower_input(view.rgb, masks, config, geometry))
         rels.append(relevance(masks, part_map, n_parts))
         view_ids += [v] * len(masks)
         sources += source
-    from ovgrasp_studio.objects.library import categories
-
-    category_ids = sorted(categories())
-    if obj.category not in category_ids:
+    if obj.category not in seen_training_categories():
         raise InvalidInputError(f"{name} is not of a library category", hint="train on procedural instances")
     return {"x": np.concatenate(xs), "rel": np.concatenate(rels),
             "view": np.asarray(view_ids, np.int16), "source": np.asarray(sources, np.int8),
-            "category": np.full(len(view_ids), category_ids.index(obj.category), np.int16)}
+            "category": np.array(obj.category)}
 
 
-def _worker(args) -> dict[str, np.ndarray]:
-    name, seed, spec, config, use_sam = args
+def _worker(args) -> tuple[Path, dict[str, np.ndarray]]:
+    name, seed, spec, config, use_sam, path = args
     import torch
     torch.set_num_threads(1)
     out = observation_crops(name, seed, spec, config, use_sam)
     out["name"] = np.array(name)
-    return out
+    save_npz(path, **out)
+    return path, out
 
 
 # --------------------------------------------------------------------------- the cached set
 
 @dataclass(frozen=True, eq=False)
 class CropDataset:
-    x: np.ndarray            # (N, 8, S, S) uint8 tower inputs
+    x: np.ndarray            # (N, C, S, S) uint8 tower inputs
     rel: np.ndarray          # (N, MAX_PARTS + 1) float32 IoU with parts 0..2 and the whole object
     category: np.ndarray     # (N,) int16 index into sorted category names
     group: np.ndarray        # (N,) int32 one id per (observation, view): the masks that compete at inference
@@ -246,46 +260,56 @@ class CropDataset:
 def build_crop_dataset(spec: CropDatasetSpec, config: DualEncoderConfig = DualEncoderConfig(), *,
                        workers: int = 1, progress: bool = True, cache: bool = True,
                        path: str | Path | None = None) -> CropDataset:
-    """Render (or load from the cache) the crop set of ``spec``."""
-    from ovgrasp_studio.objects.library import categories
+    """Render (or load from the per-observation cache) the crop set of ``spec``.
+
+    ``path``: the folder of the observation files (default ``cache_dir()/scorer/obs-<recipe>``);
+    ``cache=False`` renders into a temporary folder and keeps nothing.
+    """
+    import tempfile
 
     if not spec.instances:
         raise InvalidInputError("the crop dataset needs at least one instance", hint="e.g. train_instances()")
-    path = Path(path) if path is not None else cache_dir() / "scorer" / f"crops-{spec.key(config)}.npz"
-    if cache and path.is_file():
-        return CropDataset.from_arrays(load_npz(path))
+    refuse_heldout({n.split("/")[0] for n in spec.instances})
+    scratch = None if cache else tempfile.TemporaryDirectory(prefix="ovgrasp-crops-")
+    folder = Path(scratch.name if scratch else (path or cache_dir() / "scorer" / f"obs-{spec.key(config)}"))
     jobs = []
     every = int(round(1 / spec.sam_fraction)) if spec.sam_fraction > 0 else 0
     for i, name in enumerate(spec.instances):
         for o in range(spec.observations):
             k = i * spec.observations + o
-            jobs.append((name, o, spec, config, bool(every) and k % every == 0))
-    results = []
-    bar = _progress(len(jobs), progress, "rendering scorer crops")
-    if workers > 1:
+            file = folder / f"{name.replace('/', '_')}-{o}.npz"
+            jobs.append((name, o, spec, config, bool(every) and k % every == 0, file))
+    done = {job[-1]: load_npz(job[-1]) for job in jobs if job[-1].is_file()}
+    todo = [job for job in jobs if job[-1] not in done]
+    bar = _progress(len(todo), progress and bool(todo), "rendering scorer crops")
+    if workers > 1 and len(todo) > 1:
         import multiprocessing as mp
         with mp.get_context("spawn").Pool(workers) as pool:
-            for r in pool.imap(_worker, jobs):
-                results.append(r)
+            for file, r in pool.imap(_worker, todo):
+                done[file] = r
                 bar.update(1)
     else:
-        for job in jobs:
-            results.append(_worker(job))
+        for job in todo:
+            file, r = _worker(job)
+            done[file] = r
             bar.update(1)
     bar.close()
+    results = [done[job[-1]] for job in jobs]
+    if scratch is not None:
+        scratch.cleanup()
+    category_ids = seen_training_categories()
     names = tuple(dict.fromkeys(str(r["name"]) for r in results))
     groups, offset = [], 0
     for r in results:
         groups.append(r["view"].astype(np.int32) + offset)
         offset += spec.n_views
     ds = CropDataset(x=np.concatenate([r["x"] for r in results]), rel=np.concatenate([r["rel"] for r in results]),
-                     category=np.concatenate([r["category"] for r in results]), group=np.concatenate(groups),
+                     category=np.concatenate([np.full(len(r["view"]), category_ids.index(str(r["category"])), np.int16)
+                                              for r in results]), group=np.concatenate(groups),
                      instance=np.concatenate([np.full(len(r["view"]), names.index(str(r["name"])), np.int32)
                                               for r in results]),
                      source=np.concatenate([r["source"] for r in results]), names=names,
-                     categories=tuple(sorted(categories())))
-    if cache:
-        save_npz(path, **ds.to_arrays())
+                     categories=tuple(category_ids))
     return ds
 
 

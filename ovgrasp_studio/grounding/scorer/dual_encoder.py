@@ -8,7 +8,9 @@ two concentric crops of each mask, stacked as 8 channels at 48 × 48 px:
   with the mask as channel 8,
 
 so the tower sees the region's shape and what it is attached to (a T-shape's stem and bar
-look alike until you see which end the crossbar is on). Text tower: frozen all-MiniLM-L6-v2
+look alike until you see which end the crossbar is on). With ``geometry`` (the default of
+weights trained since session 8) each crop also carries the view's normals and relative depth
+(geometry.py): 14 channels, so parts of one colour are told apart by shape. Text tower: frozen all-MiniLM-L6-v2
 (text_encoder.py) plus a learned two-layer projection. Both end in L2-normalised 128-d
 vectors; Eq. (2) is their dot product. Weights: safetensors (fp16) + a JSON config under
 ``assets/scorer/``.
@@ -48,6 +50,7 @@ class DualEncoderConfig:
     text_dim: int = 384                  # MiniLM
     text_hidden: int = 256
     tau_s: float = 0.5                   # default threshold on this scorer's cosine (calibrated by train.py)
+    geometry: bool = False               # + normals and relative depth per crop (geometry.py); False: older weights
     meta: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -74,12 +77,24 @@ class DualEncoderConfig:
                         within_image=True)
 
 
-def tower_input(image: np.ndarray, masks: np.ndarray, config: DualEncoderConfig) -> np.ndarray:
-    """(M, 8, S, S) uint8: local RGB + mask, context RGB + mask (mask scaled to 0..255)."""
+def in_channels(config: DualEncoderConfig) -> int:
+    return 14 if config.geometry else 8
+
+
+def tower_input(image: np.ndarray, masks: np.ndarray, config: DualEncoderConfig,
+                geometry: np.ndarray | None = None) -> np.ndarray:
+    """(M, C, S, S) uint8: local RGB + mask, context RGB + mask (mask scaled to 0..255); with
+    ``config.geometry`` then local and context crops of the (H,W,3) ``geometry`` image."""
     local, local_m = masked_crops(image, masks, config.local_spec)
     ctx, ctx_m = masked_crops(image, masks, config.context_spec)
     to8 = lambda m: np.rint(m * 255).astype(np.uint8)[..., None]  # noqa: E731
-    x = np.concatenate([local, to8(local_m), ctx, to8(ctx_m)], axis=-1)
+    parts = [local, to8(local_m), ctx, to8(ctx_m)]
+    if config.geometry:
+        if geometry is None:
+            raise InvalidInputError("this offline scorer reads shape (normals and depth) beside colour, "
+                                    "and was given a bare image", hint="pass the View itself, not View.rgb")
+        parts += [masked_crops(geometry, masks, config.local_spec)[0], masked_crops(geometry, masks, config.context_spec)[0]]
+    x = np.concatenate(parts, axis=-1)
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
 
 
@@ -96,7 +111,7 @@ def build_model(config: DualEncoderConfig):
         def __init__(self):
             super().__init__()
             w = config.widths
-            layers = [block(8, w[0], 2)]
+            layers = [block(in_channels(config), w[0], 2)]
             for k, (cin, cout) in enumerate(zip(w[:-1], w[1:])):
                 layers.append(block(cin, cout, 2))
                 if k in config.extra_blocks:
@@ -241,12 +256,17 @@ class DualEncoderScorer:
             self._text_cache.update(zip(missing, emb.astype(np.float32)))
         return np.stack([self._text_cache[p] for p in phrases])
 
-    def encode_masks(self, image: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        image, masks = check_image_masks(image, masks)
-        return self.encode_inputs(tower_input(image, masks, self.config))
+    def encode_masks(self, image, masks: np.ndarray) -> np.ndarray:
+        """``image``: a View (colour and depth) or, for weights without geometry, its (H,W,3) rgb."""
+        rgb, masks = check_image_masks(image, masks)
+        geometry = None
+        if self.config.geometry and hasattr(image, "depth"):
+            from ovgrasp_studio.grounding.scorer.geometry import geometry_image
+            geometry = geometry_image(image)
+        return self.encode_inputs(tower_input(rgb, masks, self.config, geometry))
 
     def encode_inputs(self, x: np.ndarray) -> np.ndarray:
-        """(M, D) from precomputed tower inputs (M, 8, S, S) uint8."""
+        """(M, D) from precomputed tower inputs (M, C, S, S) uint8."""
         import torch
 
         out = []

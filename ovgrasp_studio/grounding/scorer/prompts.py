@@ -5,7 +5,10 @@ templates × the vocabulary's object aliases × part aliases (grounding/vocabula
 "the handle of a mug", "a cup's grip", "mug handle", "grasp the coffee mug by its loop", and
 for the whole object "a mug", "the whole cup", "pick up the tea mug". A few templates are
 held out of training (``split="val"``) to measure how well the text side generalises to
-unseen phrasings.
+unseen phrasings. The held-out synonyms of objects/splits.py (``HELDOUT_SYNONYMS``) are in
+neither the vocabulary nor any training phrasing: ``split="heldout"`` phrases a class with
+them (a test-time suite: the parser passes them through and the scorer reads them raw).
+Only the seen categories have classes (objects/splits.py): the held-out ones are never trained.
 
 At inference the target phrase is encoded as an *ensemble* (CLIP's prompt ensembling): the
 mean of the normalised embeddings of ``INFERENCE_PART_TEMPLATES`` (or ``..._WHOLE_...``) with
@@ -21,6 +24,7 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.grounding.vocabulary import VOCABULARY
+from ovgrasp_studio.objects.splits import HELDOUT_SYNONYMS
 
 PART_TEMPLATES = (
     "the {part} of a {obj}", "the {part} of the {obj}", "a {obj}'s {part}", "the {obj}'s {part}",
@@ -40,10 +44,12 @@ INFERENCE_WHOLE_TEMPLATES = ("a {obj}", "the whole {obj}", "a photo of a {obj}",
 
 
 def classes() -> list[tuple[str, str | None]]:
-    """Every (category, part) of the library's categories, then (category, None) per category."""
+    """Every (category, part) of the library's seen categories, then (category, None) per category:
+    the offline scorer's training classes (held-out categories have none)."""
     from ovgrasp_studio.objects.library import categories
+    from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES
 
-    cats = categories()
+    cats = {c: parts for c, parts in categories().items() if c not in HELDOUT_CATEGORIES}
     return [(c, p) for c, parts in cats.items() for p in parts] + [(c, None) for c in cats]
 
 
@@ -86,10 +92,17 @@ def canonical_names(category: str, part: str | None) -> tuple[str, str | None]:
     return obj, (entry["parts"][part][0] if entry and part in entry["parts"] else part)
 
 
+PHRASING_SPLITS = ("train", "val", "heldout")
+
+
 def phrasings(category: str, part: str | None, split: str = "train") -> list[str]:
-    """All phrasings of a class for ``split`` = "train" (training templates) or "val" (held-out templates)."""
-    if split not in ("train", "val"):
-        raise InvalidInputError(f"unknown phrasing split {split!r}", hint="use 'train' or 'val'")
+    """All phrasings of a class for ``split`` = "train" (training templates and words), "val"
+    (held-out templates, training words) or "heldout" (every template with at least one held-out
+    synonym: the object's or the part's; empty when the class has none)."""
+    if split not in PHRASING_SPLITS:
+        raise InvalidInputError(f"unknown phrasing split {split!r}", hint=f"use one of {', '.join(PHRASING_SPLITS)}")
+    if split == "heldout":
+        return _heldout_phrasings(category, part)
     objs = _object_words(category)
     if part is None:
         templates = WHOLE_TEMPLATES if split == "train" else VAL_WHOLE_TEMPLATES
@@ -97,6 +110,16 @@ def phrasings(category: str, part: str | None, split: str = "train") -> list[str
     templates = PART_TEMPLATES if split == "train" else VAL_PART_TEMPLATES
     parts = _part_words(category, part)
     return list(dict.fromkeys(_fill(t, o, p) for t in templates for o in objs for p in parts))
+
+
+def _heldout_phrasings(category: str, part: str | None) -> list[str]:
+    held = HELDOUT_SYNONYMS.get(category, {})
+    objs, held_objs = _object_words(category), list(held.get(None, ()))
+    if part is None:
+        return list(dict.fromkeys(_fill(t, o) for t in WHOLE_TEMPLATES + VAL_WHOLE_TEMPLATES for o in held_objs))
+    parts, held_parts = _part_words(category, part), list(held.get(part, ()))
+    pairs = [(o, p) for o in held_objs for p in parts + held_parts] + [(o, p) for o in objs for p in held_parts]
+    return list(dict.fromkeys(_fill(t, o, p) for t in PART_TEMPLATES + VAL_PART_TEMPLATES for o, p in pairs))
 
 
 def inference_phrases(category: str, part: str | None) -> list[str]:

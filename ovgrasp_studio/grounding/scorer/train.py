@@ -1,8 +1,9 @@
 """Contrastive training of the offline scorer (``ovgrasp-studio train scorer``).
 
-Data: crops of the train-split instances 000–035 of the 10 categories (data.py), with
-000–035's sibling instances 036–039 held out for validation and tau_s calibration; the test
-split 040–059 is never seen (the grounding benchmark uses it). A batch is a set of whole
+Data: crops of the train-split instances 000–019 of every seen category (data.py; the held-out
+categories of objects/splits.py are refused), with validation instances 020–023 for the
+validation curve and tau_s calibration; the rest of the validation split is the grounding
+benchmark's, and the test split 040–059 is never seen here. A batch is a set of whole
 views: every mask of each sampled view, so the masks that compete at inference compete here.
 
 Loss (InfoNCE with a learnable temperature, targets from each mask's IoU r with a class's
@@ -258,8 +259,8 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
 
 def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1800, batch_size: int = 160, seed: int = 0,
                  progress: bool = True, observations: int = 1, sam_fraction: float = 0.0, workers: int = 2,
-                 lr: float = 2e-3, train_indices=range(0, 36), val_indices=range(36, 40),
-                 config: DualEncoderConfig = DualEncoderConfig(), eval_every: int = 250,
+                 lr: float = 2e-3, train_indices=range(0, 20), val_indices=range(20, 24),
+                 config: DualEncoderConfig = DualEncoderConfig(geometry=True), eval_every: int = 250,
                  threads: int | None = 1, null_score: float | None = NULL_SCORE) -> dict:
     """Render (once, cached) the crop set, train, calibrate tau_s, save weights + config + loss curve.
 
@@ -294,6 +295,7 @@ def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1800, batch
         ev = evaluate(model, val, encoder)
     tau = calibrate_tau_s(ev["best_scores"], ev["best_right"])
     meta = {"steps": steps, "batch_size": batch_size, "seed": seed, "lr": lr, "observations": observations,
+            "categories": list(ds.categories), "geometry": config.geometry,
             "null_score": null_score,
             "sam_fraction": sam_fraction, "train_crops": len(ds), "train_views": int(len(np.unique(ds.group))),
             "val_crops": len(val), "val_top1": ev["top1"], "val_chosen_iou": ev["chosen_iou"],
