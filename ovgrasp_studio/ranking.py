@@ -17,7 +17,7 @@ comparisons and one matrix-vector product over K × N.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -140,6 +140,8 @@ class Ranking:
     order: np.ndarray          # candidates with Score_sem > 0, best first (Eq. 9's feasible set)
     target_size: int           # |P_target|
     failure: str | None = field(default=None)  # why there is no g*, when there is none
+    mode: str = "semantic"     # "semantic": Eq. 9; "geometry_only": Q_geo alone (rank_with_fallback)
+    note: str | None = None    # why the mode, when it is not Eq. 9
 
     @property
     def best(self) -> int | None:
@@ -197,6 +199,32 @@ def rank(cache: RankingCache, score_geo, params: RankingParams, point_scores=Non
                    "Eq. (9) has no argmax — raise delta or r_grip, lower tau_s, or sample more candidates")
     return Ranking(params=params, score_sem=sem, score_geo=geo, score_final=final, contact_count=count,
                    order=order, target_size=target_size, failure=failure)
+
+
+UNKNOWN_TARGET = ("geometry", "none")
+
+
+def rank_with_fallback(cache: RankingCache, score_geo, params: RankingParams, point_scores=None, eligible=None, *,
+                       familiar: bool = True, unknown_target: str = "geometry") -> Ranking:
+    """Eq. (9), or Q_geo alone when the method cannot know where the target is.
+
+    The method cannot know it when the offline scorer never learned anything near the target
+    phrase (``familiar`` False: grounding/familiarity.py) or when no point's S(p) clears tau_s.
+    Then a semantic argmax is a guess, or there is none; ``unknown_target="geometry"`` ranks by
+    Q_geo alone and says so (``mode="geometry_only"``, ``note``), ``"none"`` keeps Eq. 9's answer
+    (no grasp when P_target is empty). Score_sem is still computed and reported either way.
+    """
+    if unknown_target not in UNKNOWN_TARGET:
+        raise InvalidInputError(f"unknown_target={unknown_target!r}", hint=f"choose one of {', '.join(UNKNOWN_TARGET)}")
+    semantic = rank(cache, score_geo, params, point_scores, eligible)
+    empty = cache.target_distance(params.tau_s) is None
+    if unknown_target == "none" or (familiar and not empty):
+        return semantic
+    why = ("the offline scorer never learned anything near the target phrase (grounding status: unfamiliar)"
+           if not familiar else f"no point's S(p) clears tau_s={params.tau_s:g} (grounding status: no_target)")
+    geometric = rank(cache, score_geo, replace(params, w_sem=0.0), point_scores, eligible, require_semantic=False)
+    return replace(geometric, params=params, mode="geometry_only",
+                   note=f"ranked by Q_geo alone: {why}; the grasp is not chosen for the asked part")
 
 
 def rank_naive(points, poses, point_scores, score_geo, params: RankingParams) -> Ranking:

@@ -6,6 +6,7 @@ import os
 import re
 
 import ipywidgets as W
+import numpy as np
 import pytest
 
 from support.studio import copy_session
@@ -48,8 +49,9 @@ def test_each_slider_reaches_the_ranking(studio_store):
     assert panel.ranking.params.r_grip == pytest.approx(0.02) and panel.ranking.params.delta == pytest.approx(0.005)
     assert (panel.ranking.score_sem == expected.score_sem).all()
     panel.sliders.tau_s.value = panel.sliders.tau_s.max          # above every S(p): P_target is empty
-    assert panel.verdict["failure_type"] == "grounding_miss"
-    assert "P_target is empty" in panel.ranking_html.value and "grounding_miss" in panel.verdict_html.value
+    assert panel.ranking.mode == "geometry_only" and "no_target" in panel.ranking_html.value   # Q_geo alone, said
+    assert panel.verdict["best"] == int(np.argmax(np.where(live.files.kept(), live.files.q_geo(), -np.inf)))
+    assert "ranked by Q_geo alone" in panel.ranking_html.value
 
 
 def test_the_cached_outcome_is_shown_without_simulating(studio_store, monkeypatch):
@@ -94,8 +96,10 @@ def test_batch_panel_reports_gsr_sar_hmean_and_the_curve(studio_store):
     curve_before = [(p.gsr, p.sar) for p in panel.result.curve]
     panel.sliders.w_sem.value = 0.9                     # the curve is over w_sem: only the marker moves
     assert [(p.gsr, p.sar) for p in panel.result.curve] == curve_before
-    panel.sliders.tau_s.value = panel.sliders.tau_s.max
-    assert "GSR 0.0%" in panel.metrics_html.value and panel.failures() == list(ids.values())
+    panel.sliders.tau_s.value = panel.sliders.tau_s.max    # P_target empty everywhere: Q_geo alone (the fallback)
+    for verdict in panel.result.verdicts:
+        files = LiveSession.load(verdict["session"], root).files
+        assert verdict["best"] == int(np.argmax(np.where(files.kept(), files.q_geo(), -np.inf)))
 
 
 def test_save_as_variant_stores_the_ranking_beside_the_original(studio_store, tmp_path):

@@ -71,9 +71,16 @@ def test_metrics_follow_the_papers_definitions():
     assert BatchMetrics.from_verdicts(verdicts).sar == pytest.approx(sar)
 
 
-def test_an_empty_target_makes_every_session_a_grounding_miss(studio_store):
+def test_an_empty_target_falls_back_to_q_geo_or_without_the_fallback_is_a_grounding_miss(studio_store):
     root, ids = studio_store
-    engine = BatchEngine.from_live([LiveSession.load(sid, root) for sid in ids.values()])
+    lives = [LiveSession.load(sid, root) for sid in ids.values()]
+    engine = BatchEngine.from_live(lives)
+    result = engine.evaluate(RankingParams(tau_s=5.0))
+    assert [v["best"] for v in result.verdicts] == [live.rank(tau_s=5.0).best for live in lives]
+    assert all(live.rank(tau_s=5.0).mode == "geometry_only" for live in lives)
+    for e in engine.engines:
+        e.fallback = False                        # a session run with --unknown-target none
+    engine._curve_key = None
     result = engine.evaluate(RankingParams(tau_s=5.0))
     assert {v["failure_type"] for v in result.verdicts} == {"grounding_miss"}
     assert result.metrics.gsr == 0.0 and all(p.gsr == 0.0 for p in result.curve)

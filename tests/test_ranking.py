@@ -118,3 +118,32 @@ def test_rank_without_the_semantic_filter_is_argmax_q_geo_over_eligible():
     none = rank(cache, geo, RankingParams(w_sem=0.0), scores, eligible=np.zeros(len(poses), bool),
                 require_semantic=False)
     assert none.best is None and "no eligible candidate" in none.failure
+
+
+def test_an_unknown_target_falls_back_to_q_geo_and_says_why():
+    """rank_with_fallback: Eq. 9 while the scorer knows the phrase and P_target has points;
+    otherwise Q_geo alone with mode and note, or (unknown_target="none") Eq. 9's empty answer."""
+    from ovgrasp_studio.ranking import rank_with_fallback
+
+    points, poses, scores, geo = scene(seed=6)
+    cache = build_cache(points, poses, scores)
+    known = rank_with_fallback(cache, geo, RankingParams(), scores)
+    assert known.mode == "semantic" and known.note is None and known.best == rank(cache, geo, RankingParams(), scores).best
+    empty = rank_with_fallback(cache, geo, RankingParams(tau_s=0.95), scores)
+    assert empty.mode == "geometry_only" and "no_target" in empty.note and empty.best == int(np.argmax(geo))
+    assert empty.params.tau_s == 0.95 and empty.params.w_sem == RankingParams().w_sem     # the user's knobs, as given
+    unfamiliar = rank_with_fallback(cache, geo, RankingParams(), scores, familiar=False)
+    assert unfamiliar.mode == "geometry_only" and "unfamiliar" in unfamiliar.note
+    assert unfamiliar.best == int(np.argmax(geo)) and (unfamiliar.score_sem == known.score_sem).all()
+    none = rank_with_fallback(cache, geo, RankingParams(tau_s=0.95), scores, unknown_target="none")
+    assert none.best is None and none.mode == "semantic" and "P_target is empty" in none.failure
+    with pytest.raises(InvalidInputError):
+        rank_with_fallback(cache, geo, RankingParams(), scores, unknown_target="guess")
+
+
+def test_sessions_before_the_fallback_keep_eq9_alone():
+    from ovgrasp_studio.pipeline.params import PipelineParams
+
+    assert PipelineParams().unknown_target == "geometry"
+    assert PipelineParams.from_dict({}, version=3).unknown_target == "none"
+    assert PipelineParams.from_dict({"unknown_target": "geometry"}, version=3).unknown_target == "geometry"

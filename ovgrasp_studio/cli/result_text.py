@@ -55,6 +55,9 @@ def format_result(result: dict) -> str:
         lines.append("grounding    no point clears tau_s " + f"{g['tau_s']:.3f}"
                      + (f"; the best S(p) is {best:.3f}: `rerank SESSION --tau-s {best - 0.005:.3f}` would admit it"
                         if best is not None else "; no view has a scored mask"))
+    ranking = result.get("ranking_mode") or {}
+    if ranking.get("mode") == "geometry_only":
+        lines.append(f"ranking      geometry only: {ranking['note']}")
     t = result["timings_ms"]
     apart = ("total", "record", "load", "import", "wall")
     shown = [f"{k} {v:.0f}" for k, v in t.items() if v is not None and k not in apart]

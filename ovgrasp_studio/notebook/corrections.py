@@ -80,7 +80,8 @@ def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
     """Fuse (Eq. 3–4) with ``mask`` for ``view``, rank (Eq. 5–9) and look up g*'s cached
     outcome. Nothing is written; the pipeline does the same on apply."""
     from ovgrasp_studio.grounding.fusion import apply_correction, fuse
-    from ovgrasp_studio.ranking import build_cache, rank
+    from ovgrasp_studio.pipeline.evaluation import rank_session
+    from ovgrasp_studio.ranking import build_cache
 
     ctx = live.ctx
     params = params or live.params.ranking
@@ -90,7 +91,7 @@ def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
     scores = result.point_score.astype(np.float64)
     files = ctx.files
     cache = build_cache(files.cloud().points, files.poses(), scores, contact_dist=files.contacts())
-    ranking = rank(cache, files.q_geo(), params, scores, eligible=files.kept())
+    ranking = rank_session(ctx, params, cache, files.q_geo(), scores)
     grounding = _grounding(ctx, scores > params.tau_s)
     best = ranking.best
     out = {"point_scores": scores, "target_size": int(np.count_nonzero(scores > params.tau_s)), "best": best,

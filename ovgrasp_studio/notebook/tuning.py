@@ -145,8 +145,10 @@ class SessionPanel:
             self.message.value = H.message("error", exc.message, exc.hint)
             return
         self.ranking, self.verdict = ranking, verdict
-        self.ranking_html.value = (H.table(RANKING_HEADER, ranking_rows(self.live, ranking), raw_columns=(6, 7))
-                                   if len(ranking.order) else H.message("warning", ranking.failure or "no ranking"))
+        table = (H.table(RANKING_HEADER, ranking_rows(self.live, ranking), raw_columns=(6, 7))
+                 if len(ranking.order) else H.message("warning", ranking.failure or "no ranking"))
+        # a geometry-only fallback says so above its table (ranking.rank_with_fallback)
+        self.ranking_html.value = (H.message("warning", ranking.note) if ranking.note else "") + table
         self.verdict_html.value = verdict_html(self.live, ranking, verdict)
         if self.viewer is not None:
             best = verdict.get("best")

@@ -117,12 +117,23 @@ def ranking_inputs(ctx: RunContext):
     return cache, ctx.files.q_geo(), scores
 
 
-def rank_now(ctx: RunContext, params=None):
-    from ovgrasp_studio.ranking import rank
+def scorer_familiar(session) -> bool:
+    """False when the score stage found the target phrase far from all the offline scorer learned."""
+    known = ((session.manifest["stages"].get("score") or {}).get("summary") or {}).get("familiarity")
+    return known is None or bool(known["familiar"])
 
+
+def rank_session(ctx: RunContext, params, cache, geo, scores):
+    """Eq. 9 or the geometry-only fallback (ranking.rank_with_fallback), as the session's params say."""
+    from ovgrasp_studio.ranking import rank_with_fallback
+
+    return rank_with_fallback(cache, geo, params, scores, eligible=ctx.files.kept(),
+                              familiar=scorer_familiar(ctx.session), unknown_target=ctx.params.unknown_target)
+
+
+def rank_now(ctx: RunContext, params=None):
     cache, geo, scores = ranking_inputs(ctx)
-    ranking = rank(cache, geo, (params or ctx.params).ranking, scores, eligible=ctx.files.kept())
-    return ranking
+    return rank_session(ctx, (params or ctx.params).ranking, cache, geo, scores)
 
 
 def run_rank(ctx: RunContext) -> dict:

@@ -62,11 +62,9 @@ class LiveSession:
         return self.params.with_ranking(**changes).ranking
 
     def rank(self, params: RankingParams | None = None, **changes) -> Ranking:
-        from ovgrasp_studio.ranking import rank
-
         params = params or self.ranking_params(**changes)
         cache, geo, scores = self.ranking_inputs()
-        return rank(cache, geo, params, scores, eligible=self.files.kept())
+        return evaluation.rank_session(self.ctx, params, cache, geo, scores)
 
     def grounding(self, tau_s: float) -> dict:
         """Grounding against the ground-truth part; memoised per distinct P_target."""

@@ -17,7 +17,7 @@ from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation.temperature import DEFAULT_TEMPERATURE, check_temperature
 from ovgrasp_studio.grounding.scorer.factory import SCORER_NAMES
 from ovgrasp_studio.perception.materials import APPEARANCES
-from ovgrasp_studio.ranking import RankingParams
+from ovgrasp_studio.ranking import UNKNOWN_TARGET, RankingParams
 from ovgrasp_studio.session.manifest import check_seed
 
 SAMPLERS = ("ddpm", "ddim")
@@ -36,10 +36,15 @@ def _oracle_observations(data: dict) -> dict:
     return {"appearance": "oracle_tints", "clean_depth": True} | data
 
 
+def _semantic_only(data: dict) -> dict:
+    """Schema 3 -> 4: sessions before the geometry-only fallback kept Eq. 9's answer always."""
+    return {"unknown_target": "none"} | data
+
+
 @dataclass(frozen=True)
 class PipelineParams:
-    SCHEMA_VERSION = 3              # class constants (no annotation): not fields, not stored
-    MIGRATIONS = {1: _legacy_defaults, 2: _oracle_observations}
+    SCHEMA_VERSION = 4              # class constants (no annotation): not fields, not stored
+    MIGRATIONS = {1: _legacy_defaults, 2: _oracle_observations, 3: _semantic_only}
 
     seed: int = knob(0, "seed of the observation, the sampler and the trials (same seed, same session)")
     n_points: int = knob(4096, "points of the observed cloud after downsampling (Sec. III-D)")
@@ -73,6 +78,9 @@ class PipelineParams:
     delta: float = knob(RankingParams.delta, "contact distance to P_target counted as semantic, Eq. 6 (m)")
     r_grip: float = knob(RankingParams.r_grip, "radius around the fingers whose points are contacts, Eq. 5 (m)")
     w_sem: float = knob(RankingParams.w_sem, "weight of Score_sem in Score_final, Eq. 8 (w_geo = 1 - w_sem)")
+    unknown_target: str = knob("geometry", "when the scorer does not know the target phrase or no point clears "
+                                           "tau_s: rank by Q_geo alone and say so (geometry), or give no grasp (none)",
+                               choices=UNKNOWN_TARGET)
     # evaluation
     simulate: bool = knob(True, "judge every candidate in MuJoCo (needs a mesh)")
     record_rollouts: int = knob(5, "top-N grasps whose MuJoCo rollouts are kept for the recording")
@@ -97,6 +105,9 @@ class PipelineParams:
                                     hint="0 turns the top-band proposal off; the default is 0.01")
         if not isinstance(self.waist, bool) or not isinstance(self.clean_depth, bool):
             raise InvalidInputError(f"waist={self.waist!r} and clean_depth={self.clean_depth!r} must be true or false")
+        if self.unknown_target not in UNKNOWN_TARGET:
+            raise InvalidInputError(f"unknown_target={self.unknown_target!r}",
+                                    hint=f"choose one of {', '.join(UNKNOWN_TARGET)}")
         if self.appearance not in APPEARANCES:
             raise InvalidInputError(f"unknown appearance {self.appearance!r}", hint=f"choose one of {', '.join(APPEARANCES)}")
         check_seed(self.seed)
@@ -123,7 +134,7 @@ class PipelineParams:
         return cls.from_dict(manifest["params"], version=manifest.get("params_version", 1))
 
     def with_ranking(self, **changes) -> "PipelineParams":
-        allowed = {"tau_s", "delta", "r_grip", "w_sem"}
+        allowed = {"tau_s", "delta", "r_grip", "w_sem", "unknown_target"}
         bad = set(changes) - allowed
         if bad:
             raise InvalidInputError(f"only {sorted(allowed)} change without re-running the pipeline; got {sorted(bad)}")

@@ -170,7 +170,7 @@ def grounding_status(session: Session, files: StageFiles, best: dict) -> dict:
     status = {"status": "ok", "familiarity": known}
     if known is not None and not known["familiar"]:
         status["status"] = "unfamiliar"
-    if best["best"] is None and files.completed("fuse"):
+    if files.completed("fuse"):
         scores = files.point_scores(stored=True)
         finite = scores[np.isfinite(scores)]
         tau_s = best["params"]["tau_s"]
@@ -213,6 +213,7 @@ def result_record(session: Session, ctx: RunContext | None = None, stage: str = 
         "params": best["params"],
         "best": record_best,
         "failure": best["failure"],
+        "ranking_mode": {"mode": best.get("mode", "semantic"), "note": best.get("note")},
         "failure_type": verdict["failure_type"] if verdict else None,
         "grounding": (verdict["grounding"] if verdict else {}) | grounding_status(session, files, best),
         "instance": verdict.get("instance") if verdict else None,

@@ -21,7 +21,7 @@ from ovgrasp_studio.pipeline.graph import Stage
 from ovgrasp_studio.pipeline.observe import run_observe
 from ovgrasp_studio.pipeline.segment_scene import run_segment_scene
 
-RANKING = ("tau_s", "delta", "r_grip", "w_sem")
+RANKING = ("tau_s", "delta", "r_grip", "w_sem", "unknown_target")
 
 
 def _mask_corrections(ctx):

@@ -63,6 +63,10 @@ class SessionEngine:
         self.geo = np.asarray(geo, dtype=np.float64)
         self.eligible = np.asarray(live.files.kept(), dtype=bool)
         self.target_part = live.target_part
+        # ranking.rank_with_fallback's rule: Q_geo alone when the scorer does not know the phrase
+        # or P_target is empty (unless the session asked for Eq. 9 alone)
+        self.fallback = live.params.unknown_target == "geometry"
+        self.familiar = evaluation.scorer_familiar(live.session)
         outcomes = live.outcomes
         self.judged = outcomes is not None
         k = self.cache.num_candidates
@@ -134,9 +138,15 @@ class SessionEngine:
         hits = np.bitwise_count(bits & self._near).sum(axis=1, dtype=np.int64)
         return np.divide(hits, count, out=np.zeros(self.cache.num_candidates), where=count > 0)
 
-    def choose(self, sem: np.ndarray, w_sems) -> np.ndarray:
-        """g* of Eq. (9) for each w_sem: (W,) candidate index, −1 where no candidate is feasible."""
+    def choose(self, sem: np.ndarray, w_sems, tau_s: float) -> np.ndarray:
+        """g* of Eq. (9) for each w_sem — or argmax Q_geo where the session falls back
+        (rank_with_fallback) — as (W,) candidate indices, −1 where no candidate is feasible."""
         w = np.asarray(w_sems, dtype=np.float64).reshape(-1, 1)
+        if self.fallback and (not self.familiar or self.cache.target_distance(tau_s) is None):
+            if not self.eligible.any():
+                return np.full(len(w), -1)
+            geo = np.where(self.eligible, self.geo, -np.inf)
+            return np.full(len(w), int(np.argmax(geo)))     # first maximum = rank's stable order
         feasible = (sem > 0) & self.eligible
         if not feasible.any():
             return np.full(len(w), -1)
@@ -216,7 +226,7 @@ class BatchEngine:
             self._curve_key = key
         verdicts = []
         for engine, sem in zip(self.engines, self._sem):
-            best = int(engine.choose(sem, [params.w_sem])[0])
+            best = int(engine.choose(sem, [params.w_sem], params.tau_s)[0])
             verdicts.append(engine.verdict(best, params.tau_s) | {"session": engine.id, "category": engine.category})
         return BatchResult(params, BatchMetrics.from_verdicts(verdicts), verdicts, list(self._curve))
 
@@ -225,7 +235,7 @@ class BatchEngine:
         success = np.zeros((len(w), len(self.engines)), bool)
         semantic = np.zeros_like(success)
         for j, (engine, sem) in enumerate(zip(self.engines, self._sem)):
-            best = engine.choose(sem, w)
+            best = engine.choose(sem, w, tau_s)
             ok = best >= 0
             success[ok, j] = engine.success[best[ok]]
             semantic[ok, j] = engine.semantic[best[ok]]

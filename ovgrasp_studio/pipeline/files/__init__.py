@@ -463,7 +463,8 @@ class StageFiles:
         })
         best = ranking.best
         record = {"best": best, "failure": ranking.failure, "target_size": ranking.target_size,
-                  "ranked": int(len(ranking.order)), "params": ranking.params.to_dict()}
+                  "ranked": int(len(ranking.order)), "params": ranking.params.to_dict(), "mode": ranking.mode,
+                  "note": ranking.note}
         if best is not None:
             record |= {"score_final": float(ranking.score_final[best]), "score_sem": float(ranking.score_sem[best]),
                        "score_geo": float(ranking.score_geo[best])}
