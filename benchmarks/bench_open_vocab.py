@@ -15,6 +15,13 @@ to a second object, politeness and word orders. ``--write-bank`` regenerates it 
 
 Writes the ``parser`` key of benchmarks/results/open_vocab.json (other keys belong to the
 grounding and generation measurements of issue 17) and open_vocab_parser.md.
+
+``--familiarity`` also measures grounding/familiarity.py's rule with the shipped offline scorer:
+the similarity of a phrase's nearest trained concept, over (a) the held-out-template phrasings
+of every trained class (phrasings the scorer was not trained on, of concepts it was: the
+threshold is chosen so that at most 5 % of these are called unfamiliar), (b) the held-out
+synonyms' phrasings, and (c) the canonical phrases of the held-out categories (how often the
+rule fires on them is reported, not chosen on). Key ``familiarity``.
 """
 
 from __future__ import annotations
@@ -102,10 +109,47 @@ def _bank() -> list[dict]:
     return rows
 
 
+def familiarity_figures() -> dict:
+    """Nearest-trained-concept similarities of held-out phrasings, held-out synonyms and held-out categories."""
+    import numpy as np
+
+    from ovgrasp_studio.grounding.familiarity import FAMILIAR_SIMILARITY, trained_concepts
+    from ovgrasp_studio.grounding.scorer import make_scorer
+    from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases, phrasings
+    from ovgrasp_studio.objects.library import categories
+    from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES
+
+    scorer = make_scorer("offline")
+    concepts = scorer.encode_text(trained_concepts(scorer)).astype(np.float64)
+    concepts /= np.linalg.norm(concepts, axis=1, keepdims=True)
+
+    def best(phrases):               # familiarity.nearest_concepts' similarity, in one batch
+        emb = scorer.encode_text(phrases).astype(np.float64)
+        emb /= np.linalg.norm(emb, axis=1, keepdims=True)
+        return (emb @ concepts.T).max(axis=1)
+    groups = {
+        "val_templates_of_trained_concepts": [p for c in classes() for p in phrasings(*c, "val")],
+        "heldout_synonyms": [p for c in classes() for p in phrasings(*c, "heldout")],
+        "heldout_categories": [inference_phrases(c, p)[0] for c in HELDOUT_CATEGORIES if c in categories()
+                               for p in (None, *categories()[c])],
+    }
+    sims = {g: best(phrases) for g, phrases in groups.items() if phrases}
+    val = np.sort(sims["val_templates_of_trained_concepts"])
+    chosen = float(np.floor(val[int(0.05 * len(val))] * 100) / 100)     # <= 5 % of known concepts flagged
+    out = {"threshold_in_code": FAMILIAR_SIMILARITY, "threshold_at_5pct_false_alarms": chosen}
+    for g, v in sims.items():
+        out[g] = {"n": int(len(v)), "median_similarity": round(float(np.median(v)), 3),
+                  "flagged_at_threshold_in_code": round(float((v < FAMILIAR_SIMILARITY).mean()), 3)}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--write-bank", action="store_true", help="regenerate benchmarks/data/instructions.json")
+    ap.add_argument("--familiarity", action="store_true", help="also measure the familiarity rule (loads the scorer)")
     args = ap.parse_args()
+    if args.familiarity:
+        merge_json(RESULTS / "open_vocab.json", {"familiarity": familiarity_figures() | {"command": command_line()}})
     if args.write_bank or not BANK.exists():
         write_json(BANK, {"instructions": _bank()})
     bank = json.loads(BANK.read_text())["instructions"]

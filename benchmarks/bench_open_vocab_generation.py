@@ -1,0 +1,112 @@
+"""Grasp generation on seen and held-out categories: the shipped generator and Q_geo, zero-shot.
+
+    .venv/bin/python benchmarks/bench_open_vocab_generation.py --split test [--per-category 2]
+
+Every run is the real pipeline (run_pipeline: the method's observation and segmentation, K = 100
+candidates, the collision filter, Q_geo, every candidate judged in MuJoCo under the current trial
+protocol). Per object: raw success (the held share of all K candidates) and top-1 (the candidate
+with the best Q_geo among those the filter kept: held or not). Suites: ``seen`` (categories the
+weights may train on; the shipped generator and Q_geo were trained on 10 of them, grasps-v1),
+``unseen`` (objects/splits.py's held-out categories). Writes the ``generation`` key of
+benchmarks/results/open_vocab.json (``generation_val`` for --split val).
+"""
+
+from __future__ import annotations
+
+import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_open_vocab_grounding import pick_instances  # noqa: E402
+from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
+
+TRAINED_ON = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
+
+
+def measure(name: str, models, store: str) -> dict:
+    from ovgrasp_studio.grounding.vocabulary import VOCABULARY
+    from ovgrasp_studio.pipeline.params import PipelineParams
+    from ovgrasp_studio.pipeline.run import run_pipeline
+    from ovgrasp_studio.pipeline.source import Source
+    from ovgrasp_studio.session import SessionStore
+
+    category = name.split("/")[0]
+    instruction = f"pick up the {VOCABULARY[category]['display']}"
+    result = run_pipeline(Source.library(name), instruction, PipelineParams(record_rollouts=0), store_root=store,
+                          progress=False, models=models, keep_sam_embeddings=False)
+    with SessionStore(store).open(result["session"]) as session:
+        outcomes = session.load_json("simulate", "outcomes")
+        q_geo = session.load_array("assess", "q_geo")
+        kept = session.load_npz("generate", "trajectory")["kept"].astype(bool)
+    held = np.array([o["success"] for o in outcomes])
+    reasons: dict[str, int] = {}
+    for o in outcomes:
+        if not o["success"]:
+            reasons[o["reason"]] = reasons.get(o["reason"], 0) + 1
+    top1 = int(np.flatnonzero(kept)[np.argmax(q_geo[kept])]) if kept.any() else None
+    return {"object": name, "category": category, "raw_success": round(float(held.mean()), 4),
+            "top1_held": bool(top1 is not None and held[top1]), "kept": int(kept.sum()), "failure_reasons": reasons}
+
+
+def summarise(rows: list[dict]) -> dict:
+    if not rows:
+        return {"n": 0}
+    cats = sorted({r["category"] for r in rows})
+    return {"raw_success": round(float(np.mean([r["raw_success"] for r in rows])), 4),
+            "top1": round(float(np.mean([r["top1_held"] for r in rows])), 4), "n": len(rows),
+            "by_category": {c: {"raw_success": round(float(np.mean([r["raw_success"] for r in rows if r["category"] == c])), 3),
+                                "top1": round(float(np.mean([r["top1_held"] for r in rows if r["category"] == c])), 3)}
+                            for c in cats}}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--split", choices=("val", "test"), default="val")
+    ap.add_argument("--per-category", type=int, default=2)
+    ap.add_argument("--categories", default=None, help="comma-separated (default: every library category)")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args()
+    import torch
+
+    from ovgrasp_studio.objects.library import categories
+    from ovgrasp_studio.objects.splits import is_heldout
+    from ovgrasp_studio.pipeline.models import ModelRegistry
+    from ovgrasp_studio.simulation.params import TRIAL_PROTOCOL
+
+    torch.set_num_threads(args.threads)
+    cats = args.categories.split(",") if args.categories else list(categories())
+    names = [n for c in cats for n in pick_instances(c, args.split, args.per_category)]
+    models = ModelRegistry()
+    rows: dict[str, list[dict]] = {"seen_trained": [], "seen_new": [], "unseen": []}
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="ovgrasp-open-vocab-gen-") as store:
+        for i, name in enumerate(names):
+            c = name.split("/")[0]
+            suite = "unseen" if is_heldout(c) else ("seen_trained" if c in TRAINED_ON else "seen_new")
+            row = measure(name, models, store)
+            rows[suite].append(row)
+            print(f"[{i + 1}/{len(names)}] {name} ({suite}): raw {row['raw_success']:.2f}, top-1 "
+                  f"{'held' if row['top1_held'] else 'failed'}", flush=True)
+    seen = rows["seen_trained"] + rows["seen_new"]
+    result = {"split": args.split, "per_category": args.per_category, "trial_protocol_version": TRIAL_PROTOCOL,
+              "weights": "shipped generator + Q_geo, trained on grasps-v1 (10 categories, trial protocol 1)",
+              "seen": summarise(seen), "seen_trained_categories": summarise(rows["seen_trained"]),
+              "seen_new_categories": summarise(rows["seen_new"]), "unseen": summarise(rows["unseen"]),
+              "rows": rows, "minutes": round((time.perf_counter() - started) / 60, 1),
+              "command": command_line(), "machine": machine_info()}
+    merge_json(RESULTS / "open_vocab.json", {"generation" if args.split == "test" else "generation_val": result})
+    for suite in ("seen", "seen_trained_categories", "seen_new_categories", "unseen"):
+        s = result[suite]
+        if s.get("n"):
+            print(f"{suite}: raw {100 * s['raw_success']:.1f} %, top-1 {100 * s['top1']:.1f} % (n {s['n']})")
+
+
+if __name__ == "__main__":
+    main()
