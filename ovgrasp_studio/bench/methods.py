@@ -2,7 +2,9 @@
 scores, contact distances and MuJoCo outcomes. Nothing is re-sampled or re-simulated, so the
 methods differ only in how g* is chosen (a paired comparison, trial by trial).
 
-    ours            Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem (default 0.35)
+    ours            Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem (default 0.35),
+                    with the session's geometry-only fallback when the target is unknown
+                    (ranking.rank_with_fallback; sessions before schema 4 have none)
     geometry-only   argmax Q_geo over every kept candidate, no semantic filter ("6-DoF GraspNet")
     cascade         hard semantic filter, then geometry ("GraspNet+CLIP"): keep the candidates whose
                     contacts lie mostly on the target (Score_sem >= CASCADE_MIN_SCORE_SEM, a binary
@@ -63,7 +65,7 @@ def method_ranking(live, method: str, params=None):
     cache, geo, scores = live.ranking_inputs()
     kept = live.files.kept()
     if method == "ours":
-        return rank(cache, geo, params, scores, eligible=kept)
+        return live.rank(params)             # the pipeline's own choice, fallback included
     if method == "geometry-only":
         return rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept, require_semantic=False)
     if method in ("cascade", "cascade-any"):
