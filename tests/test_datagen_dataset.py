@@ -96,8 +96,8 @@ def test_half_written_instance_is_redone(tmp_path):
 def test_bad_requests_say_what_to_do(tmp_path):
     with pytest.raises(InvalidInputError, match="unknown"):
         generate_dataset(tmp_path, categories=["boxes"], progress=False)
-    with pytest.raises(InvalidInputError, match="only 40 train"):
-        generate_dataset(tmp_path, categories=["box"], train_instances=41, progress=False)
+    with pytest.raises(InvalidInputError, match="only 20 train"):
+        generate_dataset(tmp_path, categories=["box"], train_instances=21, progress=False)
     with pytest.raises(InvalidInputError, match="nothing to generate"):
         generate_dataset(tmp_path, categories=["box"], train_instances=0, test_instances=0, progress=False)
     with pytest.raises(InvalidInputError):

@@ -9,6 +9,7 @@ from ovgrasp_studio.grounding.instruction import (
 from ovgrasp_studio.grounding.vocabulary import VOCABULARY
 
 CASES = [
+    ("hold the grip of the mug", "mug", "handle", None),
     ("grasp the mug by its handle", "mug", "handle", None),
     ("pick up the hammer by the head", "hammer", "head", None),
     ("hold the bottle by the neck", "bottle", "neck", None),

@@ -241,9 +241,12 @@ class RuleBasedParser:
         politeness stripped."""
         if not tokens:
             return []
-        skip = set(DETERMINERS) | (set(FILLER) if leading else set())
+        filler = set(FILLER) if leading else set()
         out = list(tokens)
-        while out and out[0] in skip:
+        after_determiner = False
+        # a filler word after a determiner is a noun ("hold the grip of the mug": grip is the part)
+        while out and (out[0] in DETERMINERS or (out[0] in filler and not after_determiner)):
+            after_determiner = after_determiner or out[0] in DETERMINERS
             out.pop(0)
         while out and (out[-1] in TRAILING or out[-1] in DETERMINERS):
             out.pop()
