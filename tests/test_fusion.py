@@ -181,3 +181,21 @@ def test_round_trip_arrays(plane):
     np.testing.assert_allclose(a["mask_scores"][off[0]:off[1]], [0.2, 0.5])
     rec = res.to_record()
     assert rec["status"] == "ok" and rec["chosen"] == [1, 0] and rec["view_status"][1] == "below_tau"
+
+
+def test_a_view_marked_not_visible_is_left_out_of_fusion(plane):
+    points, views = plane
+    a, b = np.arange(0, 60), np.arange(200, 260)
+    m0, m1 = pixel_mask(views[0], points, a), pixel_mask(views[1], points, b)
+    res = fuse_views(points, views, [m0[None], m1[None]], [np.array([0.6]), np.array([0.7])], tau_s=0.5, lift="project")
+    hidden = apply_correction(res, 1, not_visible=True, reason="view 1 cannot see the part")
+    assert hidden.ok and hidden.view_status == ("ok", "not_visible") and hidden.corrected.tolist() == [False, True]
+    assert hidden.chosen[1] == -1 and np.isnan(hidden.view_scores[1]) and not hidden.members[1].any()
+    assert (hidden.source_view != 1).all()                     # view 1 gives no point its S(p)
+    assert set(np.flatnonzero(hidden.target)) == set(own_points(views[0], points, m0))
+    assert hidden.corrections[-1]["kind"] == "not_visible" and hidden.corrections[-1]["score"] is None
+    both = apply_correction(hidden, 0, not_visible=True)
+    assert both.status == "failed" and "every view (2) was marked as not seeing the part" in both.reason
+    with pytest.raises(InvalidInputError, match="exactly one of"):
+        apply_correction(res, 0, mask=m0, not_visible=True)
+    assert remove_corrections(hidden).view_status == res.view_status      # undoing the mark restores view 1

@@ -188,3 +188,131 @@ def test_a_real_sam_point_prompt_grows_the_mask(editable):
     editor.click(float(xs[len(xs) // 2]), float(ys[len(ys) // 2]))
     assert editor.edit.mask.sum() > 50, editor.message.value
     assert editor.edit.mask[ys[len(ys) // 2], xs[len(xs) // 2]]
+
+
+def three_disks(view, positive, negative, box=None):
+    """SAM's answers to a click (three disks, SAM's order: small, medium, the whole image) or a box."""
+    yy, xx = np.mgrid[0:view.size[0], 0:view.size[1]]
+    if box is not None:
+        x0, y0, x1, y1 = box
+        return (xx >= x0) & (xx <= x1) & (yy >= y0) & (yy <= y1)
+    x, y = positive[0]
+    masks = np.stack([np.hypot(xx - x, yy - y) <= r for r in (3, 8, 1000)])
+    return masks, np.array([0.8, 0.9, 0.85])
+
+
+def test_the_preview_compares_only_once_an_edit_exists(editable):
+    root, sid = editable
+    editor = MaskEditor.open(sid, 0, root, segment=disk_segmenter)
+    assert "no edit yet" in editor.preview_html.value and "with this mask" not in editor.preview_html.value
+    assert editor.preview is None
+    editor.toggle_mask(0)
+    assert "with this mask" in editor.preview_html.value and editor.preview is not None
+    editor.undo()                                       # back to the mask in force: nothing to compare
+    assert "no edit yet" in editor.preview_html.value and editor.preview is None
+    editor.redo()
+    assert "with this mask" in editor.preview_html.value
+    assert editor.apply() is not None                   # and apply without an edit is a message, not a record
+    assert editor.apply() is None and "no edit to apply" in editor.message.value
+
+
+def _point_view(root, sid):
+    with SessionStore(root).open(sid) as s:
+        return s.load_array("fuse", "point_view")
+
+
+def test_not_visible_leaves_the_view_out_of_fusion_then_reranks_and_rejudges(editable):
+    root, sid = editable
+    editor = MaskEditor.open(sid, 1, root, segment=disk_segmenter)      # view 1: the view 0 grounds without it
+    assert (_point_view(root, sid) == 1).any()
+    editor.not_visible()
+    preview = editor.preview
+    assert preview["fusion_status"] == "ok" and "view left out (not visible)" in editor.preview_html.value
+    record = editor.apply("view 1 shows the body, not the handle")
+    assert record is not None, editor.message.value
+    with SessionStore(root).open(sid) as s:
+        (note,) = s.annotations("mask_correction")
+        assert note["data"]["not_visible"] is True and note["data"]["ops"] == [{"op": "not_visible"}]
+        assert not s.load_array("corrections", note["data"]["mask_file"]).any()
+        assert s.manifest["stages"]["judge"]["status"] == "complete"
+    live = LiveSession.load(sid, root)
+    fused = live.files.best_masks()
+    assert fused.entry(1).status == "not_visible" and fused.entry(1).score is None and fused.entry(0).status == "ok"
+    assert (_point_view(root, sid) != 1).all()                  # no point takes its S(p) from view 1
+    after = live.rank()
+    assert after.target_size == preview["target_size"] > 0 and after.best == preview["best"]
+    assert editor.edit.not_visible and not editor.edit.changed     # reloaded onto the mark in force
+    editor.revert_last()
+    assert LiveSession.load(sid, root).files.corrections() == {}
+
+
+def test_not_visible_in_every_view_says_why_grounding_failed(editable):
+    root, sid = editable
+    corrections.mark_not_visible(sid, 0, store_root=root)
+    live = LiveSession.load(sid, root)
+    p = corrections.preview(live, 1, None, not_visible=True)
+    assert p["best"] is None and p["target_size"] == 0 and p["failure_type"] == "grounding_miss"
+    assert "every view (2) was marked as not seeing the part" in p["fusion_reason"]
+    assert p["outcome"].startswith("no grasp chosen")
+    assert "view 0 marked as not seeing the part" in live.files.best_masks().reason      # the stored fusion says so
+
+
+def test_a_mask_that_swallows_the_background_is_held_back_until_kept(editable):
+    root, sid = editable
+    editor = MaskEditor.open(sid, 0, root, segment=three_disks)
+    editor.mode.value = "positive"
+    editor.click(60, 60)
+    assert editor.candidate_pick.options and len(editor.candidate_pick.options) == 3
+    assert editor.candidates_html.value.count("data:image/png;base64,") == 3
+    editor.choose(2)                                              # the whole image
+    assert "it looks like the background" in editor.guard_html.value and editor.edit.needs_confirmation
+    assert editor.buttons["keep this mask"].layout.display != "none"
+    assert editor.apply("too big") is None and "nothing was recorded" in editor.message.value
+    with pytest.raises(InvalidInputError, match="looks like the background"):
+        corrections.apply_mask(sid, 0, editor.edit.mask, store_root=root)        # the API refuses it too
+    with SessionStore(root).open(sid) as s:
+        assert s.annotations() == []
+    editor.keep_mask()
+    assert not editor.edit.needs_confirmation and "kept by you" in editor.guard_html.value
+    record = editor.apply("the user kept it")
+    assert record is not None, editor.message.value
+    with SessionStore(root).open(sid) as s:
+        (note,) = s.annotations("mask_correction")
+        assert "looks like the background" in note["data"]["background_confirmed"]
+        assert [op["op"] for op in note["data"]["ops"]] == ["point", "choose"]
+
+
+def test_a_candidate_pick_and_a_box_prompt_through_the_editor(editable):
+    root, sid = editable
+    editor = MaskEditor.open(sid, 1, root, segment=three_disks)
+    editor.edit.mask[:] = False
+    editor.mode.value = "positive"
+    editor.click(64, 64)
+    assert editor.edit.choice == 1 and editor.candidate_pick.value == 1          # SAM's pick: highest IoU
+    editor.candidate_pick.value = 0                                                # what a click on "1: ..." does
+    assert editor.edit.choice == 0 and editor.edit.mask.sum() == editor.edit.candidates[0].sum()
+    editor.mode.value = "box"
+    assert editor.canvas.mode == "box"
+    editor.canvas.emit({"type": "box", "x0": 40, "y0": 50, "x1": 80, "y1": 90})   # a drag on the canvas
+    assert editor.edit.box == (40.0, 50.0, 80.0, 90.0) and editor.edit.mask[50:91, 40:81].all()
+    record = editor.apply("boxed")
+    assert record is not None, editor.message.value
+    assert record["apply_ms"] > 0 and "ms;" in editor.message.value
+    with SessionStore(root).open(sid) as s:
+        assert s.annotations("mask_correction")[0]["data"]["box"] == [40.0, 50.0, 80.0, 90.0]
+
+
+def test_revert_goes_back_to_a_not_visible_mark(editable):
+    root, sid = editable
+    corrections.mark_not_visible(sid, 1, reason="hidden", store_root=root)
+    live = LiveSession.load(sid, root)
+    mask = corrections.original_mask(live.ctx, 1)
+    corrections.apply_mask(sid, 1, mask, reason="seen after all", store_root=root)
+    assert not LiveSession.load(sid, root).files.corrections()[1].not_visible
+    corrections.revert_last(sid, 1, store_root=root)
+    back = LiveSession.load(sid, root)
+    assert back.files.corrections()[1].not_visible and corrections.marked_not_visible(back.ctx, 1)
+    assert back.files.best_masks().entry(1).status == "not_visible"
+    with SessionStore(root).open(sid) as s:
+        notes = s.annotations("mask_correction")
+        assert len(notes) == 3 and notes[2]["data"]["revert_of"] == notes[1]["file"]

@@ -163,7 +163,12 @@ def test_ranking_table_has_one_row_per_candidate_in_rank_order(rec, session):
     judged = session.load_table("judge", "candidates")
     for cand, outcome, ftype in zip(col("candidate"), col("outcome"), col("failure_type")):
         assert ftype == judged["failure_type"][cand]
-        assert outcome == ("success" if judged["success"][cand] else judged["reason"][cand])
+        part = session.load_json("parse", "target")["part"]
+        if not judged["success"][cand]:                      # MuJoCo's reason, said as a failure
+            assert outcome == f"not held: {judged['reason'][cand]}"
+        else:                                                # a hold says whether it is on the asked part
+            assert outcome == (f"held, on the {part}" if judged["semantic_ok"][cand]
+                               else f"held, off the asked part ({part})")
     statuses = dict(zip(col("candidate"), col("status")))
     assert statuses[DROPPED] == "dropped by the collision filter"
 

@@ -12,7 +12,8 @@ import pytest
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.grounding.sam import (
-    ViewMasks, make_sam, sam_weights_dir, segment_everything, segment_views_fast, segment_with_points,
+    ViewMasks, make_sam, prompt_candidates, sam_weights_dir, segment_everything, segment_views_fast,
+    segment_with_points,
 )
 from ovgrasp_studio.grounding.sam.masks import PRED_IOU_THRESH, STABILITY_THRESH
 from ovgrasp_studio.grounding.sam.onnx_backend import OnnxSamBackend
@@ -126,6 +127,23 @@ def test_negative_point_carves_a_mask(sam):
     assert only_disk[disk].mean() > 0.8 and only_disk[square].mean() < 0.2
     with pytest.raises(InvalidInputError, match="positive"):
         segment_with_points(img, [], [[1, 1]], sam=sam)
+
+
+def test_a_click_gets_three_candidates_and_a_box_gets_the_region_inside_it(sam):
+    img, disk, square = _blobs()
+    masks, iou = prompt_candidates(img, [[80, 90]], sam=sam)
+    assert masks.shape == (3, 256, 256) and iou.shape == (3,)
+    assert max(_iou(m, disk) for m in masks) > 0.9
+    assert (segment_with_points(img, [[80, 90]], sam=sam) == masks[int(np.argmax(iou))]).all()
+    for box, blob, other in (((145, 145, 225, 225), square, disk), ((40, 50, 120, 130), disk, square)):
+        masks, iou = prompt_candidates(img, box=box, sam=sam)       # SAM's corner labels 2 and 3
+        assert masks.shape == (1, 256, 256) and _iou(masks[0], blob) > 0.9 and not (masks[0] & other).any()
+    masks, _ = prompt_candidates(img, [[185, 185]], box=(40, 50, 120, 130), sam=sam)   # box and click together
+    assert len(masks) == 1
+    with pytest.raises(InvalidInputError, match="positive point or a box"):
+        prompt_candidates(img, sam=sam)
+    with pytest.raises(InvalidInputError, match="one pair"):
+        sam.predict_logits(np.array([[[10, 10], [20, 20]]], np.float32), np.array([[2, 2]], np.float32))
 
 
 def test_segment_everything_finds_both_blobs(sam):

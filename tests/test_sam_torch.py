@@ -55,6 +55,22 @@ def test_torch_backend_api(tiny):
         tiny.predict_low_res(np.array([[[30, 40]]], np.float32), np.ones((1, 1)), (0, 0, 70, 8))
 
 
+def test_torch_backend_decodes_a_box_as_segment_anything_does(tiny):
+    """Corner points with labels 2 and 3 reach SAM's prompt encoder as its own box prompt: the
+    low-res logits (before either side resamples them to the image) match SamPredictor's."""
+    low, iou = tiny.predict_low_res(np.array([[[10, 5], [60, 40]]], np.float32), np.array([[2, 3]], np.float32))
+    _, ref_iou, ref_low = tiny.predictor.predict(box=np.array([10, 5, 60, 40]), multimask_output=False)
+    assert np.allclose(low[0, 0], ref_low[0], atol=1e-4) and np.allclose(iou[0, 0], ref_iou[0], atol=1e-5)
+    low, _ = tiny.predict_low_res(np.array([[[30, 20], [10, 5], [60, 40]]], np.float32),
+                                  np.array([[1, 2, 3]], np.float32))
+    _, _, ref_low = tiny.predictor.predict(point_coords=np.array([[30, 20]]), point_labels=np.array([1]),
+                                           box=np.array([10, 5, 60, 40]), multimask_output=False)
+    assert np.allclose(low[0, 0], ref_low[0], atol=1e-4)
+    with pytest.raises(InvalidInputError, match="every prompt has a box or none"):
+        tiny.predict_low_res(np.array([[[10, 5], [60, 40]], [[3, 3], [4, 4]]], np.float32),
+                             np.array([[2, 3], [1, 1]], np.float32))
+
+
 def test_torch_backend_runs_the_automatic_mode(tiny):
     img = np.random.default_rng(0).integers(0, 255, (60, 80, 3), dtype=np.uint8)
     found = segment_everything(tiny, img, points_per_side=2, pred_iou_thresh=0.0, stability_thresh=0.0)

@@ -207,7 +207,18 @@ def test_batch_matches_single_trials_in_order(box):
         run_trials(box, grasps, workers=0, progress=False)
 
 
-def test_batch_records_rollouts_and_shows_progress(box, capsys):
+def test_batch_records_rollouts_and_shows_progress(box, capsys, monkeypatch):
+    import io
+
     outcomes = run_trials(box, np.stack([top_grasp(box)] * 2), workers=1, record=True, progress=True)
     assert all(o.rollout is not None for o in outcomes)
-    assert "simulating box/000" in capsys.readouterr().err
+    assert capsys.readouterr().err == ""                    # stderr is no terminal here: no bar in the log
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr("sys.stderr", terminal)
+    run_trials(box, np.stack([top_grasp(box)]), workers=1, progress=True)
+    assert "simulating box/000" in terminal.getvalue()

@@ -41,10 +41,10 @@ def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, 
         folder.run["executor"] = {"name": executor.name, "workers": executor.workers}
         folder.save_run()
         errors = 0
-        from tqdm import tqdm
+        from ovgrasp_studio.progress import bar as progress_bar
 
-        with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="trials", unit="trial",
-                  disable=not progress) as bar:
+        with progress_bar(len(trials), "trials", unit="trial", initial=len(trials) - len(todo),
+                          enabled=progress) as bar:
             for record in executor.map(todo, str(store), trial_fn):
                 folder.save_trial(record)
                 errors += record["status"] != "ok"
@@ -85,12 +85,11 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
 
     records = folder.ok_records("main")
     rows, q_all, s_all, outcome_lists = [], [], [], []
-    it = records
-    if progress:
-        from tqdm import tqdm
+    from ovgrasp_studio.progress import bar as progress_bar
 
-        it = tqdm(records, desc="re-ranking sessions", unit="session")
-    for r in it:
+    bar = progress_bar(len(records), "re-ranking sessions", unit="session", enabled=progress)
+    for r in records:
+        bar.update(1)
         try:
             live = LiveSession.load(r["session"], folder.store_root)
         except OvgraspError as exc:
@@ -107,6 +106,7 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
             judged = [i for i, o in enumerate(live.outcomes) if o.get("detail") != BELOW_TABLE]
             q_all.append(np.asarray(live.files.q_geo())[judged])
             s_all.append(np.array([bool(live.outcomes[i]["success"]) for i in judged]))
+    bar.close()
     check_protocol((o for live_outcomes in outcome_lists for o in live_outcomes[:1]), str(folder.path),
                    expected=run_protocol(folder.run))
     q = np.concatenate(q_all) if q_all else np.zeros(0)

@@ -24,12 +24,13 @@ def load_engine(folder, progress: bool = False):
     if not records:
         raise InvalidInputError(f"{folder.path} has no finished main trials to re-score",
                                 hint="run (or resume) it first: ovgrasp-studio bench run --out ...")
-    it = records
-    if progress:
-        from tqdm import tqdm
+    from ovgrasp_studio.progress import bar as progress_bar
 
-        it = tqdm(records, desc="loading sessions", unit="session")
-    engines = [SessionEngine(LiveSession.load(r["session"], folder.store_root)) for r in it]
+    with progress_bar(len(records), "loading sessions", unit="session", enabled=progress) as bar:
+        engines = []
+        for r in records:
+            engines.append(SessionEngine(LiveSession.load(r["session"], folder.store_root)))
+            bar.update(1)
     return BatchEngine(engines)
 
 

@@ -9,7 +9,8 @@ def cmd_observe(args) -> None:
     from ovgrasp_studio.pipeline.observe import observe_into_session
 
     objects = args.object[0] if len(args.object) == 1 else args.object
-    result = observe_into_session(objects, seed=args.seed, n_points=args.points, store_root=args.store)
+    result = observe_into_session(objects, seed=args.seed, n_points=args.points, store_root=args.store,
+                                  progress=not args.json)
     emit(args, result, "\n".join(f"{k}: {v}" for k, v in result.items() if not isinstance(v, (dict, list))))
 
 

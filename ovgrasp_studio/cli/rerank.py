@@ -13,7 +13,8 @@ def cmd_rerank(args) -> None:
     from ovgrasp_studio.pipeline.run import rerank
     from ovgrasp_studio.recording import record_result
 
-    result = rerank(args.session, variant=args.name, store_root=args.store, **given(args, RankingParams))
+    result = rerank(args.session, variant=args.name, store_root=args.store, progress=not args.json,
+                    **given(args, RankingParams))
     record_result(result, store_root=args.store, progress=False)
     rows = ["rank  idx  Score_final  Score_sem  Score_geo"] + [
         f"{r['rank']:>4} {r['idx']:>4}  {r['score_final']:>11.3f}  {r['score_sem']:>9.3f}  {r['score_geo']:>9.3f}"

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 def format_result(result: dict) -> str:
     from ovgrasp_studio.pipeline.alignment import distance_text
+    from ovgrasp_studio.pipeline.wording import held_words
 
     lines = [f"instruction  {result['instruction']!r} -> {result['target']['prompt']!r}"]
     seg = result.get("segmentation")
@@ -27,9 +28,9 @@ def format_result(result: dict) -> str:
         if outcome is None:
             lines.append("outcome      not simulated (sensor cloud: no mesh, no ground truth)")
         else:
-            held = "held" if outcome["success"] else f"failed: {outcome['reason']}"
-            parts = " / ".join(p or "-" for p in outcome["finger_parts"])
             part = result["target"].get("part")
+            held = held_words(outcome["success"], outcome["reason"], outcome.get("semantic_ok"), part)
+            parts = " / ".join(p or "-" for p in outcome["finger_parts"])
             away = distance_text(outcome.get("contact_dist_m"), part) if part else None
             if away:
                 parts += f" ({away})"

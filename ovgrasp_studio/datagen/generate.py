@@ -17,14 +17,13 @@ import traceback
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from tqdm import tqdm
-
 from ovgrasp_studio.datagen.config import DATASET_VERSION, DatagenConfig
 from ovgrasp_studio.datagen.dataset import is_finished, read_record, write_instance, write_manifest
 from ovgrasp_studio.datagen.instance import generate_instance, software_versions
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.library import categories as library_categories
 from ovgrasp_studio.objects.library import list_objects, load_object
+from ovgrasp_studio.progress import bar as progress_bar
 
 CAT10 = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 
@@ -138,7 +137,7 @@ def generate_dataset(
 
     workers = max(1, min(workers, len(todo)))
     summary.workers = workers
-    bar = tqdm(total=len(todo), disable=not progress, file=sys.stderr, desc="datagen", unit="instance", dynamic_ncols=True)
+    bar = progress_bar(len(todo), "datagen", unit="instance", enabled=progress)     # drawn on a terminal only
     positives = 0
 
     def collect(result) -> None:

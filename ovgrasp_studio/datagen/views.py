@@ -167,9 +167,8 @@ def prerender(tasks: list[tuple[str, int, str]], cache: ViewCache | None = None,
     longer matches the labels instead of failing (their cache files stay absent)."""
     import multiprocessing as mp
     import os
-    import sys
 
-    from tqdm import tqdm
+    from ovgrasp_studio.progress import bar as progress_bar
 
     cache = cache or ViewCache()
     # files already there are left to the loader's mesh-hash check: spawning workers costs seconds
@@ -178,7 +177,7 @@ def prerender(tasks: list[tuple[str, int, str]], cache: ViewCache | None = None,
     if not jobs:
         return 0
     workers = max(1, min(len(os.sched_getaffinity(0)) if workers is None else int(workers), len(jobs)))
-    bar = tqdm(total=len(jobs), desc="rendering views", unit="view", disable=not progress, file=sys.stderr)
+    bar = progress_bar(len(jobs), "rendering views", unit="view", enabled=progress)   # drawn on a terminal only
     rendered = 0
     try:
         if workers == 1:

@@ -84,7 +84,7 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
                   sampler: str = "ddpm", temperature: float = DEFAULT_TEMPERATURE, seed: int = 0,
                   collision_filter: bool = False,
                   filter_margin: float = 0.0, max_penetrating_points: int = 0,
-                  gripper_width: float = MAX_WIDTH, table_z: float | None = None) -> SampleResult:
+                  gripper_width: float = MAX_WIDTH, table_z: float | None = None, progress=None) -> SampleResult:
     """K = num_candidates grasps for the world cloud (N, 3) after T = num_steps denoising steps.
 
     ``sampler`` is "ddpm" (ancestral, its injected noise scaled by ``temperature``; see
@@ -92,7 +92,8 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
     same result. With ``collision_filter`` a candidate is dropped when more than
     ``max_penetrating_points`` observed points lie inside the open hand's boxes grown by
     ``filter_margin`` metres, and, with ``table_z`` (the world height of the surface the object
-    stands on, when it is known), when the open hand reaches below it.
+    stands on, when it is known), when the open hand reaches below it. ``progress``: a bar
+    ticked once per denoising step (progress.bar / a stage's ctx.bar).
     """
     clock = time.perf_counter()
     k = _check_int("num_candidates", num_candidates, 1, MAX_CANDIDATES, "ask for 1 to 10000 candidates (default 100)")
@@ -125,6 +126,8 @@ def sample_grasps(model: GraspDiffusionModel, cloud, *, num_candidates: int = 10
         x = out.prev_sample
         steps.append(x)
         guesses.append(out.pred_original_sample)
+        if progress is not None:
+            progress.update(1)
     t_denoised = time.perf_counter()
 
     trajectory = frame.poses_to_world(torch.stack(steps)).numpy().astype(np.float32)

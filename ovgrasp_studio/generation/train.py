@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 from torch import nn
-from tqdm.auto import tqdm
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation.clouds import resample_cloud
@@ -24,6 +23,7 @@ from ovgrasp_studio.generation.frames import NormalisedFrame
 from ovgrasp_studio.generation.model import GeneratorConfig, GraspDiffusionModel
 from ovgrasp_studio.generation.qgeo import QGeo, QGeoConfig, qgeo_inputs, qgeo_loss
 from ovgrasp_studio.generation.train_config import TrainConfig, check_device  # noqa: F401  (re-exported)
+from ovgrasp_studio.progress import bar as progress_bar
 
 
 @dataclass
@@ -159,7 +159,7 @@ def _run(model: nn.Module, loss_fn, dataset: GraspDataset, idx: np.ndarray, cfg:
          progress: bool, desc: str, on_checkpoint=None) -> TrainResult:
     start = time.perf_counter()
     history: dict[str, list[float]] = {"loss": [], "lr": []}
-    bar = tqdm(total=total, desc=desc, disable=not progress, dynamic_ncols=True)
+    bar = progress_bar(total, desc, unit="step", enabled=progress)   # a terminal's (or a notebook's) only
     for done, history in enumerate(_steps(model, loss_fn, dataset, idx, cfg, total), start=1):
         bar.update(1)
         bar.set_postfix(loss=f"{history['loss'][-1]:.4f}", refresh=False)

@@ -26,7 +26,10 @@ GroundingError for callers that cannot go on.
 
 Corrections (``apply_correction``): replace one view's chosen mask by a boolean mask, another
 of its SAM masks, or the mask SAM makes from point prompts. A corrected view is trusted: its
-s_v* becomes ``CORRECTED_SCORE`` = 1.0 (the largest cosine) unless a score is given.
+s_v* becomes ``CORRECTED_SCORE`` = 1.0 (the largest cosine) unless a score is given. A view
+can also be marked ``not_visible`` (it does not see the part): fusion then leaves it out
+(no mask, no s_v*, status "not_visible"), so a view that hides the part no longer needs a
+mask at all, and an empty mask is never the way to say so.
 """
 
 from __future__ import annotations
@@ -46,6 +49,8 @@ USER_MASK = -2                     # chosen-mask id of a mask drawn or prompted 
 NO_MASK = -1
 
 VIEW_OK, VIEW_BELOW_TAU, VIEW_NO_MASKS, VIEW_EMPTY = "ok", "below_tau", "no_masks", "empty_mask"
+VIEW_NOT_VISIBLE = "not_visible"   # a hand correction: this view does not see the part
+NOT_VISIBLE = "not_visible"        # the ViewCorrection kind that says so
 
 
 class GroundingError(OvgraspError):
@@ -56,7 +61,7 @@ class GroundingError(OvgraspError):
 class ViewCorrection:
     """A hand correction of one view's chosen mask (an annotation for the session)."""
     view: int
-    kind: str                       # "mask" | "sam_mask" | "points"
+    kind: str                       # "mask" | "sam_mask" | "points" | "not_visible"
     mask: np.ndarray                # (H, W) bool: the mask that replaces m_v*
     score: float                    # the s_v* the view now has
     mask_id: int = USER_MASK        # index into the view's SAM masks for kind "sam_mask"
@@ -67,7 +72,8 @@ class ViewCorrection:
 
     def to_record(self) -> dict:
         """JSON-able description (the mask itself goes next to it as an array/PNG)."""
-        rec = {"view": self.view, "kind": self.kind, "score": float(self.score), "mask_id": int(self.mask_id),
+        rec = {"view": self.view, "kind": self.kind,
+               "score": float(self.score) if np.isfinite(self.score) else None, "mask_id": int(self.mask_id),
                "mask_pixels": int(self.mask.sum()), "reason": self.reason, "created": self.created}
         if self.positive is not None:
             rec["positive"] = np.asarray(self.positive).tolist()
@@ -225,7 +231,9 @@ def fuse(inputs: FusionInputs, tau_s: float, lift: str = DEFAULT_LIFT) -> Fusion
     members = np.zeros((n_views, n), bool)
     for v in range(n_views):
         corr = inputs.correction_for(v)
-        if corr is not None:
+        if corr is not None and corr.kind == NOT_VISIBLE:
+            corrected[v] = True                  # left out: no mask, no s_v*, no point of P_target,v
+        elif corr is not None:
             chosen[v], view_scores[v], corrected[v] = corr.mask_id, corr.score, True
             members[v] = lift_mask(inputs, v, corr.mask, lift)
         elif len(inputs.scores[v]):
@@ -246,7 +254,10 @@ def _finish(inputs, tau_s, lift, chosen, view_scores, corrected, members, point_
     target = point_score > tau_s                                              # Eq. (4)
     status = []
     for v in range(len(chosen)):
-        if chosen[v] == NO_MASK:
+        corr = inputs.correction_for(v) if corrected[v] else None
+        if corr is not None and corr.kind == NOT_VISIBLE:
+            status.append(VIEW_NOT_VISIBLE)
+        elif chosen[v] == NO_MASK:
             status.append(VIEW_NO_MASKS)
         elif not members[v].any():
             status.append(VIEW_EMPTY)
@@ -254,21 +265,32 @@ def _finish(inputs, tau_s, lift, chosen, view_scores, corrected, members, point_
             status.append(VIEW_BELOW_TAU)
         else:
             status.append(VIEW_OK)
-    reason = None
-    if not target.any():
-        if all(s == VIEW_NO_MASKS for s in status):
-            reason = f"no view has a mask (all {len(status)} views came back from segmentation empty)"
-        elif all(s in (VIEW_NO_MASKS, VIEW_EMPTY) for s in status):
-            reason = "the chosen masks contain no points of the cloud"
-        else:
-            finite = np.where(np.isfinite(view_scores), view_scores, -np.inf)
-            best = int(np.argmax(finite))
-            reason = (f"every view's best mask scores at or under tau_s = {tau_s:.3f} "
-                      f"(highest s_v* = {finite[best]:.3f}, in view {best}): empty P_target")
+    reason = None if target.any() else _empty_reason(status, view_scores, tau_s)
     return FusionResult(tau_s=tau_s, lift=lift, mask_scores=inputs.scores, chosen=chosen, view_scores=view_scores,
                         view_status=tuple(status), corrected=corrected, members=members, point_score=point_score,
                         source_view=source_view, source_mask=source_mask, target=target,
                         status="ok" if reason is None else "failed", reason=reason, inputs=inputs)
+
+
+def _empty_reason(status: list[str], view_scores: np.ndarray, tau_s: float) -> str:
+    """Why P_target is empty, naming the views a correction marked as not seeing the part."""
+    hidden = [v for v, s in enumerate(status) if s == VIEW_NOT_VISIBLE]
+    if len(hidden) == len(status):
+        return f"every view ({len(status)}) was marked as not seeing the part: no view is left to ground it"
+    if all(s in (VIEW_NO_MASKS, VIEW_NOT_VISIBLE) for s in status):
+        reason = (f"no view has a mask (all {len(status)} views came back from segmentation empty)" if not hidden
+                  else f"no view left has a mask (the other {len(status) - len(hidden)} came back from "
+                       "segmentation empty)")
+    elif all(s in (VIEW_NO_MASKS, VIEW_EMPTY, VIEW_NOT_VISIBLE) for s in status):
+        reason = "the chosen masks contain no points of the cloud"
+    else:
+        finite = np.where(np.isfinite(view_scores), view_scores, -np.inf)
+        best = int(np.argmax(finite))
+        reason = (f"every view's best mask scores at or under tau_s = {tau_s:.3f} "
+                  f"(highest s_v* = {finite[best]:.3f}, in view {best}): empty P_target")
+    if hidden:
+        reason += f" (view{'s' if len(hidden) > 1 else ''} {', '.join(map(str, hidden))} marked as not seeing the part)"
+    return reason
 
 
 def _failure_hint(result: FusionResult) -> str:
@@ -287,14 +309,16 @@ def fuse_views(points: np.ndarray, views: Sequence, masks: Sequence, scores: Seq
 
 def apply_correction(base, view: int, *, mask: np.ndarray | None = None, sam_mask_id: int | None = None,
                      positive=None, negative=(), segment: Callable | None = None, score: float | None = None,
-                     reason: str = "", tau_s: float | None = None, lift: str | None = None) -> FusionResult:
+                     reason: str = "", tau_s: float | None = None, lift: str | None = None,
+                     not_visible: bool = False) -> FusionResult:
     """Replace view ``view``'s chosen mask and fuse again → a new FusionResult.
 
     ``base``: a FusionResult (its tau_s and lift are kept unless given) or FusionInputs (then
     tau_s is required). Give exactly one of ``mask`` ((H,W) bool), ``sam_mask_id`` (one of the
-    view's own masks) or ``positive`` clicks ((x, y) pixels, with optional ``negative``), which
+    view's own masks), ``positive`` clicks ((x, y) pixels, with optional ``negative``), which
     ``segment(view, positive, negative) -> (H,W) bool`` turns into a mask (default: SAM's
-    point-prompt call, grounding.sam.segment_with_points). Further corrections chain on
+    point-prompt call, grounding.sam.segment_with_points), or ``not_visible=True`` (the view
+    does not see the part: fusion leaves it out). Further corrections chain on
     ``result.inputs``; the latest correction of a view wins.
     """
     if isinstance(base, FusionResult):
@@ -308,12 +332,16 @@ def apply_correction(base, view: int, *, mask: np.ndarray | None = None, sam_mas
     if not isinstance(view, (int, np.integer)) or not 0 <= view < len(inputs.views):
         raise InvalidInputError(f"view {view!r} out of range: there are {len(inputs.views)} views",
                                 hint=f"views are numbered 0..{len(inputs.views) - 1}")
-    given = sum(x is not None for x in (mask, sam_mask_id, positive))
+    given = sum(x is not None for x in (mask, sam_mask_id, positive)) + bool(not_visible)
     if given != 1:
-        raise InvalidInputError(f"give exactly one of mask, sam_mask_id or positive points (got {given})",
+        raise InvalidInputError(f"give exactly one of mask, sam_mask_id, positive points or not_visible (got {given})",
                                 hint="e.g. apply_correction(result, 2, sam_mask_id=5)")
     v = int(view)
     h, w = inputs.views[v].index.shape
+    if not_visible:
+        mask = np.zeros((h, w), bool)
+        corr = ViewCorrection(view=v, kind=NOT_VISIBLE, mask=mask, score=float("nan"), mask_id=NO_MASK, reason=reason)
+        return fuse(replace(inputs, corrections=inputs.corrections + (corr,), cache=inputs.cache), float(tau_s), lift)
     kind, mask_id, pos, neg = "mask", USER_MASK, None, None
     if sam_mask_id is not None:
         n_masks = len(inputs.masks[v])

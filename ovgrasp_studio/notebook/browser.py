@@ -19,6 +19,7 @@ import ipywidgets as W
 from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.notebook import html as H
 from ovgrasp_studio.pipeline.sessions import open_many
+from ovgrasp_studio.pipeline.wording import verdict_words
 from ovgrasp_studio.ranking import RankingParams
 
 AS_RUN = "as run"
@@ -36,7 +37,7 @@ class Entry:
     failure_type: str
     candidate: int | None      # g* (or the candidate); None when nothing was chosen
     rank: int | None           # 1-based rank at these parameters; None when discarded
-    reason: str
+    reason: str                # the outcome in the studio's words (pipeline/wording.py)
 
     def label(self) -> str:
         what = "no g*" if self.candidate is None else f"cand. {self.candidate}" + (
@@ -69,16 +70,11 @@ def entries_for(live, params: RankingParams, every_candidate: bool = False) -> l
     if not every_candidate:
         best = verdict.get("best")
         return [Entry(live.id, category, verdict["failure_type"], best, 1 if best is not None else None,
-                      str(verdict.get("reason") or ranking.failure or ""))]
-    outcomes = live.outcomes
+                      verdict_words(verdict, live.target_part))]
     grounding_ok = bool(live.grounding(params.tau_s)["ok"])
     rank_of = {int(k): r + 1 for r, k in enumerate(ranking.order)}
-    out = []
-    for k in range(len(ranking.score_sem)):
-        o = outcomes[k] if outcomes else None
-        out.append(Entry(live.id, category, live.failure_type(k, grounding_ok), k, rank_of.get(k),
-                         o["reason"] if o else "not simulated"))
-    return out
+    return [Entry(live.id, category, live.failure_type(k, grounding_ok), k, rank_of.get(k), live.outcome_words(k))
+            for k in range(len(ranking.score_sem))]
 
 
 def filter_entries(entries: list[Entry], failure_type: str = FAILURES, category: str = ALL) -> list[Entry]:

@@ -1,7 +1,8 @@
 """ImageCanvas: an anywidget that shows a PNG and reports clicks and brush strokes in image
 pixels. The JavaScript is inline (no CDN, nothing fetched), and all the logic lives in
-Python: the widget only draws ``image`` and sends {"type": "click", "x", "y"} or
-{"type": "stroke", "points": [[x, y], ...]} messages, which ``on_event`` callbacks receive.
+Python: the widget only draws ``image`` and sends {"type": "click", "x", "y"},
+{"type": "stroke", "points": [[x, y], ...]} (mode "brush") or {"type": "box", "x0", "y0",
+"x1", "y1"} (mode "box": a dragged rectangle) messages, which ``on_event`` callbacks receive.
 Tests call ``emit`` with the same dicts."""
 
 from __future__ import annotations
@@ -33,16 +34,30 @@ function render({ model, el }) {
   }
   canvas.addEventListener("pointerdown", (ev) => {
     const [x, y] = pixel(ev);
-    if (model.get("mode") === "brush") { stroke = [[x, y]]; canvas.setPointerCapture(ev.pointerId); }
+    const mode = model.get("mode");
+    if (mode === "brush" || mode === "box") { stroke = [[x, y]]; canvas.setPointerCapture(ev.pointerId); }
     else { model.send({ type: "click", x: x, y: y, button: ev.button }); }
   });
   canvas.addEventListener("pointermove", (ev) => {
     if (!stroke) return;
     const [x, y] = pixel(ev); stroke.push([x, y]);
-    const s = model.get("scale"), r = model.get("brush_radius") * s;
+    const s = model.get("scale");
+    if (model.get("mode") === "box") {          // the rectangle so far, over a clean image
+      draw(); const [x0, y0] = stroke[0];
+      ctx.strokeStyle = "rgb(40,220,90)"; ctx.lineWidth = 2; ctx.strokeRect(x0 * s, y0 * s, (x - x0) * s, (y - y0) * s);
+      return;
+    }
+    const r = model.get("brush_radius") * s;
     ctx.fillStyle = "rgba(40,220,90,0.5)"; ctx.beginPath(); ctx.arc(x * s, y * s, r, 0, 2 * Math.PI); ctx.fill();
   });
-  const finish = () => { if (stroke) { model.send({ type: "stroke", points: stroke }); stroke = null; } };
+  const finish = () => {
+    if (!stroke) return;
+    if (model.get("mode") === "box") {
+      const [x0, y0] = stroke[0], [x1, y1] = stroke[stroke.length - 1];
+      model.send({ type: "box", x0: x0, y0: y0, x1: x1, y1: y1 });
+    } else { model.send({ type: "stroke", points: stroke }); }
+    stroke = null;
+  };
   canvas.addEventListener("pointerup", finish);
   canvas.addEventListener("pointercancel", finish);
   model.on("change:image", load);
@@ -58,7 +73,7 @@ class ImageCanvas(anywidget.AnyWidget):
     _esm = ESM
     image = traitlets.Unicode("").tag(sync=True)          # base64 PNG
     scale = traitlets.Int(2).tag(sync=True)               # screen pixels per image pixel
-    mode = traitlets.Unicode("click").tag(sync=True)      # "click" | "brush"
+    mode = traitlets.Unicode("click").tag(sync=True)      # "click" | "brush" | "box"
     brush_radius = traitlets.Float(4.0).tag(sync=True)    # image pixels
 
     def __init__(self, **kwargs):

@@ -4,13 +4,16 @@
     apply_mask(session_id, view, mask)   → stages/corrections/<name>.npy + an append-only
                                            "mask_correction" annotation, then run.resume re-runs
                                            fuse → rank → judge (the fuse hash covers corrections)
+    mark_not_visible(session_id, view)   → the same for "this view does not see the part": fusion
+                                           leaves the view out (its mask file is all False)
     revert_last(session_id, view)        → a new annotation restoring the view's previous mask
                                            (an earlier correction, or back to m_v* and s_v*)
     export_png(...), export_coco(...)    → corrected masks as PNGs and as COCO RLE
 
 Annotations are never rewritten or deleted: a revert is one more annotation. A correction is
-refused (nothing written) when the mask is empty or the wrong size, or when the session is not
-complete or another process holds it.
+refused (nothing written) when the mask is empty (say "not visible" instead) or the wrong size,
+when it swallows the background (notebook/mask_guard.py) and the caller has not confirmed it,
+or when the session is not complete or another process holds it.
 """
 
 from __future__ import annotations
@@ -23,8 +26,10 @@ import numpy as np
 
 from ovgrasp_studio import atomic
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
-from ovgrasp_studio.pipeline import evaluation
+from ovgrasp_studio.notebook.mask_guard import background_warning
+from ovgrasp_studio.pipeline import evaluation, semantic
 from ovgrasp_studio.pipeline.files import StageFiles, latest_mask_files
+from ovgrasp_studio.pipeline.wording import held_words
 from ovgrasp_studio.session import SessionStore
 
 
@@ -40,23 +45,21 @@ def original_mask(ctx, view: int) -> np.ndarray:
 
 
 def current_mask(ctx, view: int) -> np.ndarray:
-    """The mask fusion uses for ``view`` now: the latest correction, else m_v*."""
+    """The mask fusion uses for ``view`` now: the latest correction (all False for a view marked
+    as not seeing the part), else m_v*."""
     latest = ctx.files.correction_masks()
     return np.asarray(latest[view], bool) if view in latest else original_mask(ctx, view)
 
 
+def marked_not_visible(ctx, view: int) -> bool:
+    """The correction in force for ``view`` says it does not see the part."""
+    c = ctx.files.corrections().get(view)
+    return c is not None and c.not_visible
+
+
 def fusion_inputs(ctx):
-    """FusionInputs of the session as stored, with its recorded corrections."""
-    from ovgrasp_studio.grounding.fusion import CORRECTED_SCORE, FusionInputs, ViewCorrection
-
-    def build():
-        views, masks = ctx.files.views(), ctx.files.all_masks(ctx.params.n_views)
-        corr = tuple(ViewCorrection(view=v, kind="mask", mask=np.asarray(m, bool), score=CORRECTED_SCORE)
-                     for v, m in ctx.files.correction_masks().items())
-        return FusionInputs(points=ctx.files.cloud().points, views=tuple(views), masks=tuple(m.masks for m in masks),
-                            scores=tuple(ctx.files.mask_scores().by_view(ctx.params.n_views)), corrections=corr)
-
-    return ctx.remember("studio_fusion_inputs", build)
+    """FusionInputs of the session as stored, with its recorded corrections (as the fuse stage builds them)."""
+    return ctx.remember("studio_fusion_inputs", lambda: semantic.fusion_inputs(ctx, semantic.view_corrections(ctx)))
 
 
 def _grounding(ctx, in_target: np.ndarray) -> dict:
@@ -76,9 +79,10 @@ def _grounding(ctx, in_target: np.ndarray) -> dict:
             "reason": None if ok else f"only {precision:.0%} of P_target lies on the {part}"}
 
 
-def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
-    """Fuse (Eq. 3–4) with ``mask`` for ``view``, rank (Eq. 5–9) and look up g*'s cached
-    outcome. Nothing is written; the pipeline does the same on apply."""
+def preview(live, view: int, mask: np.ndarray | None, params=None, *, not_visible: bool = False) -> dict:
+    """Fuse (Eq. 3–4) with ``mask`` for ``view`` (or with the view left out: ``not_visible``),
+    rank (Eq. 5–9) and look up g*'s cached outcome. Nothing is written; the pipeline does the
+    same on apply."""
     from ovgrasp_studio.grounding.fusion import apply_correction, fuse
     from ovgrasp_studio.ranking import build_cache, rank
 
@@ -86,7 +90,8 @@ def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
     params = params or live.params.ranking
     inputs = fusion_inputs(ctx)
     base = ctx.remember("studio_fusion_base", lambda: fuse(inputs, params.tau_s))
-    result = apply_correction(base, view, mask=np.asarray(mask, bool), tau_s=params.tau_s)
+    result = (apply_correction(base, view, not_visible=True, tau_s=params.tau_s) if not_visible
+              else apply_correction(base, view, mask=np.asarray(mask, bool), tau_s=params.tau_s))
     scores = result.point_score.astype(np.float64)
     files = ctx.files
     cache = build_cache(files.cloud().points, files.poses(), scores, contact_dist=files.contacts())
@@ -98,13 +103,17 @@ def preview(live, view: int, mask: np.ndarray, params=None) -> dict:
            "fusion_reason": result.reason}
     outcomes = live.outcomes
     if best is None:
-        out |= {"failure_type": "grounding_miss", "success": False, "reason": ranking.failure}
+        out |= {"failure_type": "grounding_miss", "success": False, "semantic_ok": False, "reason": ranking.failure,
+                "outcome": f"no grasp chosen: {ranking.failure}"}
     elif outcomes is None:
-        out |= {"failure_type": "unjudged", "success": None, "reason": "not simulated"}
+        out |= {"failure_type": "unjudged", "success": None, "semantic_ok": None, "reason": "not simulated",
+                "outcome": "not simulated"}
     else:
         o = outcomes[best]
-        out |= {"failure_type": live.failure_type(best, bool(grounding["ok"])),
-                "success": bool(o["success"]), "reason": o["reason"]}
+        semantic_ok = bool(live.alignment["semantic_ok"][best]) if live.alignment is not None else None
+        out |= {"failure_type": live.failure_type(best, bool(grounding["ok"])), "success": bool(o["success"]),
+                "semantic_ok": semantic_ok, "reason": o["reason"],
+                "outcome": held_words(bool(o["success"]), o["reason"], semantic_ok, live.target_part)}
     return out
 
 
@@ -120,12 +129,15 @@ def check_mask(mask, shape: tuple[int, int]) -> np.ndarray:
         mask = mask.astype(bool)
     if not mask.any():
         raise InvalidInputError("the corrected mask is empty: nothing was recorded",
-                                hint="select a SAM mask, add a positive point or paint the region first")
+                                hint="select a SAM mask, add a positive point or paint the region first; if the "
+                                     "view does not see the part, mark it 'not visible' instead")
     return mask
 
 
-def _record(session_id: str, view: int, mask: np.ndarray | None, reason: str, details: dict, store_root) -> dict:
-    """Append the annotation (and the mask file); ``mask=None`` records a revert to m_v*."""
+def _record(session_id: str, view: int, mask: np.ndarray | None, reason: str, details: dict, store_root,
+            not_visible: bool = False, confirm_background: bool = False) -> dict:
+    """Append the annotation (and the mask file); ``mask=None`` records a revert to m_v*,
+    ``not_visible`` a view that does not see the part (an all-False mask file)."""
     store = SessionStore(store_root)
     session = store.open(session_id, write=True)        # SessionBusyError while a run writes it
     try:
@@ -137,8 +149,17 @@ def _record(session_id: str, view: int, mask: np.ndarray | None, reason: str, de
         n_views = len(views["index"])
         if not isinstance(view, (int, np.integer)) or not 0 <= view < n_views:
             raise InvalidInputError(f"view {view!r} out of range: the session has {n_views} views")
-        if mask is not None:
+        if not_visible:
+            mask, details = np.zeros(views["index"].shape[1:], bool), details | {"not_visible": True}
+        elif mask is not None:
             mask = check_mask(mask, views["index"].shape[1:])
+            warning = background_warning(mask, views["index"][view] >= 0)
+            if warning and not confirm_background:
+                raise InvalidInputError(f"{warning}: nothing was recorded",
+                                        hint="check the mask; to keep it anyway, confirm it (the editor's "
+                                             "'keep this mask' button, or confirm_background=True)")
+            if warning:
+                details = details | {"background_confirmed": warning}
         note, name = files.write_correction(view, mask, details, reason)
     finally:
         session.close()
@@ -146,19 +167,28 @@ def _record(session_id: str, view: int, mask: np.ndarray | None, reason: str, de
 
 
 def apply_mask(session_id: str, view: int, mask: np.ndarray, *, reason: str = "", details: dict | None = None,
-               store_root=None, rerun=None) -> dict:
+               store_root=None, rerun=None, confirm_background: bool = False) -> dict:
     """Record the correction, then re-run the pipeline from fuse (``rerun``: run.resume by default).
 
-    If the re-run fails, the correction stays recorded and the error says how to retry."""
+    A mask that swallows the background is refused unless ``confirm_background``. If the
+    re-run fails, the correction stays recorded and the error says how to retry."""
     if mask is None:
         raise InvalidInputError("no mask given", hint="pass a boolean mask of the view's size (revert_last undoes one)")
-    return _record_and_rerun(session_id, view, mask, reason, details or {}, store_root, rerun)
+    return _record_and_rerun(session_id, view, mask, reason, details or {}, store_root, rerun,
+                             confirm_background=confirm_background)
 
 
-def _record_and_rerun(session_id, view, mask, reason, details, store_root, rerun) -> dict:
+def mark_not_visible(session_id: str, view: int, *, reason: str = "", details: dict | None = None,
+                     store_root=None, rerun=None) -> dict:
+    """Record that ``view`` does not see the part, then re-run from fuse: fusion leaves the view
+    out, and ranking and judging follow as for any correction."""
+    return _record_and_rerun(session_id, view, None, reason, details or {}, store_root, rerun, not_visible=True)
+
+
+def _record_and_rerun(session_id, view, mask, reason, details, store_root, rerun, **how) -> dict:
     from ovgrasp_studio.pipeline.run import resume
 
-    record = _record(session_id, view, mask, reason, details, store_root)
+    record = _record(session_id, view, mask, reason, details, store_root, **how)
     try:
         record["result"] = (rerun or resume)(session_id, store_root=store_root, progress=False)
     except OvgraspError as exc:
@@ -177,9 +207,14 @@ def revert_last(session_id: str, view: int, *, reason: str = "revert", store_roo
     notes = live.files.correction_notes(view)
     if not notes:
         raise InvalidInputError(f"view {view} of {session_id} has no correction to revert")
-    previous = latest_mask_files(notes[:-1]).get(view)
-    mask = None if previous is None else live.files.correction_mask(previous)
-    return _record_and_rerun(session_id, view, mask, reason, {"revert_of": notes[-1]["file"]}, store_root, rerun)
+    earlier = [n for n in notes[:-1] if n["data"].get("mask_file") == latest_mask_files(notes[:-1]).get(view)]
+    previous = earlier[-1] if earlier else None
+    details = {"revert_of": notes[-1]["file"]}
+    if previous is not None and previous["data"].get("not_visible"):
+        return _record_and_rerun(session_id, view, None, reason, details, store_root, rerun, not_visible=True)
+    mask = None if previous is None else live.files.correction_mask(previous["data"]["mask_file"])
+    # the mask was kept once already: a revert to it needs no second confirmation
+    return _record_and_rerun(session_id, view, mask, reason, details, store_root, rerun, confirm_background=True)
 
 
 # --- exporting ------------------------------------------------------------------------
@@ -221,7 +256,8 @@ def export_coco(session_ids, path, *, store_root=None) -> Path:
         views, target = files.view_arrays(), files.target()
         name = target.get("part") or target.get("object") or "target"
         cat = categories.setdefault(name, {"id": len(categories) + 1, "name": name})
-        for v, (mask, note) in sorted((v, (c.mask, c.annotation)) for v, c in files.corrections().items()):
+        fixed = {v: c for v, c in files.corrections().items() if not c.not_visible}   # COCO has no "absent"
+        for v, (mask, note) in sorted((v, (c.mask, c.annotation)) for v, c in fixed.items()):
             file_name = f"{session.id}_view{v}.png"
             atomic.write_bytes(path.parent / file_name, png_bytes(views["rgb"][v]))
             image_id = len(images) + 1

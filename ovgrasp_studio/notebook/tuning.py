@@ -23,6 +23,7 @@ from ovgrasp_studio.notebook.denoise import DenoiseStepper
 from ovgrasp_studio.pipeline.sessions import open_live, open_many
 from ovgrasp_studio.pipeline.whatif import BatchEngine, BatchResult
 from ovgrasp_studio.pipeline.alignment import distance_text
+from ovgrasp_studio.pipeline.wording import verdict_words
 from ovgrasp_studio.ranking import Ranking, RankingParams
 
 TOP_ROWS = 10
@@ -46,16 +47,14 @@ def make_viewer(session, enabled: bool):
 
 def ranking_rows(live, ranking: Ranking, top: int = TOP_ROWS) -> list[list]:
     """The ranked-grasp table: rank, candidate, scores, |C(g)|, cached outcome, failure type."""
-    outcomes = live.outcomes
     grounding_ok = bool(live.grounding(ranking.params.tau_s)["ok"])
     rows = []
     for r, k in enumerate(ranking.order[:top]):
         k = int(k)
-        outcome = outcomes[k] if outcomes else None
         kind = live.failure_type(k, grounding_ok)
         rows.append([r + 1, k, H.num(float(ranking.score_final[k])), H.num(float(ranking.score_sem[k])),
                      H.num(float(ranking.score_geo[k])), int(ranking.contact_count[k]),
-                     H.esc(outcome["reason"] if outcome else "not simulated"), H.badge(kind)])
+                     H.esc(live.outcome_words(k)), H.badge(kind)])
     return rows
 
 
@@ -73,12 +72,12 @@ def verdict_html(live, ranking: Ranking, verdict: dict) -> str:
                   ("scores", f"final {ranking.score_final[best]:.3f} = {ranking.params.w_sem:.2f}·sem "
                              f"{ranking.score_sem[best]:.3f} + {ranking.params.w_geo:.2f}·geo "
                              f"{ranking.score_geo[best]:.3f}"),
-                  ("MuJoCo outcome", "held" if verdict.get("success") else
-                   "not held" if verdict.get("success") is False else "not simulated"),
-                  ("reason", f"{verdict.get('reason')}" + (f" ({verdict['detail']})" if verdict.get("detail") else ""))]
+                  ("MuJoCo outcome", verdict_words(verdict, live.target_part)
+                   + (f" ({verdict['detail']})" if verdict.get("detail") else ""))]
         away = distance_text(verdict.get("contact_dist_m"), live.target_part or "part")
         if verdict.get("success") and away:
-            items.append(("contacts", f"{away} (aligned within 2 cm)"))
+            items.append(("contacts", f"{away} ("
+                          + ("both within 2 cm" if verdict.get("semantic_ok") else "not both within 2 cm") + ")"))
     items.append(("|P_target|", f"{ranking.target_size} points at tau_s = {ranking.params.tau_s:.3f}"))
     if grounding.get("ok") is not None:
         items.append(("grounding", ("on the part" if grounding["ok"] else f"miss: {grounding.get('reason')}")
@@ -192,7 +191,7 @@ def batch_rows(result: BatchResult, limit: int = 200) -> list[list]:
     rows = []
     for v in result.verdicts[:limit]:
         rows.append([H.esc(v["session"]), H.esc(v["category"]), "—" if v["best"] is None else v["best"],
-                     "held" if v["success"] else "not held" if v["success"] is False else "—",
+                     "—" if v["best"] is None else verdict_words(v, v.get("part")),
                      H.badge(v["failure_type"])])
     return rows
 

@@ -89,8 +89,10 @@ def run_simulate(ctx: RunContext) -> dict:
     # the trials fork worker processes: no thread of ours may be inside an import (holding its
     # module lock) at that moment, or a child that imports the same module waits forever
     ctx.models.settle()
-    results = run_trials_on_table(_object(ctx), ctx.files.poses(), object_pose=ctx.files.object_pose(),
-                                  seed=ctx.params.seed, progress=ctx.progress)
+    poses = ctx.files.poses()
+    with ctx.bar(len(poses), "MuJoCo trials", "trial") as bar:
+        results = run_trials_on_table(_object(ctx), poses, object_pose=ctx.files.object_pose(),
+                                      seed=ctx.params.seed, progress=bar)
     outcomes = [o.to_dict() for o in results]
     ctx.files.write_outcomes(outcomes)
     below = sum(o["detail"] == BELOW_TABLE for o in outcomes)
@@ -262,10 +264,11 @@ def run_rollouts(ctx: RunContext) -> dict:
     from ovgrasp_studio.simulation.outcome import check_protocol
 
     check_protocol(outcomes, f"session {ctx.session.id}")   # rollouts of this protocol, outcomes of another
-    for k in top:
-        if ctx.files.has_rollout(k) or outcomes[k]["reason"] == "collision_at_start":
-            continue
-        outcome = run_trial(_object(ctx), poses[k], object_pose=ctx.files.object_pose(), seed=ctx.params.seed,
-                            record=True)
-        ctx.files.write_rollout(k, outcome.rollout)
+    todo = [k for k in top if not ctx.files.has_rollout(k) and outcomes[k]["reason"] != "collision_at_start"]
+    with ctx.bar(len(todo), "MuJoCo, recorded", "rollout") as bar:
+        for k in todo:
+            outcome = run_trial(_object(ctx), poses[k], object_pose=ctx.files.object_pose(), seed=ctx.params.seed,
+                                record=True)
+            ctx.files.write_rollout(k, outcome.rollout)
+            bar.update(1)
     return {"candidates": top}

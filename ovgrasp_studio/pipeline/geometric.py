@@ -23,9 +23,12 @@ def run_generate(ctx: RunContext) -> dict:
     from ovgrasp_studio.generation.sampling import sample_grasps
 
     p = ctx.params
-    result = sample_grasps(ctx.models.generator(), ctx.files.cloud().points, num_candidates=p.candidates,
-                           num_steps=p.steps, sampler=p.sampler, temperature=p.temperature, seed=p.seed,
-                           collision_filter=p.collision_filter, table_z=ctx.files.table_z())   # the fitted table
+    model = ctx.models.generator()            # loaded before the bar starts, so the bar is the denoising alone
+    with ctx.bar(p.steps, "denoising", "step") as bar:
+        result = sample_grasps(model, ctx.files.cloud().points, num_candidates=p.candidates,
+                               num_steps=p.steps, sampler=p.sampler, temperature=p.temperature, seed=p.seed,
+                               collision_filter=p.collision_filter, table_z=ctx.files.table_z(),   # the fitted table
+                               progress=bar)
     ctx.files.write_generation(result.poses, {f: getattr(result, f) for f in TRAJECTORY_FIELDS})
     ctx.timings_ms["encode"] = round(result.timings_s["encode"] * 1e3, 3)
     ctx.timings_ms["generate"] = round((result.timings_s["total"] - result.timings_s["encode"]) * 1e3, 3)

@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+from ovgrasp_studio import progress as progress_lines
 from ovgrasp_studio.pipeline.files import StageFiles
 from ovgrasp_studio.pipeline.params import PipelineParams
 from ovgrasp_studio.session import Session
@@ -43,6 +44,7 @@ class RunContext:
     memo: dict = field(default_factory=dict)
     timings_ms: dict = field(default_factory=dict)
     files: StageFiles | None = None
+    lines: "progress_lines.StageLines | None" = None     # the terminal's stage lines (run_stages sets it)
 
     def __post_init__(self):
         if self.files is None:
@@ -56,6 +58,12 @@ class RunContext:
     def time(self, key: str, started: float) -> None:
         self.timings_ms[key] = round((time.perf_counter() - started) * 1e3, 3)
 
+    def bar(self, total: int | None, what: str = "", unit: str = "it"):
+        """A progress bar for the running stage's long loop (silent unless a terminal watches)."""
+        if not self.progress or self.lines is None:
+            return progress_lines.NullBar(total)
+        return self.lines.bar(total, what, unit)
+
 
 def stage_hashes(stages: list[Stage], ctx: "RunContext") -> dict[str, str]:
     hashes: dict[str, str] = {}
@@ -68,9 +76,14 @@ def stage_hashes(stages: list[Stage], ctx: "RunContext") -> dict[str, str]:
 
 
 def run_stages(ctx: RunContext, stages: list[Stage], *, has_ground_truth: bool,
-               progress: Callable[[str], None] | None = None) -> dict[str, str]:
-    """Run every stage that is not current; returns {stage: "ran" | "cached" | "skipped"}."""
+               progress: "progress_lines.StageLines | Callable[[str], None] | None" = None) -> dict[str, str]:
+    """Run every stage that is not current; returns {stage: "ran" | "cached" | "skipped"}.
+
+    ``progress``: StageLines (a line per stage that ends with its time, and ``ctx.bar`` for the
+    stage's long loops), or a callable told each stage's name as it starts."""
     session, values = ctx.session, ctx.params.to_dict()
+    lines = progress if isinstance(progress, progress_lines.StageLines) else None
+    ctx.lines = lines
     hashes = stage_hashes(stages, ctx)
     done: dict[str, str] = {}
     for stage in stages:
@@ -85,13 +98,22 @@ def run_stages(ctx: RunContext, stages: list[Stage], *, has_ground_truth: bool,
         if session.stage_is_current(stage.name, hashes[stage.name]):
             done[stage.name] = "cached"
             continue
-        if progress:
+        if lines is not None:
+            lines.start(stage.name)
+        elif progress:
             progress(stage.name)
-        with session.stage(stage.name, input_hash=hashes[stage.name],
-                           params={p: values[p] for p in stage.params}) as record:
-            started = time.perf_counter()
-            summary = stage.run(ctx)
-            ctx.timings_ms.setdefault(stage.name, round((time.perf_counter() - started) * 1e3, 3))
-            record["summary"] = summary or {}
+        started = time.perf_counter()
+        try:
+            with session.stage(stage.name, input_hash=hashes[stage.name],
+                               params={p: values[p] for p in stage.params}) as record:
+                summary = stage.run(ctx)
+                ctx.timings_ms.setdefault(stage.name, round((time.perf_counter() - started) * 1e3, 3))
+                record["summary"] = summary or {}
+        except BaseException:
+            if lines is not None:
+                lines.fail(stage.name)
+            raise
+        if lines is not None:
+            lines.end(stage.name, (time.perf_counter() - started) * 1e3)
         done[stage.name] = "ran"
     return done

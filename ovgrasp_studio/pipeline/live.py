@@ -89,6 +89,15 @@ class LiveSession:
         """Candidate k's failure type from the cached outcomes ("unjudged" without them)."""
         return evaluation.candidate_failure_type(self.ctx, k, grounding_ok)
 
+    def outcome_words(self, k: int) -> str:
+        """Candidate k's cached outcome in the studio's words (pipeline/wording.py): a hold off
+        the asked part never reads "success"."""
+        from ovgrasp_studio.pipeline.wording import outcome_words
+
+        outcome = self.outcomes[k] if self.outcomes else None
+        semantic_ok = bool(self.alignment["semantic_ok"][k]) if self.alignment is not None else None
+        return outcome_words(outcome, semantic_ok, self.target_part)
+
 
 @dataclass(frozen=True)
 class BatchMetrics:

@@ -49,13 +49,15 @@ def observe_sensor_cloud(ctx) -> dict:
 
 
 def observe_into_session(object_name, *, seed: int = 0, n_points: int = 4096,
-                         store_root=None) -> dict:
+                         store_root=None, progress: bool = False) -> dict:
     """Render ``object_name`` (a library name, or a list of 1-4) on the table and record the
-    observation and its scene segmentation in a new session."""
+    observation and its scene segmentation in a new session (``progress``: a stage line each
+    on stderr, with its time)."""
     from ovgrasp_studio.perception.depth_noise import SENSOR
     from ovgrasp_studio.perception.observe import observe
     from ovgrasp_studio.pipeline.segment_scene import STAGE as SEGMENT_STAGE, segment_into
     from ovgrasp_studio.pipeline.source import Source
+    from ovgrasp_studio.progress import StageLines
 
     check_seed(seed)
     source = Source.library(object_name)   # unknown names fail here, before a session exists
@@ -65,13 +67,15 @@ def observe_into_session(object_name, *, seed: int = 0, n_points: int = 4096,
     params = {"n_points": n_points}
     with store.create("observation", inputs, params, label=source.label) as session:
         files = StageFiles(session)
+        lines = StageLines(f"[{session.id}]", enabled=progress)
         try:
             observe_hash = input_hash(inputs, params, [o.mesh_hash for o in objs] if len(objs) > 1 else objs[0].mesh_hash)
-            with session.stage(STAGE, input_hash=observe_hash, params=params) as record:
+            with lines.stage(STAGE), session.stage(STAGE, input_hash=observe_hash, params=params) as record:
                 obs = observe(objs, seed=seed, n_points=None, depth_noise=SENSOR, scene_cloud=True)
                 files.write_observation(obs, [list(o.part_names) for o in objs], scene=True)
-            with session.stage(SEGMENT_STAGE, input_hash=input_hash(SEGMENT_STAGE, observe_hash),
-                               params=params) as seg_record:
+            segment_hash = input_hash(SEGMENT_STAGE, observe_hash)
+            with lines.stage(SEGMENT_STAGE), \
+                    session.stage(SEGMENT_STAGE, input_hash=segment_hash, params=params) as seg_record:
                 seg_record["summary"] = segment_into(files, seed=seed, n_points=n_points,
                                                      camera_pose=obs.camera.pose, camera=obs.camera.to_dict())
         except BaseException:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import replace
 
@@ -16,12 +15,9 @@ from ovgrasp_studio.pipeline.models import default_models
 from ovgrasp_studio.pipeline.params import PipelineParams
 from ovgrasp_studio.pipeline.source import Source
 from ovgrasp_studio.pipeline.stages import STAGES, TIMING_KEYS, TIMING_STAGE
+from ovgrasp_studio.pipeline.wording import held_words
+from ovgrasp_studio.progress import StageLines
 from ovgrasp_studio.session import Session, SessionStore
-
-
-def _say(progress: bool, text: str) -> None:
-    if progress:
-        print(text, file=sys.stderr, flush=True)
 
 
 def _context(session: Session, params: PipelineParams, source: Source, progress: bool, models=None) -> RunContext:
@@ -112,7 +108,7 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
     started = time.perf_counter()
     try:
         ran = run_stages(ctx, stages, has_ground_truth=source.has_ground_truth,
-                         progress=(lambda name: _say(progress, f"[{session.id}] {name} ...")) if progress else None)
+                         progress=StageLines(f"[{session.id}]") if progress else None)
     except BaseException:
         session.finish("failed")
         raise
@@ -199,6 +195,8 @@ def result_record(session: Session, ctx: RunContext | None = None, stage: str = 
                        "finger_parts": o["finger_parts"], "semantic_ok": verdict and verdict.get("semantic_ok"),
                        "fingers_on_part": verdict and verdict.get("fingers_on_part"),
                        "contact_dist_m": verdict and verdict.get("contact_dist_m")}
+            # "reason" is MuJoCo's ("success" for any hold); "text" says whether it is on the asked part
+            outcome["text"] = held_words(o["success"], o["reason"], outcome["semantic_ok"], target["part"])
         record_best = {"index": k, "pose": np.asarray(poses[k]).round(6).tolist(),
                        "score_final": best["score_final"], "score_sem": best["score_sem"],
                        "score_geo": best["score_geo"], "outcome": outcome}
@@ -233,11 +231,13 @@ def _segmentation_summary(files: StageFiles) -> dict | None:
         "clusters": len(record.get("clusters") or [])}
 
 
-def rerank(session_id: str, *, variant: str | None = None, store_root=None, **changes) -> dict:
+def rerank(session_id: str, *, variant: str | None = None, store_root=None, progress: bool = False,
+           **changes) -> dict:
     """Re-rank a finished session for new (tau_s, delta, r_grip, w_sem) from its caches.
 
     Stored as a variant (``stages/rank@<variant>``, ``stages/judge@<variant>``); the original
-    ranking is never touched. Nothing is re-sampled or re-simulated.
+    ranking is never touched. Nothing is re-sampled or re-simulated. ``progress``: a stage
+    line each on stderr, with its time.
     """
     store = SessionStore(store_root)
     session = store.open(session_id, write=True)
@@ -255,13 +255,15 @@ def rerank(session_id: str, *, variant: str | None = None, store_root=None, **ch
         rank_stage, judge_stage = f"rank@{name}", f"judge@{name}"
         source = Source.from_inputs(session.manifest["inputs"])
         ctx = _context(session, params, source, progress=False)
-        started = time.perf_counter()
-        ranking = evaluation.rank_now(ctx)
-        ctx.timings_ms["rank"] = round((time.perf_counter() - started) * 1e3, 3)
-        with session.stage(rank_stage, params=params.ranking.to_dict()):
-            ctx.files.write_ranking(rank_stage, ranking)
+        lines = StageLines(f"[{session.id}]", enabled=progress)
+        with lines.stage(rank_stage):
+            started = time.perf_counter()
+            ranking = evaluation.rank_now(ctx)
+            ctx.timings_ms["rank"] = round((time.perf_counter() - started) * 1e3, 3)
+            with session.stage(rank_stage, params=params.ranking.to_dict()):
+                ctx.files.write_ranking(rank_stage, ranking)
         if source.has_ground_truth:
-            with session.stage(judge_stage, params=params.ranking.to_dict()):
+            with lines.stage(judge_stage), session.stage(judge_stage, params=params.ranking.to_dict()):
                 columns, verdict = evaluation.judge(ctx, ranking)
                 ctx.files.write_judgement(judge_stage, columns, verdict)
         session.manifest["variants"][name] = {"params": params.ranking.to_dict(), "rank_stage": rank_stage,

@@ -50,11 +50,12 @@ def run_segment(ctx: RunContext) -> dict:
     from ovgrasp_studio.pipeline.sam_embeddings import kept_in
 
     views, sam, points = ctx.files.views(), ctx.models.sam(ctx.params), ctx.files.cloud().points
-    with kept_in(sam, ctx.session, keep=ctx.memo.get("keep_sam_embeddings", True)):
+    with kept_in(sam, ctx.session, keep=ctx.memo.get("keep_sam_embeddings", True)), \
+            ctx.bar(len(views), "SAM", "view") as bar:
         if ctx.params.sam_mode == "fast":
-            per_view = segment_views_fast(sam, views, points)
+            per_view = segment_views_fast(sam, views, points, progress=bar)
         else:
-            per_view = segment_views_everything(sam, views)
+            per_view = segment_views_everything(sam, views, progress=bar)
     per_view = with_geometry_proposals(per_view, views, points, ctx.params.top_band_m, ctx.params.waist)
     ctx.files.write_masks(per_view)
     counts = [len(m) for m in per_view]
@@ -83,21 +84,39 @@ def mask_scores_by_view(ctx: RunContext) -> list[np.ndarray]:
     return ctx.files.mask_scores().by_view(ctx.params.n_views)
 
 
-def fuse_from(ctx: RunContext, masks_override: dict | None = None):
-    """Eq. (3)–(4) from the stored views, masks and scores; masks_override: {view: (H,W) bool}
-    replaces that view's chosen mask (a hand correction, trusted at fusion.CORRECTED_SCORE)."""
-    from ovgrasp_studio.grounding.fusion import CORRECTED_SCORE, FusionInputs, ViewCorrection, fuse
+def view_corrections(ctx: RunContext) -> tuple:
+    """The hand corrections in force, as fusion takes them: a corrected mask is trusted at
+    fusion.CORRECTED_SCORE; a view marked as not seeing the part is left out of fusion."""
+    from ovgrasp_studio.grounding.fusion import CORRECTED_SCORE, NO_MASK, NOT_VISIBLE, ViewCorrection
+
+    out = []
+    for v, c in sorted(ctx.files.corrections().items()):
+        if c.not_visible:
+            out.append(ViewCorrection(view=int(v), kind=NOT_VISIBLE, mask=np.zeros_like(c.mask, bool),
+                                      score=float("nan"), mask_id=NO_MASK))
+        else:
+            out.append(ViewCorrection(view=int(v), kind="mask", mask=np.asarray(c.mask, bool), score=CORRECTED_SCORE))
+    return tuple(out)
+
+
+def fusion_inputs(ctx: RunContext, corrections: tuple = ()):
+    """FusionInputs from the stored cloud, views, masks and scores, with ``corrections``."""
+    from ovgrasp_studio.grounding.fusion import FusionInputs
 
     views, masks = ctx.files.views(), ctx.files.all_masks(ctx.params.n_views)
-    fixes = tuple(ViewCorrection(view=int(v), kind="mask", mask=np.asarray(m, bool), score=CORRECTED_SCORE)
-                  for v, m in sorted((masks_override or {}).items()))
-    inputs = FusionInputs(points=ctx.files.cloud().points, views=tuple(views), masks=tuple(m.masks for m in masks),
-                          scores=tuple(mask_scores_by_view(ctx)), corrections=fixes)
-    return fuse(inputs, tau_s=ctx.params.tau_s)
+    return FusionInputs(points=ctx.files.cloud().points, views=tuple(views), masks=tuple(m.masks for m in masks),
+                        scores=tuple(mask_scores_by_view(ctx)), corrections=tuple(corrections))
+
+
+def fuse_from(ctx: RunContext, corrections: tuple = ()):
+    """Eq. (3)–(4) from the stored views, masks and scores with ``corrections`` (fusion.ViewCorrection)."""
+    from ovgrasp_studio.grounding.fusion import fuse
+
+    return fuse(fusion_inputs(ctx, corrections), tau_s=ctx.params.tau_s)
 
 
 def run_fuse(ctx: RunContext) -> dict:
-    result = fuse_from(ctx, ctx.files.correction_masks() or None)
+    result = fuse_from(ctx, view_corrections(ctx))
     ctx.files.write_fusion(result)
     return {"covered_points": int(np.isfinite(result.point_score).sum()), "target_points": result.n_target,
             "status": result.status, "reason": result.reason}

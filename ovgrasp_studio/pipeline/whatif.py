@@ -184,7 +184,7 @@ def metrics_from(success: np.ndarray, semantic: np.ndarray) -> tuple[float, floa
 class BatchResult:
     params: RankingParams
     metrics: BatchMetrics
-    verdicts: list[dict]            # one per session, in the engine's order (with "session" and "category")
+    verdicts: list[dict]            # one per session, in the engine's order (with "session", "category", "part")
     curve: list[CurvePoint]         # GSR/SAR/H-Mean over CURVE_W_SEM at this (tau_s, delta, r_grip)
 
 
@@ -217,7 +217,8 @@ class BatchEngine:
         verdicts = []
         for engine, sem in zip(self.engines, self._sem):
             best = int(engine.choose(sem, [params.w_sem])[0])
-            verdicts.append(engine.verdict(best, params.tau_s) | {"session": engine.id, "category": engine.category})
+            verdicts.append(engine.verdict(best, params.tau_s) | {"session": engine.id, "category": engine.category,
+                                                                  "part": engine.live.target_part})
         return BatchResult(params, BatchMetrics.from_verdicts(verdicts), verdicts, list(self._curve))
 
     def _curve_points(self, tau_s: float) -> list[CurvePoint]:

@@ -7,6 +7,7 @@ import re
 
 import rerun as rr
 
+from ovgrasp_studio.pipeline.wording import verdict_words
 from ovgrasp_studio.recording.data import SessionData
 
 SUMMARY = "/info/summary"
@@ -57,7 +58,7 @@ def verdict_fields(data: SessionData, rank_stage: str = "rank", judge_stage: str
     if judge_stage and s.stage_status(judge_stage) == "complete" and s.has(judge_stage, "verdict.json"):
         v = data.files.verdict(judge_stage)
         if v.get("best") is not None:
-            outcome = "held" if v.get("success") else f"failed ({v.get('reason')})"
+            outcome = verdict_words(v, (data.files.target(required=False) or {}).get("part"))
             out.append(field("Simulated outcome", f"{outcome}; failure type {v.get('failure_type')}"
                              + (f"; {v['detail']}" if v.get("detail") else "")))
         g = v.get("grounding") or {}

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import rerun as rr
 
+from ovgrasp_studio.pipeline.wording import NOT_SIMULATED, held_words
 from ovgrasp_studio.recording import colors
 from ovgrasp_studio.recording.data import SessionData
 from ovgrasp_studio.recording.wireframe import grasp_strips, per_strip
@@ -60,7 +61,7 @@ class RankingRows:
     score_geo: np.ndarray
     contacts: np.ndarray
     best: dict
-    outcome: list[str]            # "success" / failure reason / "not simulated"
+    outcome: list[str]            # pipeline/wording.py: "held, on the handle", "not held: ...", "not simulated"
     failure_type: list[str]
     semantic_ok: list[bool | None]
 
@@ -86,19 +87,22 @@ def load_ranking(data: SessionData, paths: RankingPaths) -> RankingRows | None:
         judged = data.files.judged(paths.judge_stage)
         by_idx = {int(i): j for j, i in enumerate(np.asarray(judged["idx"]))}
     outcomes = data.files.outcomes()
+    part = (data.files.target(required=False) or {}).get("part")
     outcome, failure, semantic = [], [], []
     for i in idx:
         if judged is not None and int(i) in by_idx:
             j = by_idx[int(i)]
-            outcome.append("success" if bool(judged["success"][j]) else str(judged["reason"][j]))
+            outcome.append(held_words(bool(judged["success"][j]), str(judged["reason"][j]),
+                                      bool(judged["semantic_ok"][j]), part))
             failure.append(str(judged["failure_type"][j]))
             semantic.append(bool(judged["semantic_ok"][j]))
         elif outcomes is not None and outcomes[int(i)] is not None:
-            outcome.append(str(outcomes[int(i)]["reason"]))
+            o = outcomes[int(i)]
+            outcome.append(held_words(bool(o["success"]), str(o["reason"]), None, part))
             failure.append("unjudged")
             semantic.append(None)
         else:
-            outcome.append("not simulated")
+            outcome.append(NOT_SIMULATED)
             failure.append("unjudged")
             semantic.append(None)
     col = lambda name, dtype: np.asarray(table[name], dtype)[order]  # noqa: E731

@@ -50,8 +50,7 @@ def rollout_images(case) -> list[tuple[np.ndarray, str]]:
         r = case.rollout(k)
         if r is None:
             continue
-        o = case.outcome(k) or {}
-        out.append((figures.rollout_plot(r, f"rank {rank + 1}, candidate {k}: {o.get('reason', '?')}"),
+        out.append((figures.rollout_plot(r, f"rank {rank + 1}, candidate {k}: {case.outcome_words(k)}"),
                     f"rollout of candidate {k}"))
     return out
 

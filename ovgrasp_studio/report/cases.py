@@ -108,6 +108,13 @@ class Case:
         outcomes = self.live.outcomes
         return outcomes[k] if outcomes else None
 
+    def outcome_words(self, k: int | None) -> str:
+        """Candidate k's outcome (g*'s verdict when k is None) in the studio's words: a hold off
+        the asked part reads so, never "success" (pipeline/wording.py)."""
+        from ovgrasp_studio.pipeline.wording import verdict_words
+
+        return verdict_words(self.verdict, self.live.target_part) if k is None else self.live.outcome_words(k)
+
     def candidate_rows(self) -> list[dict]:
         r = self.ranking
         grounding_ok = bool(self.verdict.get("grounding", {}).get("ok"))
@@ -116,7 +123,7 @@ class Case:
             o = self.outcome(k)
             rows.append({"rank": rank + 1, "candidate": k, "score_final": float(r.score_final[k]),
                          "score_sem": float(r.score_sem[k]), "score_geo": float(r.score_geo[k]),
-                         "contacts": int(r.contact_count[k]), "outcome": o["reason"] if o else "not simulated",
+                         "contacts": int(r.contact_count[k]), "outcome": self.live.outcome_words(k),
                          "detail": (o or {}).get("detail"),
                          "failure_type": self.live.failure_type(k, grounding_ok)})
         return rows

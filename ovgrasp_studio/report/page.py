@@ -70,6 +70,7 @@ def case_section(i: int, case, figs: dict) -> str:
     target = case.target
     best = v.get("best")
     outcome = case.outcome(best) if best is not None else None
+    detail = (outcome or {}).get("detail")
     facts = [
         ("instruction", esc(case.instruction)),
         ("target", f"{esc(target.get('object'))} / {esc(target.get('part') or '(whole object)')} "
@@ -81,8 +82,7 @@ def case_section(i: int, case, figs: dict) -> str:
         ("g*", esc("none — " + (case.ranking.failure or "no feasible candidate")) if best is None else
          esc(f"candidate {best}: Score_final {case.ranking.score_final[best]:.3f} "
              f"(sem {case.ranking.score_sem[best]:.3f}, geo {case.ranking.score_geo[best]:.3f})")),
-        ("outcome", esc("not simulated" if outcome is None else
-                        f"{outcome['reason']}" + (f" — {outcome.get('detail')}" if outcome.get("detail") else ""))),
+        ("outcome", esc(case.outcome_words(None) + (f" — {detail}" if detail else ""))),
         ("grounding", esc(_grounding_text(v.get("grounding") or {}))),
         ("failure type", badge(case.failure_type)),
     ]

@@ -55,7 +55,7 @@ def case_page(i: int, case, figs: dict) -> Figure:
              f"object: {case.object_name} ({case.category});  target part: {case.target.get('part') or '(whole)'}",
              f"tau_s {p.tau_s:g}, delta {p.delta:g} m, r_grip {p.r_grip:g} m, w_sem {p.w_sem:g}",
              f"P_target: {case.ranking.target_size} points;  g*: " + ("none" if best is None else f"candidate {best}"),
-             "outcome: " + ("not simulated" if o is None else f"{o['reason']} {o.get('detail') or ''}")]
+             "outcome: " + case.outcome_words(None) + (f" ({o['detail']})" if o and o.get("detail") else "")]
     wrapped = "\n".join(textwrap.fill(f, 100) for f in facts)
     _text(fig, 0.05, 0.97, wrapped, fontsize=8.5)
     rows = [("views", figs.get("views", [])[:6], 3), ("target", figs.get("target", []), 1),

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import sys
 
 import numpy as np
-from tqdm import tqdm
 
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.model import ObjectModel
+from ovgrasp_studio.progress import ticker
 from ovgrasp_studio.simulation.outcome import TrialOutcome
 from ovgrasp_studio.simulation.params import TrialParams
 from ovgrasp_studio.simulation.trial import check_pose, run_trial, scene_for
@@ -76,11 +75,12 @@ def run_trials(
     object_pose=None,
     seeds=None,
     workers: int | None = None,
-    progress: bool = True,
+    progress=True,
     record: bool = False,
     params: TrialParams = TrialParams(),
 ) -> list[TrialOutcome]:
-    """Simulate K grasps (K, 4, 4) on obj; outcomes in input order. workers=None uses every core."""
+    """Simulate K grasps (K, 4, 4) on obj; outcomes in input order. workers=None uses every core.
+    ``progress``: True (a bar, on a terminal only), False, or the caller's bar to tick."""
     grasps = _check_grasps(grasps)
     k = len(grasps)
     seeds = _check_seeds(seeds, k)
@@ -92,10 +92,9 @@ def run_trials(
         workers = 1              # a daemonic process (a pool worker) may not start children
 
     scene_for(obj, params)       # compile once here: forked workers inherit it
-    bar = tqdm(total=k, disable=not progress, file=sys.stderr, desc=f"simulating {obj.name}", unit="trial")
     outcomes: list[TrialOutcome | None] = [None] * k
     tasks = [(i, grasps[i], seeds[i]) for i in range(k)]
-    try:
+    with ticker(progress, k, f"simulating {obj.name}", "trial") as bar:   # a bar only on a terminal
         if workers <= 1:
             _init_worker(obj, params, object_pose, record)
             for task in tasks:
@@ -110,6 +109,4 @@ def run_trials(
                 for i, outcome in pool.imap_unordered(_work, tasks, chunksize=chunk):
                     outcomes[i] = outcome
                     bar.update(1)
-    finally:
-        bar.close()
     return outcomes  # type: ignore[return-value]

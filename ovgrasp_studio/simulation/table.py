@@ -22,9 +22,10 @@ def depth_below_table(poses, table_z: float = TABLE_TOP_Z) -> np.ndarray:
     return table_z - gripper.lowest_z(poses)
 
 
-def run_trials_on_table(obj, poses, *, object_pose, seed: int = 0, progress: bool = True) -> list:
+def run_trials_on_table(obj, poses, *, object_pose, seed: int = 0, progress=True) -> list:
     """TrialOutcome of each grasp of an object standing on the table: a hand that reaches below
-    the table top is a start collision without simulating; the rest run in MuJoCo (all cores)."""
+    the table top is a start collision without simulating; the rest run in MuJoCo (all cores).
+    ``progress`` as run_trials' (a caller's bar counts the grasps judged without simulating too)."""
     from ovgrasp_studio.simulation.batch import run_trials
     from ovgrasp_studio.simulation.outcome import TrialOutcome
 
@@ -34,6 +35,8 @@ def run_trials_on_table(obj, poses, *, object_pose, seed: int = 0, progress: boo
                                    detail=BELOW_TABLE, seed=int(seed)) if b else None
                       for b in below]
     todo = np.flatnonzero(~below)
+    if hasattr(progress, "update"):
+        progress.update(int(below.sum()))
     if len(todo):
         results = run_trials(obj, poses[todo], object_pose=object_pose, seeds=[int(seed)] * len(todo), progress=progress)
         for i, outcome in zip(todo, results):

@@ -46,6 +46,12 @@ def segment_everything(sam: SamBackend, rgb: np.ndarray, *, points_per_side: int
     return nms(ViewMasks.concatenate(found), box_nms_thresh)
 
 
-def segment_views_everything(sam: SamBackend, views: list, **kwargs) -> list[ViewMasks]:
-    """segment_everything on each View, dropping masks that lie mostly off the drawn cloud."""
-    return [segment_everything(sam, v.rgb, on_cloud=v.index >= 0, **kwargs) for v in views]
+def segment_views_everything(sam: SamBackend, views: list, progress=None, **kwargs) -> list[ViewMasks]:
+    """segment_everything on each View, dropping masks that lie mostly off the drawn cloud;
+    ``progress``: a bar ticked once per view (about 10 s each on a CPU)."""
+    out = []
+    for v in views:
+        out.append(segment_everything(sam, v.rgb, on_cloud=v.index >= 0, **kwargs))
+        if progress is not None:
+            progress.update(1)
+    return out

@@ -30,12 +30,13 @@ def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals
                        views_per_image: int | None = None, crop: bool = True, tile_windows: bool = True, window_margin: int = 6,
                        pred_iou_thresh: float = PRED_IOU_THRESH,
                        stability_thresh: float = STABILITY_THRESH, stability_offset: float = 1.0, box_nms_thresh: float = 0.7,
-                       min_on_cloud: float = 0.5, background=(255, 255, 255)) -> list[ViewMasks]:
+                       min_on_cloud: float = 0.5, background=(255, 255, 255), progress=None) -> list[ViewMasks]:
     """Masks per view from geometry-seeded prompts. ``points`` is the cloud the views were rendered from;
     ``segments`` (N,) may give its patch labels (else k-means, seeds.segment_cloud).
     views_per_segment: prompt each patch only in the views that show most of it (fewer decodes;
     None prompts it wherever it has min_pixels); tile_windows: decode each view on its tile's tokens
-    and ``window_margin`` tokens of context around it (False: on the whole canvas, as SAM would)."""
+    and ``window_margin`` tokens of context around it (False: on the whole canvas, as SAM would).
+    ``progress``: a bar ticked once per view (progress.bar / a stage's ctx.bar)."""
     if not views:
         raise InvalidInputError("no views to segment", hint="render views first (grounding.views.render_views)")
     labels = segment_cloud(points, normals, n_segments) if segments is None else np.asarray(segments, np.int32)
@@ -55,6 +56,8 @@ def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals
             xy, seg = view_prompts(view.index, labels, min_pixels, None if allowed is None else allowed[start + k])
             if len(xy) == 0:
                 results.append(ViewMasks.empty(h, w))
+                if progress is not None:
+                    progress.update(1)
                 continue
             window = token_window(layout.tiles[k], window_margin) if tile_windows else FULL_WINDOW
             low, iou = select_tokens(*sam.predict_low_res(layout.view_to_canvas(k, xy)[:, None, :],
@@ -67,4 +70,6 @@ def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals
                                   stability_thresh=stability_thresh, stability_offset=stability_offset,
                                   on_cloud=view.index >= 0, min_on_cloud=min_on_cloud)
             results.append(nms(found, box_nms_thresh))
+            if progress is not None:
+                progress.update(1)
     return results

@@ -30,7 +30,7 @@ import numpy as np
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 from ovgrasp_studio.grounding.sam.backend import SamBackendBase
 from ovgrasp_studio.grounding.sam.transforms import (
-    FULL_WINDOW, check_prompts, check_rgb, check_window, encoder_input, scale_points,
+    BOX_TOP_LEFT, FULL_WINDOW, check_prompts, check_rgb, check_window, encoder_input, scale_points,
 )
 from ovgrasp_studio.grounding.sam.weights import sam_weights_dir
 
@@ -199,10 +199,13 @@ class OnnxSamBackend(SamBackendBase):
                  "has_mask_input": np.zeros(1, dtype=np.float32)}
 
         def decode(b: int) -> None:
-            # the export expects a padding point (0, 0) with label -1 when no box is given
+            # the export expects a padding point (0, 0) with label -1 when no box is given; a box
+            # (corner labels 2, 3) takes that place, as in SAM's own ONNX example
+            boxed = bool((lab[b] >= BOX_TOP_LEFT).any())
+            pad_xy, pad_label = (np.zeros((0, 2)), []) if boxed else ([[0.0, 0.0]], [-1.0])
             feeds = dict(fixed,
-                         point_coords=np.concatenate([coords[b], [[0.0, 0.0]]])[None].astype(np.float32),
-                         point_labels=np.concatenate([lab[b], [-1.0]])[None].astype(np.float32))
+                         point_coords=np.concatenate([coords[b], pad_xy])[None].astype(np.float32),
+                         point_labels=np.concatenate([lab[b], pad_label])[None].astype(np.float32))
             low[b], iou[b] = (o[0] for o in self.decoder.run([ALL_MASKS, ALL_IOU], feeds))
 
         if self.parallel_decodes and len(pts) > 1:   # onnxruntime runs one session from many threads

@@ -16,7 +16,9 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError
 from ovgrasp_studio.grounding.sam.backend import SamBackendBase
-from ovgrasp_studio.grounding.sam.transforms import FULL_WINDOW, check_prompts, check_rgb, check_window
+from ovgrasp_studio.grounding.sam.transforms import (
+    BOX_BOTTOM_RIGHT, BOX_TOP_LEFT, FULL_WINDOW, check_prompts, check_rgb, check_window,
+)
 
 MODEL_TYPES = ("vit_b", "vit_l", "vit_h")
 # image-encoder depth of each official model: how a checkpoint tells its type
@@ -114,12 +116,31 @@ class TorchSamBackend(SamBackendBase):
         pts, lab = check_prompts(points, labels, self.image_hw)
         x0, y0, x1, y1 = check_window(window)
         p = self.predictor
-        coords = torch.as_tensor(p.transform.apply_coords(pts, p.original_size), dtype=torch.float32, device=p.device)
+        pts, lab, boxes = _split_boxes(pts, lab)
+        tensor = lambda a: torch.as_tensor(a, dtype=torch.float32, device=p.device)  # noqa: E731
         with torch.inference_mode():
-            sparse, dense = self.model.prompt_encoder(points=(coords, torch.as_tensor(lab, device=p.device)),
-                                                      boxes=None, masks=None)
+            sparse, dense = self.model.prompt_encoder(
+                points=None if pts.shape[1] == 0 else (tensor(p.transform.apply_coords(pts, p.original_size)),
+                                                       tensor(lab)),
+                boxes=None if boxes is None else tensor(p.transform.apply_boxes(boxes, p.original_size)), masks=None)
             low, iou = self.model.mask_decoder.predict_masks(
                 image_embeddings=p.features[..., y0:y1, x0:x1],
                 image_pe=self.model.prompt_encoder.get_dense_pe()[..., y0:y1, x0:x1],
                 sparse_prompt_embeddings=sparse, dense_prompt_embeddings=dense[..., y0:y1, x0:x1])
         return low.float().cpu().numpy(), iou.float().cpu().numpy()
+
+
+def _split_boxes(pts: np.ndarray, lab: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Corner points (labels 2, 3) → (B, 4) boxes for segment_anything's prompt encoder, which
+    embeds boxes apart from points (its point path knows labels 0 and 1 only)."""
+    boxed = lab >= BOX_TOP_LEFT
+    if not boxed.any():
+        return pts, lab, None
+    if not boxed.any(axis=1).all():
+        raise InvalidInputError("in one batch, either every prompt has a box or none has",
+                                hint="decode boxed and unboxed prompts in separate calls")
+    tl = pts[lab == BOX_TOP_LEFT].reshape(-1, 2)
+    br = pts[lab == BOX_BOTTOM_RIGHT].reshape(-1, 2)
+    keep = ~boxed
+    b = len(pts)
+    return pts[keep].reshape(b, -1, 2), lab[keep].reshape(b, -1), np.concatenate([tl, br], axis=1)

@@ -2,7 +2,8 @@
 decoder logits (256 × 256 for the whole 1024 frame) resampled back to image pixels.
 
 Point prompts are (x, y) pixel coordinates of the original image (x = column); they are
-scaled by the same per-axis factors as the image.
+scaled by the same per-axis factors as the image. A box prompt rides along as two more points
+with SAM's corner labels (2: top left, 3: bottom right), as SAM's ONNX export takes it.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from ovgrasp_studio.errors import InvalidInputError
 ENCODER_SIZE = 1024
 PIXEL_MEAN = np.array([123.675, 116.28, 103.53], dtype=np.float32)
 PIXEL_STD = np.array([58.395, 57.12, 57.375], dtype=np.float32)
+BACKGROUND, FOREGROUND, BOX_TOP_LEFT, BOX_BOTTOM_RIGHT = 0.0, 1.0, 2.0, 3.0     # SAM's point labels
 
 
 def check_rgb(rgb: np.ndarray) -> np.ndarray:
@@ -66,9 +68,24 @@ def check_prompts(points, labels, image_hw: tuple[int, int]) -> tuple[np.ndarray
     if (pts[..., 0] < -0.5).any() or (pts[..., 0] > w - 0.5).any() or (pts[..., 1] < -0.5).any() or (pts[..., 1] > h - 0.5).any():
         raise InvalidInputError(f"a point prompt lies outside the {w}x{h} image",
                                 hint="points are (x, y) = (column, row) pixel coordinates")
-    if not np.isin(lab, (0.0, 1.0)).all():
-        raise InvalidInputError("point labels must be 1 (foreground) or 0 (background)", hint="e.g. labels=[1, 1, 0]")
+    if not np.isin(lab, (BACKGROUND, FOREGROUND, BOX_TOP_LEFT, BOX_BOTTOM_RIGHT)).all():
+        raise InvalidInputError("point labels must be 1 (foreground), 0 (background) or 2, 3 (a box's corners)",
+                                hint="e.g. labels=[1, 1, 0]")
+    corners = np.stack([(lab == BOX_TOP_LEFT).sum(axis=1), (lab == BOX_BOTTOM_RIGHT).sum(axis=1)], axis=1)
+    if not ((corners == 0) | (corners == 1)).all() or not (corners[:, 0] == corners[:, 1]).all():
+        raise InvalidInputError("box corner labels 2 and 3 must come as one pair per prompt",
+                                hint="a box is [x0, y0] with label 2 and [x1, y1] with label 3")
     return pts, lab
+
+
+def box_points(box) -> tuple[np.ndarray, np.ndarray]:
+    """A box (x0, y0, x1, y1) in image pixels → its two corner points and their labels (2, 3)."""
+    b = np.asarray(box, dtype=np.float32).reshape(-1)
+    if b.shape != (4,) or not np.isfinite(b).all():
+        raise InvalidInputError(f"a box prompt is (x0, y0, x1, y1), got {np.shape(box)}",
+                                hint="e.g. box=(10, 20, 60, 80)")
+    lo, hi = np.minimum(b[:2], b[2:]), np.maximum(b[:2], b[2:])
+    return np.stack([lo, hi]), np.array([BOX_TOP_LEFT, BOX_BOTTOM_RIGHT], np.float32)
 
 
 EMBED_SIDE = 64        # the image embedding is 64 × 64 tokens, one per 16 × 16 encoder pixels

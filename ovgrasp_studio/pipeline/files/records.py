@@ -172,6 +172,11 @@ class Correction:
     mask: np.ndarray        # (H, W) bool
     annotation: dict        # {"file", "time", "kind", "reason", "data"}
 
+    @property
+    def not_visible(self) -> bool:
+        """The user said this view does not see the part (its mask file is all False)."""
+        return bool(self.annotation["data"].get("not_visible", False))
+
 
 def latest_mask_files(notes: list[dict]) -> dict[int, str]:
     """{view: mask file} in force after the "mask_correction" annotations ``notes`` (in order):
