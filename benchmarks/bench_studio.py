@@ -1,6 +1,8 @@
-"""Studio speed: a tuning-panel update over one session and over 100, and a 20-case report.
+"""Studio speed: a tuning-panel update over one session and over 100, a 20-case report, and a
+mask correction applied in the mask editor.
 
     .venv/bin/python benchmarks/bench_studio.py [--store DIR --sessions ID,ID,...] [--moves 200]
+    .venv/bin/python benchmarks/bench_studio.py --mask-only     # only mask_apply_ms, merged into studio.json
 
 Without --sessions, demo-size sessions (K = 100 candidates, T = 25 steps, 6 views of 256²,
 4096 points, as ``ovgrasp-studio demo`` makes) are built through the pipeline's stage graph
@@ -14,6 +16,9 @@ the same observers a drag does; what the browser then draws is not timed):
   panel_update_ms_batch100 BatchPanel over 100 sessions: one move → GSR/SAR/H-Mean, the
                            GSR–SAR curve over w_sem, the per-session table (ms)
   report_seconds           write_report of 20 sessions (HTML + PDF, MuJoCo renders)
+  mask_apply_ms            MaskEditor.apply on a copy of the first session: record the correction,
+                           re-run fuse → rank → judge (run.resume), reload the editor (median of 3)
+  mask_preview_ms          one edit's preview in the editor (Eq. 3–9 with the edited mask, nothing written)
 Moves cycle through the four sliders with random values; medians and p90 are reported, and
 r_grip moves (which rebuild the contact indicator of every session) apart.
 Writes benchmarks/results/studio.json and studio.md.
@@ -46,7 +51,7 @@ TARGET_MS = 100.0
 
 
 def build_store(root: Path, distinct: int, total: int) -> list[str]:
-    from test_recording_session import DEMO_PARAMS, build_session
+    from support.synthetic import DEMO_PARAMS, build_session
 
     from ovgrasp_studio.pipeline.params import PipelineParams
     from ovgrasp_studio.session import SessionStore
@@ -100,6 +105,53 @@ def time_moves(panel, n: int) -> dict:
             "by_slider_p90_ms": {k: round(p90(v), 3) for k, v in by.items() if v}}
 
 
+def time_mask_apply(root: Path, sid: str, repeats: int = 3) -> dict:
+    """Select view 0's largest SAM mask in the editor (timing the preview), then apply it, each
+    time on a fresh copy of ``sid`` (a correction changes the session)."""
+    from support.studio import copy_session
+
+    from ovgrasp_studio.notebook.mask_editor import MaskEditor
+
+    apply_ms, preview_ms = [], []
+    for i in range(repeats):
+        copy = copy_session(root, sid, f"{sid}-mask{i}")
+        editor = MaskEditor.open(copy, 0, root)
+        sizes = editor.edit.sam_masks.sum(axis=(1, 2))
+        started = time.perf_counter()
+        editor.toggle_mask(int(np.argmax(sizes)))
+        preview_ms.append((time.perf_counter() - started) * 1e3)
+        if editor.edit.needs_confirmation:
+            editor.keep_mask()
+        record = editor.apply("bench: the largest SAM mask")
+        if record is None:
+            raise RuntimeError(f"the bench's correction was refused: {editor.message.value}")
+        apply_ms.append(record["apply_ms"])
+    return {"apply_ms": [round(x, 1) for x in apply_ms], "preview_ms": [round(x, 1) for x in preview_ms],
+            "median_apply_ms": round(statistics.median(apply_ms), 1),
+            "median_preview_ms": round(statistics.median(preview_ms), 1)}
+
+
+def main_mask_only(args) -> dict:
+    """Only the mask editor's timing, merged into the studio.json already there."""
+    tmp = Path(tempfile.mkdtemp(prefix="bench-studio-mask-"))
+    try:
+        ids = [s for s in (args.sessions or "").split(",") if s]
+        root = args.store if ids else tmp
+        ids = ids or build_store(tmp, 1, 1)
+        mask = time_mask_apply(root, ids[0])
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    path = RESULTS / "studio.json"
+    result = json.loads(path.read_text()) if path.exists() else {}
+    result |= {"mask_apply_ms": mask["median_apply_ms"], "mask_preview_ms": mask["median_preview_ms"],
+               "mask_apply": mask | {"machine": machine_info(), "command": command_line()}}
+    write_json(path, result)
+    if "panel_update_ms_single" in result:
+        write_text(RESULTS / "studio.md", markdown(result))
+    print(json.dumps(mask, indent=1))
+    return result
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--store", type=Path, help="session store of --sessions")
@@ -109,7 +161,11 @@ def main(argv=None) -> dict:
     ap.add_argument("--moves", type=int, default=200)
     ap.add_argument("--report-cases", type=int, default=20)
     ap.add_argument("--keep", action="store_true", help="keep the synthetic store")
+    ap.add_argument("--mask-only", action="store_true", help="time only the mask editor's apply (merged into "
+                                                             "the studio.json already there)")
     args = ap.parse_args(argv)
+    if args.mask_only:
+        return main_mask_only(args)
 
     from ovgrasp_studio.notebook import BatchPanel, SessionPanel
     from ovgrasp_studio.report import write_report
@@ -139,6 +195,7 @@ def main(argv=None) -> dict:
         started = time.perf_counter()
         write_report(ids[:args.report_cases], root / "bench-report-html-only.html", store_root=root)
         report_html_s = time.perf_counter() - started
+        mask = time_mask_apply(root, ids[0])
         result = {
             "panel_update_ms_single": single_stats["median_ms"],
             "panel_update_ms_single_p90": single_stats["p90_ms"],
@@ -151,6 +208,8 @@ def main(argv=None) -> dict:
             "report_seconds": round(report_s, 2), "report_seconds_html_only": round(report_html_s, 2),
             "report_cases": args.report_cases, "report_mb": round(out.stat().st_size / 1e6, 2),
             "report_pdf_mb": round(out.with_suffix(".pdf").stat().st_size / 1e6, 2),
+            "mask_apply_ms": mask["median_apply_ms"], "mask_preview_ms": mask["median_preview_ms"],
+            "mask_apply": mask,
             "browser_screenshot": str(SCREENSHOT.relative_to(ROOT)), "browser_screenshot_exists": SCREENSHOT.exists(),
             "sessions": source, "command": command_line(), "machine": machine_info(),
         }
@@ -161,6 +220,15 @@ def main(argv=None) -> dict:
     write_text(RESULTS / "studio.md", markdown(result))
     print(json.dumps({k: v for k, v in result.items() if not isinstance(v, dict)}, indent=1))
     return result
+
+
+def _mask_rows(r: dict) -> list[str]:
+    if "mask_apply_ms" not in r:
+        return []
+    load = (r.get("mask_apply", {}).get("machine") or r["machine"]).get("load_average_1m")
+    return [f"| mask editor: one edit's preview (Eq. 3–9; load {load}) | {r['mask_preview_ms']:.0f} ms | | |",
+            f"| mask editor: apply (record, re-run fuse → rank → judge, reload; load {load}) "
+            f"| {r['mask_apply_ms']:.0f} ms | | |"]
 
 
 def markdown(r: dict) -> str:
@@ -176,7 +244,8 @@ def markdown(r: dict) -> str:
         f"| tuning panel update, {r['batch']['sessions']} sessions (GSR/SAR/H-Mean + GSR–SAR curve) "
         f"| {r['panel_update_ms_batch100']:.1f} ms | {r['panel_update_ms_batch100_p90']:.1f} ms | ≤ {r['target_ms']:.0f} ms |",
         f"| report, {r['report_cases']} cases, HTML + PDF | {r['report_seconds']:.1f} s | | |",
-        f"| report, {r['report_cases']} cases, HTML only | {r['report_seconds_html_only']:.1f} s | | |", "",
+        f"| report, {r['report_cases']} cases, HTML only | {r['report_seconds_html_only']:.1f} s | | |"]
+        + _mask_rows(r) + ["",
         "Batch update by slider (median / p90 ms): " + ", ".join(
             f"{k} {v:.1f} / {r['batch']['by_slider_p90_ms'][k]:.1f}" for k, v in r["batch"]["by_slider_median_ms"].items())
         + ". An r_grip move rebuilds every session's contact indicator (Eq. 5); tau_s, delta and r_grip moves "
