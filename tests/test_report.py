@@ -60,10 +60,10 @@ def test_failures_only_and_what_if_parameters(studio_store, tmp_path):
     cases, problems = collect_cases(list(ids.values()), store_root=root, failures_only=True)
     assert sorted(c.failure_type for c in cases) == ["geometric_miss", "semantic_miss"] and problems == []
     empty, _ = collect_cases(list(ids.values()), store_root=root, params=RankingParams(tau_s=9.0))
-    assert {c.failure_type for c in empty} == {"grounding_miss"} and all(c.top == [] for c in empty)
+    assert all(c.ranking.mode == "geometry_only" for c in empty)      # P_target empty: Q_geo alone, said
     out = write_report([ids["success"]], tmp_path / "g.html", store_root=root, params=RankingParams(tau_s=9.0))
     html = out.read_text()
-    assert "grounding_miss" in html and "tau_s = 9" in html and "P_target is empty" in html
+    assert "tau_s = 9" in html and "ranked by Q_geo alone" in html and "no_target" in html
 
 
 def test_run_files_name_their_sessions(studio_store, tmp_path):
