@@ -61,3 +61,17 @@ def test_the_tower_reads_14_channels_from_a_view_and_refuses_a_bare_image():
     with torch.inference_mode():
         out = build_model(cfg).eval().image(torch.from_numpy(x))
     assert out.shape == (1, cfg.embed_dim)
+
+
+def test_a_mirrored_training_crop_mirrors_its_normals():
+    from ovgrasp_studio.grounding.scorer.train import augment_inputs
+
+    x = np.full((64, 14, 4, 4), 128, np.uint8)
+    x[:, 8, :, :2] = 200                         # normal x leaning right on the left half (local crop)
+    x[:, 11] = 60                                # context crop's normal x
+    x[:, 9] = 90                                 # normal y: unchanged by a horizontal flip
+    out = augment_inputs(x, np.random.default_rng(0)).numpy()
+    flipped = out[:, 8, 0, 3] == 255 - 200       # the mirrored ones: right half now holds the negated lean
+    assert flipped.any() and (~flipped).any()
+    assert (out[flipped, 11] == 255 - 60).all() and (out[~flipped, 11] == 60).all()
+    assert (out[:, 9] == 90).all() and (out[~flipped, 8, 0, :2] == 200).all()

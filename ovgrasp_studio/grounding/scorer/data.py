@@ -34,6 +34,7 @@ from scipy import ndimage
 
 from ovgrasp_studio.atomic import load_npz, save_npz
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.progress import bar as progress_bar
 from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderConfig, tower_input
 from ovgrasp_studio.paths import cache_dir
 
@@ -281,7 +282,7 @@ def build_crop_dataset(spec: CropDatasetSpec, config: DualEncoderConfig = DualEn
             jobs.append((name, o, spec, config, bool(every) and k % every == 0, file))
     done = {job[-1]: load_npz(job[-1]) for job in jobs if job[-1].is_file()}
     todo = [job for job in jobs if job[-1] not in done]
-    bar = _progress(len(todo), progress and bool(todo), "rendering scorer crops")
+    bar = progress_bar(len(todo), "rendering scorer crops", unit="obs", enabled=progress and bool(todo))
     if workers > 1 and len(todo) > 1:
         import multiprocessing as mp
         with mp.get_context("spawn").Pool(workers) as pool:
@@ -311,18 +312,3 @@ def build_crop_dataset(spec: CropDatasetSpec, config: DualEncoderConfig = DualEn
                      source=np.concatenate([r["source"] for r in results]), names=names,
                      categories=tuple(category_ids))
     return ds
-
-
-class _NoBar:
-    def update(self, n: int) -> None: ...
-    def close(self) -> None: ...
-
-
-def _progress(total: int, enabled: bool, desc: str):
-    if not enabled:
-        return _NoBar()
-    try:
-        from tqdm import tqdm
-        return tqdm(total=total, desc=desc, unit="obs")
-    except ImportError:
-        return _NoBar()

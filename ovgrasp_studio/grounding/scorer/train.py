@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.progress import bar as progress_bar
 from ovgrasp_studio.grounding.scorer.data import WHOLE, CropDataset, CropDatasetSpec, build_crop_dataset, train_instances
 from ovgrasp_studio.grounding.scorer.dual_encoder import (WEIGHTS_DIR, DualEncoderConfig, build_model, save_dual_encoder,
                                                           torch_threads)
@@ -146,12 +147,18 @@ def view_batches(ds: CropDataset, views_per_batch: int, rng: np.random.Generator
 
 
 def augment_inputs(x, rng: np.random.Generator):
-    """Random horizontal flips and RGB gain on a (B, 8, S, S) uint8 batch → float tensor 0..255."""
+    """Random horizontal flips and RGB gain on a (B, C, S, S) uint8 batch → float tensor 0..255.
+    A mirrored view mirrors its surface normals too: with geometry channels (C = 14, geometry.py)
+    the normals' x (channels 8 and 11) change sign."""
     import torch
 
     x = torch.from_numpy(x).float()
     flip = torch.from_numpy(rng.random(len(x)) < 0.5)
     x[flip] = x[flip].flip(-1)
+    if x.shape[1] == 14:
+        normal_x = [8, 11]
+        x[flip.nonzero(as_tuple=True)[0][:, None], torch.tensor(normal_x)] = \
+            255.0 - x[flip.nonzero(as_tuple=True)[0][:, None], torch.tensor(normal_x)]
     gain = torch.from_numpy(rng.uniform(0.8, 1.2, (len(x), 1, 1, 1)).astype(np.float32))
     rgb = [0, 1, 2, 4, 5, 6]
     x[:, rgb] = (x[:, rgb] * gain).clamp(0, 255)
@@ -229,7 +236,7 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
     mean_group = len(ds) / max(len(np.unique(ds.group)), 1)
     batches = view_batches(ds, max(2, int(round(batch_size / mean_group))), rng)
     history = {"step": [], "loss": [], "i2t": [], "t2i": [], "view": [], "temperature": [], "val": []}
-    bar = _Bar(steps, progress)
+    bar = progress_bar(steps, "training scorer", unit="step", enabled=progress)
     for step in range(steps):
         model.train()
         idx = next(batches)
@@ -252,6 +259,8 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
             ev = evaluate(model, val, text_encoder)
             history["val"].append({"step": step + 1, "top1": ev["top1"], "chosen_iou": ev["chosen_iou"]})
             bar.set_postfix(loss=f"{float(loss.detach()):.3f}", val_top1=f"{ev['top1']:.3f}")
+            bar.write(f"step {step + 1}/{steps}: loss {float(loss.detach()):.3f}, validation top-1 {ev['top1']:.3f}, "
+                      f"chosen IoU {ev['chosen_iou']:.3f}")
         bar.update(1)
     bar.close()
     return history
@@ -346,26 +355,3 @@ def _save_history(out: Path, history: dict) -> None:
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
     write_bytes(out / "loss_curve.png", buf.getvalue())
-
-
-class _Bar:
-    def __init__(self, total: int, enabled: bool):
-        self.inner = None
-        if enabled:
-            try:
-                from tqdm import tqdm
-                self.inner = tqdm(total=total, desc="training scorer", unit="step")
-            except ImportError:
-                pass
-
-    def update(self, n: int) -> None:
-        if self.inner is not None:
-            self.inner.update(n)
-
-    def set_postfix(self, **kw) -> None:
-        if self.inner is not None:
-            self.inner.set_postfix(**kw)
-
-    def close(self) -> None:
-        if self.inner is not None:
-            self.inner.close()
