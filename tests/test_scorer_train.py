@@ -90,8 +90,9 @@ def tiny_crops(tmp_path_factory):
     spec = CropDatasetSpec(instances=("mug/000", "hammer/001"), seed=0)
     path = tmp_path_factory.mktemp("crops")
     ds = build_crop_dataset(spec, DualEncoderConfig(geometry=True), workers=1, progress=False, path=path)
-    assert sorted(f.name for f in path.iterdir()) == ["hammer_001-0.npz", "mug_000-0.npz"]   # one file per observation
-    (path / "hammer_001-0.npz").unlink()                                       # a killed run: only that one re-renders
+    files = sorted(f.name for f in path.iterdir())
+    assert [f.split("-")[0] + "-" + f.split("-")[1] for f in files] == ["hammer_001-0", "mug_000-0"]   # one per observation
+    (path / files[0]).unlink()                                                 # a killed run: only that one re-renders
     again = build_crop_dataset(spec, DualEncoderConfig(geometry=True), workers=1, progress=False, path=path)
     assert np.array_equal(again.x, ds.x) and again.names == ds.names
     return ds

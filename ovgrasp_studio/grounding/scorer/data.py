@@ -17,7 +17,7 @@ Each mask's label is its pixel IoU with every part and with the whole object, so
 tell a perfect handle mask from a half one. The hard negatives are the other parts of the same
 object: they are in the same view's pool and compete with the right mask in the loss. Crops
 carry the view's normals and relative depth when the config asks for them (geometry.py). Each
-observation is rendered once into ``cache_dir()/scorer/obs-<recipe>/<name>-<k>.npz`` and reused,
+observation is rendered once into ``cache_dir()/scorer/obs-<recipe>/<name>-<k>-<mesh>.npz`` and reused,
 so a larger library renders only its new objects and a killed run resumes where it stopped.
 """
 
@@ -273,12 +273,16 @@ def build_crop_dataset(spec: CropDatasetSpec, config: DualEncoderConfig = DualEn
     refuse_heldout({n.split("/")[0] for n in spec.instances})
     scratch = None if cache else tempfile.TemporaryDirectory(prefix="ovgrasp-crops-")
     folder = Path(scratch.name if scratch else (path or cache_dir() / "scorer" / f"obs-{spec.key(config)}"))
+    from ovgrasp_studio.objects.library import load_object
+
+    # the mesh's hash names the file: a library change re-renders what it changed, never reuses it
+    shapes = {name: load_object(name).mesh_hash[:12] for name in spec.instances}
     jobs = []
     every = int(round(1 / spec.sam_fraction)) if spec.sam_fraction > 0 else 0
     for i, name in enumerate(spec.instances):
         for o in range(spec.observations):
             k = i * spec.observations + o
-            file = folder / f"{name.replace('/', '_')}-{o}.npz"
+            file = folder / f"{name.replace('/', '_')}-{o}-{shapes[name]}.npz"
             jobs.append((name, o, spec, config, bool(every) and k % every == 0, file))
     done = {job[-1]: load_npz(job[-1]) for job in jobs if job[-1].is_file()}
     todo = [job for job in jobs if job[-1] not in done]
