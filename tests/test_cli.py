@@ -83,3 +83,19 @@ def test_objects_show_writes_a_png(store, tmp_path):
     assert info["parts"] == ["handle", "body", "rim"]
     image = np.asarray(Image.open(out).convert("RGB"))
     assert image.shape[0] > 100 and len(np.unique(image.reshape(-1, 3), axis=0)) > 10
+
+
+def test_a_scene_spec_file_is_the_same_scene_as_repeated_objects_and_bad_specs_say_what_to_write(store, tmp_path):
+    spec = tmp_path / "scene.json"
+    spec.write_text(json.dumps({"objects": ["mug/003", "bowl/041"]}))
+    out = json.loads(cli("observe", "--scene", str(spec), "--json", store=store).stdout)
+    manifest = json.loads((store / out["session"] / "session.json").read_text())
+    assert manifest["inputs"]["objects"] == ["mug/003", "bowl/041"]
+    for text, says in ((json.dumps({"objects": ["mug/003"], "poses": []}), "one key 'objects'"),
+                       ("[1, 2", "not JSON"), (json.dumps({"objects": []}), "list of 1-4"),
+                       (json.dumps({"objects": ["kettel/003"]}), "kettel")):
+        spec.write_text(text)
+        bad = cli("observe", "--scene", str(spec), store=store, check=False)
+        assert bad.returncode == 2 and says in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+    both = cli("observe", "--scene", str(spec), "--object", "mug/003", store=store, check=False)
+    assert both.returncode == 2 and "exactly one" in both.stderr

@@ -39,13 +39,18 @@ def cmd_run(args) -> None:
     if args.resume:
         result = resume(args.resume, store_root=args.store, progress=not args.json)
     else:
-        chosen = [x for x in (args.object, args.mesh, args.points) if x]
+        chosen = [x for x in (args.object, args.scene, args.mesh, args.points) if x]
         if len(chosen) != 1:
-            raise OvgraspError("give exactly one of --object, --mesh or --points",
+            raise OvgraspError("give exactly one of --object, --scene, --mesh or --points",
                                hint="e.g. ovgrasp-studio run --object mug/003 --instruction 'grasp the mug by its handle'")
         if not args.instruction:
             raise OvgraspError("--instruction is required", hint="e.g. --instruction 'grasp the mug by its handle'")
-        if args.object:
+        if args.scene:
+            from ovgrasp_studio.pipeline.scene_spec import read_scene_spec
+
+            names = read_scene_spec(args.scene)
+            source = Source.library(names[0] if len(names) == 1 else names)
+        elif args.object:
             source = Source.library(args.object[0] if len(args.object) == 1 else args.object)
         elif args.mesh:
             source = Source.mesh(args.mesh, _parts(args.part), scale=args.scale)
@@ -63,6 +68,7 @@ def register(sub) -> None:
     src = p.add_argument_group("source (exactly one)")
     src.add_argument("--object", action="append",
                      help="library object, e.g. mug/003 (repeat for a scene of up to 4: --object mug/003 --object bowl/041)")
+    src.add_argument("--scene", metavar="FILE", help='a scene spec: JSON {"objects": ["mug/003", "bowl/041"]}')
     src.add_argument("--mesh", help="your mesh (OBJ/STL/GLB/PLY), simulated in MuJoCo")
     src.add_argument("--part", action="append", metavar="NAME=FILE", help="a part mesh of --mesh (repeatable)")
     src.add_argument("--scale", type=float, default=1.0, help="scale of --mesh to metres (e.g. 0.001 for mm)")
