@@ -53,6 +53,100 @@ VOCABULARY: dict[str, dict] = {
             "head": ("head", ["head", "hammerhead", "face", "claw", "top"]),
         },
     },
+    "screwdriver": {
+        "display": "screwdriver",
+        "aliases": ["screwdriver", "screw driver", "flathead screwdriver", "flat-head screwdriver",
+                    "phillips screwdriver", "slotted screwdriver"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "handgrip", "butt"]),
+            "shaft": ("shaft", ["shaft", "shank", "blade", "rod", "stem", "metal rod"]),
+            "tip": ("tip", ["tip", "point", "bit", "end", "working end"]),
+        },
+    },
+    "wrench": {
+        "display": "wrench",
+        "aliases": ["wrench", "spanner", "combination wrench", "open-end wrench", "open end wrench",
+                    "combination spanner"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "shank", "shaft", "middle"]),
+            "jaw": ("jaw", ["jaw", "jaws", "head", "open end", "ring", "box end", "ring end", "end", "mouth"]),
+        },
+    },
+    "spoon": {
+        "display": "spoon",
+        "aliases": ["spoon", "tablespoon", "teaspoon", "soup spoon", "dessert spoon", "table spoon"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "stem", "shank"]),
+            "bowl": ("bowl", ["bowl", "scoop", "head", "cup"]),
+        },
+    },
+    "fork": {
+        "display": "fork",
+        "aliases": ["fork", "dinner fork", "table fork", "salad fork", "dessert fork"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "stem", "shank"]),
+            "tines": ("tines", ["tines", "tine", "prongs", "prong", "head", "points", "teeth"]),
+        },
+    },
+    "ladle": {
+        "display": "ladle",
+        "aliases": ["ladle", "soup ladle", "serving ladle", "dipper"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "stem", "shaft", "hook"]),
+            "bowl": ("bowl", ["bowl", "cup", "scoop", "head", "rim", "ladle bowl"]),
+        },
+    },
+    "toothbrush": {
+        "display": "toothbrush",
+        "aliases": ["toothbrush", "tooth brush", "tooth-brush", "manual toothbrush"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "stem", "neck"]),
+            "head": ("head", ["head", "bristles", "brush head", "brush", "tufts", "top"]),
+        },
+    },
+    "paintbrush": {
+        "display": "paintbrush",
+        "aliases": ["paintbrush", "paint brush", "paint-brush", "decorating brush", "wall brush", "brush"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "stem", "shaft"]),
+            "ferrule": ("ferrule", ["ferrule", "metal band", "metal part", "collar", "band", "neck"]),
+            "bristles": ("bristles", ["bristles", "bristle", "hairs", "hair", "brush head", "head", "tip", "tuft"]),
+        },
+    },
+    "flashlight": {
+        "display": "flashlight",
+        "aliases": ["flashlight", "flash light", "torch", "electric torch", "pocket torch", "flash-light"],
+        "parts": {
+            "body": ("body", ["body", "barrel", "tube", "shaft", "middle", "handle", "grip"]),
+            "head": ("head", ["head", "lens", "bezel", "reflector", "light end"]),
+            "tail": ("tail", ["tail", "tail cap", "end cap", "cap", "switch", "button", "butt"]),
+        },
+    },
+    "dumbbell": {
+        "display": "dumbbell",
+        "aliases": ["dumbbell", "dumb-bell", "dumbell", "hand weight", "hex dumbbell", "free weight"],
+        "parts": {
+            "handle": ("handle", ["handle", "grip", "bar", "middle", "handgrip"]),
+            "weights": ("weights", ["weights", "weight", "ends", "end", "heads", "head", "plates", "bells",
+                                    "hex ends"]),
+        },
+    },
+    "rolling_pin": {
+        "display": "rolling pin",
+        "aliases": ["rolling pin", "rolling-pin", "rollingpin", "dough roller", "pastry roller"],
+        "parts": {
+            "handles": ("handles", ["handles", "handle", "grips", "grip", "ends", "end", "knobs"]),
+            "roller": ("roller", ["roller", "barrel", "cylinder", "body", "middle", "drum", "pin"]),
+        },
+    },
+    "axe": {
+        "display": "axe",
+        "aliases": ["axe", "ax", "hatchet", "hand axe", "camp axe", "hand ax"],
+        "parts": {
+            "handle": ("handle", ["handle", "haft", "helve", "shaft", "grip"]),
+            "head": ("head", ["head", "blade", "axehead", "axe head", "edge", "bit", "poll", "cutting edge"]),
+        },
+    },
     "scissors": {
         "display": "pair of scissors",
         "aliases": ["scissors", "pair of scissors", "shears"],

@@ -7,10 +7,13 @@ import numpy as np
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.objects.procedural import bottle, bowl, box, hammer, knife, mug, pan, scissors, spatula, tshape
+from ovgrasp_studio.objects.procedural import (axe, dumbbell, flashlight, fork, ladle, paintbrush, rolling_pin,
+                                              screwdriver, spoon, toothbrush, wrench)
 from ovgrasp_studio.objects.procedural.assemble import object_frame_offset, union_with_labels
 from ovgrasp_studio.objects.procedural.spec import N_INSTANCES, CategorySpec, instance_rng, split_of
 
 _MODULES = (bottle, bowl, box, mug, hammer, scissors, tshape, pan, spatula, knife)
+_MODULES += (screwdriver, wrench, spoon, fork, ladle, toothbrush, paintbrush, flashlight, dumbbell, rolling_pin, axe)
 SPECS: dict[str, CategorySpec] = {m.SPEC.name: m.SPEC for m in _MODULES}
 
 
