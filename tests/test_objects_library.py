@@ -15,7 +15,7 @@ CAT10 = {"bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", 
 
 def test_categories_and_parts():
     cats = categories()
-    assert set(cats) == CAT10
+    assert set(cats) >= CAT10 and len(cats) >= 30           # issue 17: at least 30 categories
     assert cats["mug"] == ("handle", "body", "rim")
     assert cats["tshape"] == ("stem", "bar")
     assert set(categories(include_packaged=True)) >= CAT10
@@ -29,7 +29,7 @@ def test_listing_is_cheap_and_split_is_fixed(monkeypatch):
     mugs = [i for i in list_objects(category="mug") if i.source == "procedural"]
     assert [i.name for i in mugs] == [f"mug/{k:03d}" for k in range(60)]
     assert [i.split for i in mugs] == ["train"] * 20 + ["val"] * 20 + ["test"] * 20
-    assert len(list_objects(split="test")) == 20 * len(CAT10)
+    assert len(list_objects(split="test")) == 20 * len(categories())
     assert {i.name for i in list_objects(category="box", split="train")} == {f"box/{k:03d}" for k in range(20)}
     assert len({i.name for i in infos}) == len(infos)
 
