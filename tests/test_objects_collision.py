@@ -87,3 +87,15 @@ def test_stale_or_corrupt_cache_is_rebuilt(cache):
     path.write_bytes(b"not an npz")
     hulls = convex_parts(box)
     assert hulls and path.stat().st_size > 100
+
+
+@pytest.mark.slow
+def test_a_decomposition_that_kills_its_process_is_retried_then_refused_never_fatal(box):
+    from support import crashy
+
+    from ovgrasp_studio.errors import OvgraspError
+
+    pieces = collision._decompose(box, run=crashy.abort_when_preprocessing)   # we are still alive
+    assert len(pieces) == 1 and pieces[0][0].shape == (4, 3)
+    with pytest.raises(OvgraspError, match="crashed on box/000"):
+        collision._decompose(box, run=crashy.always_abort)

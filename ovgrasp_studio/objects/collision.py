@@ -16,6 +16,7 @@ import numpy as np
 import trimesh
 
 from ovgrasp_studio.atomic import load_npz, save_npz
+from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.objects.labeling import points_in_hulls  # noqa: F401  (re-exported for callers)
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.paths import cache_dir
@@ -53,13 +54,33 @@ def is_solid_hull(vertices: np.ndarray, min_volume: float = MIN_HULL_VOLUME) -> 
         return False
 
 
-def _decompose(obj: ObjectModel) -> list[tuple[np.ndarray, np.ndarray]]:
+def _coacd(vertices: np.ndarray, faces: np.ndarray, params: dict) -> list[tuple[np.ndarray, np.ndarray]]:
     import coacd
 
     coacd.set_log_level("error")
-    mesh = coacd.Mesh(np.asarray(obj.mesh.vertices, dtype=np.float64), np.asarray(obj.mesh.faces, dtype=np.int32))
-    return [(np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64))
-            for v, f in coacd.run_coacd(mesh, **COACD_PARAMS)]
+    mesh = coacd.Mesh(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int32))
+    return [(np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64)) for v, f in coacd.run_coacd(mesh, **params)]
+
+
+def _decompose(obj: ObjectModel, run=_coacd) -> list[tuple[np.ndarray, np.ndarray]]:
+    """CoACD in a child process: on some meshes (flush-touching cut faces, sliver triangles) its
+    "auto" preprocessing aborts the whole interpreter with no exception, which would silently kill
+    a datagen or benchmark worker. A child that dies is retried once with preprocessing off (which
+    worked on those meshes); a second death raises with the mesh named."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    v, f = np.asarray(obj.mesh.vertices), np.asarray(obj.mesh.faces)
+    tries = [COACD_PARAMS, {**COACD_PARAMS, "preprocess_mode": "off"}]
+    for attempt, params in enumerate(tries):
+        with cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
+            try:
+                return pool.submit(run, v, f, params).result()
+            except cf.process.BrokenProcessPool:
+                log.warning("CoACD died on %s (preprocess_mode=%s)%s", obj.name, params["preprocess_mode"],
+                            "; retrying without preprocessing" if attempt + 1 < len(tries) else "")
+    raise OvgraspError(f"the convex decomposition (CoACD) crashed on {obj.name}, also without preprocessing",
+                       hint="repair the mesh (ovgrasp-studio import repairs a user mesh) or remove sliver faces")
 
 
 def _to_hulls(pieces: list[tuple[np.ndarray, np.ndarray]]) -> list[trimesh.Trimesh]:
