@@ -11,7 +11,7 @@ from ovgrasp_studio.objects.splits import HELDOUT_SYNONYMS
 
 def test_dev_and_test_phrasings_share_no_template_and_dev_has_no_heldout_word():
     assert not set(DEV_TEMPLATES) & set(TEST_TEMPLATES)
-    held = {w for per in HELDOUT_SYNONYMS.values() for words in per.values() for w in words}
+    held = {w for per in HELDOUT_SYNONYMS.values() for words in per.values() for w in words}   # in no category's dev asks
     for category, parts in categories().items():
         for part in (None, *parts):
             dev = asks(category, part, "dev")

@@ -13,11 +13,15 @@ from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES, HELDOUT_SYNONYMS, 
 
 
 def _heldout_words() -> set[str]:
+    """One-word names of the held-out categories, less the words a seen category's own names use
+    ("brush" names a paintbrush and is half of a seen "tooth brush")."""
     words = set()
     for c in HELDOUT_CATEGORIES:
         entry = VOCABULARY.get(c, {})
         words |= {c.replace("_", " "), *(a for a in entry.get("aliases", ()) if " " not in a)}
-    return words
+    seen = {w for c, e in VOCABULARY.items() if c not in HELDOUT_CATEGORIES for a in [e["display"], *e["aliases"]]
+            for w in a.split()}
+    return words - seen
 
 
 def _synonyms() -> set[str]:

@@ -144,7 +144,7 @@ VOCABULARY: dict[str, dict] = {
         "display": "axe",
         "aliases": ["axe", "ax", "hatchet", "hand axe", "camp axe", "hand ax"],
         "parts": {
-            "handle": ("handle", ["handle", "haft", "helve", "shaft", "grip"]),
+            "handle": ("handle", ["handle", "haft", "shaft", "grip"]),
             "head": ("head", ["head", "blade", "axehead", "axe head", "edge", "bit", "poll", "cutting edge"]),
         },
     },
