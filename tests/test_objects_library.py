@@ -15,7 +15,7 @@ CAT10 = {"bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", 
 
 def test_categories_and_parts():
     cats = categories()
-    assert set(cats) == CAT10
+    assert set(cats) >= CAT10
     assert cats["mug"] == ("handle", "body", "rim")
     assert cats["tshape"] == ("stem", "bar")
     assert set(categories(include_packaged=True)) >= CAT10

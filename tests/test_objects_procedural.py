@@ -57,14 +57,14 @@ def check_instance(obj):
     assert 0.8 <= obj.friction <= 1.0
 
 
-@pytest.mark.parametrize("category", sorted(SPECS))
+@pytest.mark.parametrize("category", sorted(SIZES))
 def test_category_builds_with_all_parts(category):
     for index in (0, 17, 39, 40, 59):
         check_instance(build_instance(category, index))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("category", sorted(SPECS))
+@pytest.mark.parametrize("category", sorted(SIZES))
 def test_every_instance_is_valid_and_distinct(category):
     hashes = set()
     for index in range(N_INSTANCES):

@@ -47,15 +47,15 @@ def test_parses_canonical_names(text, obj, part, relation):
 
 
 OPEN = [   # open vocabulary: words the vocabulary does not know pass through verbatim, no part is dropped
-    ("lift the kettle using its handle", "kettle", "handle", False, False),
+    ("lift the samovar using its handle", "samovar", "handle", False, False),
     ("grab the hammer by the heavy end", "hammer", "heavy end", True, False),
     ("the spout of the mug", "mug", "spout", True, False),
     ("grasp the mug near the spout", "mug", "spout", True, False),
     ("grasp the knob of the pan", "pan", "knob", True, False),
     ("grasp the mug by the wing", "mug", "wing", True, False),
     ("grasp the mug by its cap", "mug", "cap", True, False),        # a bottle's part, not a mug's: verbatim
-    ("the kettle spout", "kettle", "spout", False, False),
-    ("hold the watering can near the spout", "watering can", "spout", False, False),
+    ("the samovar spout", "samovar", "spout", False, False),
+    ("hold the oil can near the spout", "oil can", "spout", False, False),
     ("grasp the handle", "object", "handle", False, False),         # no object named: the scene's target
     ("hold the skillet by its long grip", "pan", "handle", True, True),
 ]

@@ -20,6 +20,107 @@ VOCABULARY: dict[str, dict] = {
             "cap": ("cap", ["cap", "top", "lid", "cork", "stopper", "screw cap"]),
         },
     },
+    "kettle": {
+        "display": "kettle",
+        "aliases": ["kettle", "tea kettle", "electric kettle", "stovetop kettle", "whistling kettle"],
+        "parts": {
+            "body": ("body", ["body", "belly", "side", "sides", "base", "bottom"]),
+            "handle": ("handle", ["handle", "grip", "handgrip", "carry handle"]),
+            "spout": ("spout", ["spout", "nose", "snout", "pouring spout"]),
+            "lid": ("lid", ["lid", "top", "cover", "knob", "lid knob"]),
+        },
+    },
+    "teapot": {
+        "display": "teapot",
+        "aliases": ["teapot", "tea pot", "ceramic teapot", "china teapot"],
+        "parts": {
+            "body": ("body", ["body", "belly", "side", "sides", "base", "bottom"]),
+            "handle": ("handle", ["handle", "grip", "ear", "loop"]),
+            "spout": ("spout", ["spout", "nose", "snout", "pouring spout"]),
+            "lid": ("lid", ["lid", "top", "cover", "knob", "finial"]),
+        },
+    },
+    "pitcher": {
+        "display": "pitcher",
+        "aliases": ["pitcher", "jug", "water jug", "water pitcher", "milk jug", "ewer"],
+        "parts": {
+            "body": ("body", ["body", "belly", "side", "sides", "base", "bottom"]),
+            "handle": ("handle", ["handle", "grip", "ear", "loop"]),
+            "spout": ("spout", ["spout", "lip", "pouring lip", "beak", "nose"]),
+        },
+    },
+    "pot": {
+        "display": "cooking pot",
+        "aliases": ["pot", "cooking pot", "stockpot", "stock pot", "soup pot", "casserole", "dutch oven"],
+        "parts": {
+            "body": ("body", ["body", "side", "sides", "base", "bottom", "outside"]),
+            "handles": ("handles", ["handles", "handle", "side handles", "side handle", "ears", "ear", "loops", "grips"]),
+            "lid": ("lid", ["lid", "top", "cover", "knob", "lid knob"]),
+        },
+    },
+    "saucepan": {
+        "display": "saucepan",
+        "aliases": ["saucepan", "sauce pan", "milk pan", "sauce pot"],
+        "parts": {
+            "body": ("body", ["body", "side", "sides", "base", "bottom", "outside"]),
+            "handle": ("handle", ["handle", "grip", "long handle", "shaft"]),
+            "rim": ("rim", ["rim", "edge", "lip", "brim", "top"]),
+        },
+    },
+    "tumbler": {
+        "display": "tumbler",
+        "aliases": ["tumbler", "drinking glass", "water glass", "glass", "highball glass", "rocks glass"],
+        "parts": {
+            "body": ("body", ["body", "side", "sides", "outside", "base", "bottom"]),
+            "rim": ("rim", ["rim", "lip", "edge", "brim", "mouth", "top"]),
+        },
+    },
+    "wineglass": {
+        "display": "wine glass",
+        "aliases": ["wine glass", "wineglass", "goblet", "stemmed glass", "stemware"],
+        "parts": {
+            "bowl": ("bowl", ["bowl", "cup", "body", "rim", "top"]),
+            "stem": ("stem", ["stem", "shaft", "leg", "neck"]),
+            "base": ("base", ["base", "foot", "bottom", "stand"]),
+        },
+    },
+    "vase": {
+        "display": "vase",
+        "aliases": ["vase", "flower vase", "bud vase", "urn"],
+        "parts": {
+            "body": ("body", ["body", "belly", "side", "sides", "base", "bottom"]),
+            "neck": ("neck", ["neck", "throat", "waist", "narrow part"]),
+            "rim": ("rim", ["rim", "lip", "mouth", "top", "edge", "opening"]),
+        },
+    },
+    "watering_can": {
+        "display": "watering can",
+        "aliases": ["watering can", "watering pot", "sprinkling can", "garden watering can"],
+        "parts": {
+            "body": ("body", ["body", "tank", "side", "sides", "base", "bottom"]),
+            "handle": ("handle", ["handle", "grip", "handgrip", "carry handle"]),
+            "spout": ("spout", ["spout", "rose", "nozzle", "tube", "neck"]),
+        },
+    },
+    "bucket": {
+        "display": "bucket",
+        "aliases": ["bucket", "pail", "plastic bucket", "mop bucket"],
+        "parts": {
+            "body": ("body", ["body", "side", "sides", "wall", "base", "bottom", "outside"]),
+            "handle": ("handle", ["handle", "bail", "bail handle", "grip", "wire handle"]),
+            "rim": ("rim", ["rim", "edge", "lip", "brim", "top"]),
+        },
+    },
+    "spray_bottle": {
+        "display": "spray bottle",
+        "aliases": ["spray bottle", "sprayer", "trigger sprayer", "trigger spray bottle", "plant mister", "mister"],
+        "parts": {
+            "body": ("body", ["body", "bottle", "side", "sides", "base", "bottom"]),
+            "neck": ("neck", ["neck", "collar", "screw collar", "closure", "cap"]),
+            "trigger": ("trigger", ["trigger", "lever", "trigger lever", "squeeze trigger"]),
+            "nozzle": ("nozzle", ["nozzle", "sprayer head", "spray head", "head", "spout", "tip"]),
+        },
+    },
     "bowl": {
         "display": "bowl",
         "aliases": ["bowl", "salad bowl", "soup bowl"],
@@ -74,7 +175,7 @@ VOCABULARY: dict[str, dict] = {
     },
     "pan": {
         "display": "frying pan",
-        "aliases": ["pan", "frying pan", "frypan", "skillet", "saucepan", "wok"],
+        "aliases": ["pan", "frying pan", "frypan", "skillet", "wok"],
         "parts": {
             "handle": ("handle", ["handle", "grip", "shaft"]),
             "pan": ("pan", ["pan", "body", "base", "bottom", "rim", "edge", "side", "bowl", "cooking surface"]),

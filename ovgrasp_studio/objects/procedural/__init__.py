@@ -7,10 +7,13 @@ import numpy as np
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.objects.procedural import bottle, bowl, box, hammer, knife, mug, pan, scissors, spatula, tshape
+from ovgrasp_studio.objects.procedural import (bucket, kettle, pitcher, pot, saucepan, spray_bottle, teapot, tumbler,
+                                               vase, watering_can, wineglass)
 from ovgrasp_studio.objects.procedural.assemble import object_frame_offset, union_with_labels
 from ovgrasp_studio.objects.procedural.spec import N_INSTANCES, CategorySpec, instance_rng, split_of
 
 _MODULES = (bottle, bowl, box, mug, hammer, scissors, tshape, pan, spatula, knife)
+_MODULES += (kettle, teapot, pitcher, pot, saucepan, tumbler, wineglass, vase, watering_can, bucket, spray_bottle)
 SPECS: dict[str, CategorySpec] = {m.SPEC.name: m.SPEC for m in _MODULES}
 
 
