@@ -59,7 +59,7 @@ WHOLE_TEMPLATES = {"take": "take the {o}", "pickup": "pick up the {o}", "polite_
 UNKNOWN = {"drill": ["grip", "chuck", "trigger"], "colander": ["handle", "rim"], "whisk": ["handle", "wires"],
            "tongs": ["arms", "tips"], "stapler": ["top", "base"], "umbrella": ["handle", "canopy"],
            "guitar": ["neck", "body"], "remote control": ["buttons", "end"], "thermos": ["lid", "body"],
-           "jug": ["handle", "spout"], "trowel": ["handle", "blade"], "hairbrush": ["handle", "bristles"],
+           "cutting board": ["handle", "edge"], "trowel": ["handle", "blade"], "hairbrush": ["handle", "bristles"],
            "pliers": ["handles", "jaws"], "ice scraper": ["handle", "blade"], "candle holder": ["base", "cup"],
            "corkscrew": ["handle", "worm"], "tennis racket": ["grip", "head"], "funnel": ["spout", "rim"],
            "peeler": ["handle", "blade"], "pepper mill": ["top", "body"]}

@@ -94,7 +94,8 @@ def test_grasp_labels_for_training_are_never_made_or_read_for_heldout_categories
     with pytest.raises(InvalidInputError, match="held-out"):
         select_instances([held], 1, 0)
     assert select_instances([held], 0, 1) == [("test", f"{held}/040")]   # test labels (chance rates) are allowed
-    (tmp_path / "manifest.json").write_text(json.dumps({"instances": [{"name": f"{held}/000", "split": "train"}]}))
+    (tmp_path / "manifest.json").write_text(json.dumps({"dataset_version": "grasps-v1",
+                                                        "instances": [{"name": f"{held}/000", "split": "train"}]}))
     with pytest.raises(InvalidInputError, match="held-out"):
         GraspViewDataset(tmp_path, "train")
 
