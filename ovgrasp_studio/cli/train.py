@@ -41,7 +41,7 @@ def register(sub) -> None:
     p.add_argument("model", choices=["generator", "discriminator", "scorer"])
     p.add_argument("--data", default="data/grasps", help="datagen output (generator, discriminator)")
     p.add_argument("--out", help="weights path (default the shipped location under ovgrasp_studio/assets)")
-    p.add_argument("--steps", type=int, help="optimiser steps (default: generator 3000, discriminator 2000, scorer 1800)")
+    p.add_argument("--steps", type=int, help="optimiser steps (default: generator 3000, discriminator 2000, scorer 3000)")
     p.add_argument("--views", type=int, default=4, help="rendered views per training instance")
     p.add_argument("--init", help="continue from these weights (generator, discriminator)")
     p.add_argument("--part-balance", type=float, default=0.0,

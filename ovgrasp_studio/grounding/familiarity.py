@@ -7,19 +7,21 @@ cannot have. The run says so instead: ``familiar`` is False when the nearest tra
 less similar than ``FAMILIAR_SIMILARITY``, and the nearest concepts are listed with their
 similarity (CLI, --json ``grounding.status``, the recording's summary).
 
-The threshold was chosen on held-out phrasings (the scorer's "val" templates) of the trained
-concepts: at 0.70, 4 % of them (8 of 192) fall below it, against 55 % of phrases naming 20
-parts of objects the library does not have (benchmarks/results/open_vocab.json, familiarity).
-Some unseen phrases sit close to a trained concept and may transfer ("the heavy end of a
-hammer" is 0.87 from "the head of a hammer"). CLIP-style scorers with real weights know no
-fixed concept list: for them nothing is claimed.
+The threshold is chosen on held-out phrasings (the scorer's "val" templates) of the trained
+concepts: the largest value (in steps of 0.01) that flags at most 5 % of them. For the session-8
+scorer (24 seen categories, shape channels) that is 0.67; how often it then fires on the held-out
+categories' and held-out synonyms' phrases is measured, not chosen on
+(benchmarks/bench_open_vocab.py --familiarity, open_vocab.json ``familiarity``). Some unseen
+phrases sit close to a trained concept and may transfer ("the spout of a kettle" next to "the
+spout of a teapot"). CLIP-style scorers with real weights know no fixed concept list: for them
+nothing is claimed.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-FAMILIAR_SIMILARITY = 0.70
+FAMILIAR_SIMILARITY = 0.67
 # weights trained before session 8 carry no category list: they knew the 10 original categories
 LEGACY_CATEGORIES = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 

@@ -266,8 +266,8 @@ def fit(model, ds: CropDataset, bank: TextBank, *, steps: int, batch_size: int =
     return history
 
 
-def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 1800, batch_size: int = 160, seed: int = 0,
-                 progress: bool = True, observations: int = 1, sam_fraction: float = 0.0, workers: int = 2,
+def train_scorer(out_path: str | Path = WEIGHTS_DIR, *, steps: int = 3000, batch_size: int = 160, seed: int = 0,
+                 progress: bool = True, observations: int = 2, sam_fraction: float = 0.0, workers: int = 2,
                  lr: float = 2e-3, train_indices=range(0, 20), val_indices=range(20, 24),
                  config: DualEncoderConfig = DualEncoderConfig(geometry=True), eval_every: int = 250,
                  threads: int | None = 1, null_score: float | None = NULL_SCORE) -> dict:
@@ -349,7 +349,7 @@ def _save_history(out: Path, history: dict) -> None:
         ax[1].set_ylim(0, 1)
         ax[1].set_xlabel("step")
         ax[1].legend(loc="lower right")
-        ax[1].set_title("held-out instances 036-039")
+        ax[1].set_title(f"validation instances {history.get('meta', {}).get('val_instances', '')}")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
