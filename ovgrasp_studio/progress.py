@@ -30,7 +30,15 @@ def on_terminal(stream=None) -> bool:
 
 
 def _in_notebook(stream) -> bool:
-    return stream is sys.stderr and "ipykernel" in sys.modules
+    """A running Jupyter kernel (not merely ipykernel imported, as ipywidgets does in a test)."""
+    if stream is not sys.stderr or "IPython" not in sys.modules:
+        return False
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    shell = get_ipython()
+    return shell is not None and type(shell).__name__ == "ZMQInteractiveShell"
 
 
 def shows_bars(enabled: bool = True, stream=None) -> bool:

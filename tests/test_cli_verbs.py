@@ -98,9 +98,11 @@ def test_datagen_then_train_one_step_then_a_tiny_bench(tmp_path, capsys):
 
 
 def test_parse_prints_what_was_read_and_which_words_passed_through(capsys):
-    assert main(["parse", "lift the kettle using its handle", "--json"]) == 0
+    assert main(["parse", "lift the samovar using its tap", "--json"]) == 0
     out = _json(capsys)
-    assert (out["object"], out["part"], out["object_known"]) == ("kettle", "handle", False)
+    assert (out["object"], out["part"], out["object_known"], out["part_known"]) == ("samovar", "tap", False, False)
+    assert main(["parse", "lift the kettle using its handle", "--json"]) == 0
+    assert _json(capsys)["object_known"] is True                 # a library category since session 8
     assert main(["parse", "hold the skillet by its long grip"]) == 0
     text = capsys.readouterr().out
     assert "'pan' (vocabulary)" in text and "long" in text

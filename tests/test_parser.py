@@ -163,6 +163,6 @@ def test_the_offline_scorer_says_which_phrases_it_never_learned():
     scorer = make_scorer("offline")
     known = familiarity(scorer, "the handle of a mug")
     assert known["familiar"] and known["nearest"][0]["concept"] == "the handle of a mug"
-    unseen = familiarity(scorer, "the bristles of a toothbrush")
+    unseen = familiarity(scorer, "the canopy of an umbrella")
     assert not unseen["familiar"] and unseen["similarity"] < FAMILIAR_SIMILARITY
     assert len(unseen["nearest"]) == 3 and unseen["nearest"][0]["similarity"] >= unseen["nearest"][1]["similarity"]
