@@ -123,3 +123,22 @@ def test_a_few_steps_reduce_the_loss(tiny_crops):
     loss = np.asarray(hist["loss"])
     assert np.isfinite(loss).all()
     assert loss[-5:].mean() < 0.8 * loss[:5].mean()
+
+
+@pytest.mark.slow
+def test_the_text_cache_reaches_disk_in_batches_and_at_exit(tmp_path, monkeypatch):
+    """One new phrase per call must not rewrite the whole cache file each time (it was quadratic)."""
+    from ovgrasp_studio.grounding.scorer import text_encoder
+
+    monkeypatch.setenv("OVGRASP_CACHE", str(tmp_path))
+    enc = text_encoder.MiniLMEncoder()
+    writes = []
+    original = enc._save_disk
+    monkeypatch.setattr(enc, "_save_disk", lambda: (writes.append(1), original())[1])
+    for i in range(text_encoder.SAVE_EVERY + 3):
+        enc.embed([f"the {i}th handle of a test mug"])
+    assert len(writes) == 1 and enc._unsaved == 3                # one batch written, three waiting
+    enc._flush_if_unsaved()                                      # what atexit does
+    assert len(writes) == 2 and enc.cache_path.is_file()
+    again = text_encoder.MiniLMEncoder()
+    assert np.allclose(again.embed(["the 0th handle of a test mug"]), enc.embed(["the 0th handle of a test mug"]))
