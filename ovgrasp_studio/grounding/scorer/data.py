@@ -34,9 +34,9 @@ from scipy import ndimage
 
 from ovgrasp_studio.atomic import load_npz, save_npz
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.progress import bar as progress_bar
 from ovgrasp_studio.grounding.scorer.dual_encoder import DualEncoderConfig, tower_input
 from ovgrasp_studio.paths import cache_dir
+from ovgrasp_studio.progress import bar as progress_bar
 
 DATA_VERSION = 5          # bump when the recipe changes: the cache key includes it
 MAX_PARTS = 4             # relevance columns: parts 0..3, then the whole object

@@ -27,11 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
-from ovgrasp_studio.progress import bar as progress_bar
 from ovgrasp_studio.grounding.scorer.data import WHOLE, CropDataset, CropDatasetSpec, build_crop_dataset, train_instances
 from ovgrasp_studio.grounding.scorer.dual_encoder import (WEIGHTS_DIR, DualEncoderConfig, build_model, save_dual_encoder,
                                                           torch_threads)
 from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases, phrasings
+from ovgrasp_studio.progress import bar as progress_bar
 
 TARGET_TEMPERATURE = 0.1       # softness of the IoU → target weight map
 MIN_IOU = 0.5                  # a mask "is" a class's region at IoU ≥ 0.5
