@@ -14,7 +14,9 @@ one ``--split test`` run (040-059). Per object, on the method's own inputs:
                  the rule parser, the offline scorer's prompt ensemble, Eq. 2-4 at its tau_s
 
 Part IoU is |P_target ∩ G| / |P_target ∪ G| over the cut-out cloud, G its points of the asked
-part (ground truth, for scoring only). Status is what the pipeline would say: ``unfamiliar``
+part (ground truth, for scoring only). Oracle IoU: the same fusion with, per view, the pool's mask
+closest to the part (pixel IoU >= 0.5, else none): the ceiling the mask pool allows whatever
+the scorer does, so a gap between the two is the scorer's, the rest the pool's. Status is what the pipeline would say: ``unfamiliar``
 (grounding/familiarity.py), ``no_target`` (no view's best mask clears tau_s) or ``ok``.
 Held-out phrasings: for the seen categories, every held-out synonym of objects/splits.py
 (words in neither the vocabulary nor any training prompt) in three templates, parsed (they
@@ -84,6 +86,24 @@ def ground(scorer, parser, text: str, cloud, views, masks, emb, truth: np.ndarra
             "nearest": None if known is None else known["nearest"][0]["concept"]}
 
 
+def oracle_iou(cloud, views, masks, part_id: int, truth: np.ndarray) -> float:
+    from ovgrasp_studio.grounding.fusion import FusionInputs, fuse
+
+    scores = []
+    for view, m in zip(views, masks):
+        region = (np.where(view.index >= 0, cloud.part_id[np.maximum(view.index, 0)], -1) == part_id).ravel()
+        if not len(m):
+            scores.append(np.zeros(0, np.float32))
+            continue
+        flat = m.reshape(len(m), -1)
+        ious = (flat & region).sum(1) / np.maximum((flat | region).sum(1), 1)
+        best = int(np.argmax(ious)) if ious.max() >= 0.5 else -1
+        scores.append(np.where(np.arange(len(m)) == best, 1.0, 0.0).astype(np.float32))
+    result = fuse(FusionInputs(points=cloud.points, views=tuple(views), masks=tuple(masks), scores=tuple(scores)), 0.5)
+    union = (result.target | truth).sum()
+    return round(float((result.target & truth).sum() / union) if union else 0.0, 4)
+
+
 def summarise(rows: list[dict]) -> dict:
     if not rows:
         return {"n": 0}
@@ -96,7 +116,12 @@ def summarise(rows: list[dict]) -> dict:
     status = Counter(r["status"] for r in rows)
     status_by_category = {c: dict(Counter(r["status"] for r in rows if r["category"] == c)) for c in per_category}
     # the mean over (category, part) cells, so a category with more instances does not weigh more
+    oracle = defaultdict(list)
+    for r in rows:
+        if "oracle_iou" in r:
+            oracle[(r["category"], r["part"])].append(r["oracle_iou"])
     return {"mean_part_iou": round(float(np.mean([np.mean(v) for v in by.values()])), 4),
+            "mean_oracle_iou": round(float(np.mean([np.mean(v) for v in oracle.values()])), 4) if oracle else None,
             "mean_part_iou_over_rows": round(float(np.mean([r["iou"] for r in rows])), 4),
             "by_category_part": dict(per_category), "status": dict(status),
             "status_by_category": status_by_category, "n": len(rows)}
@@ -153,7 +178,7 @@ def main() -> None:
             truth = cloud.part_id == pid
             base = {"object": name, "category": obj.category, "part": part}
             row = base | ground(scorer, parser, f"grasp the {entry['display']} by its {entry['parts'][part][0]}",
-                                cloud, views, masks, emb, truth)
+                                cloud, views, masks, emb, truth) | {"oracle_iou": oracle_iou(cloud, views, masks, pid, truth)}
             rows[suite].append(row)
             line.append(f"{part} {row['iou']:.2f}{'' if row['status'] == 'ok' else ' ' + row['status']}")
             held = HELDOUT_SYNONYMS.get(obj.category, {})
@@ -184,14 +209,16 @@ def markdown(r: dict) -> str:
     lines = [f"# Open-vocabulary grounding ({r['split']} split, instances {r['instances']})", "",
              f"`{r['command']}`, {r['machine']['date']}, {r['minutes']} min; tau_s {r['tau_s']}; the method's own "
              "observation (label-free materials, sensor depth, its own segmentation).", "",
-             "| suite | mean part IoU (per category-part) | rows | ok | unfamiliar | no_target |", "|---|---|---|---|---|---|"]
+             "| suite | mean part IoU (per category-part) | oracle (mask pool's ceiling) | rows | ok | unfamiliar | no_target |",
+             "|---|---|---|---|---|---|---|"]
     for suite in ("seen", "unseen", "heldout_phrasings"):
         s = r[suite]
         if not s.get("n"):
             continue
         st = s["status"]
-        lines.append(f"| {suite} | {s['mean_part_iou']:.3f} | {s['n']} | {st.get('ok', 0)} | {st.get('unfamiliar', 0)} "
-                     f"| {st.get('no_target', 0)} |")
+        oracle = "—" if s.get("mean_oracle_iou") is None else f"{s['mean_oracle_iou']:.3f}"
+        lines.append(f"| {suite} | {s['mean_part_iou']:.3f} | {oracle} | {s['n']} | {st.get('ok', 0)} | "
+                     f"{st.get('unfamiliar', 0)} | {st.get('no_target', 0)} |")
     for suite in ("seen", "unseen"):
         s = r[suite]
         if not s.get("n"):
