@@ -28,7 +28,7 @@ LEGACY_CATEGORIES = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tsha
 
 def trained_concepts(scorer=None) -> list[str]:
     """The offline scorer's training concepts, each by its canonical inference phrase: the
-    categories its config says it was trained on (older weights: the seen categories)."""
+    categories its config says it was trained on (weights without that record: LEGACY_CATEGORIES)."""
     from ovgrasp_studio.grounding.scorer.prompts import classes, inference_phrases
 
     trained = getattr(getattr(scorer, "config", None), "meta", {}).get("categories") or LEGACY_CATEGORIES
