@@ -63,18 +63,25 @@ def validation_objects(per_category: int) -> list[str]:
     return names
 
 
+def judged_candidates(store: str, session_id: str) -> tuple[list[dict], np.ndarray, np.ndarray, int | None]:
+    """A finished run's MuJoCo outcomes, which of its K candidates held, which the collision
+    filter kept, and the top-1 by Q_geo among the kept (None when it kept none)."""
+    with SessionStore(store).open(session_id) as session:
+        outcomes = session.load_json("simulate", "outcomes")
+        q_geo = session.load_array("assess", "q_geo")
+        kept = session.load_npz("generate", "trajectory")["kept"].astype(bool)
+    held = np.array([o["success"] for o in outcomes])
+    top1 = int(np.flatnonzero(kept)[np.argmax(q_geo[kept])]) if kept.any() else None
+    return outcomes, held, kept, top1
+
+
 def measure(name: str, protocol: dict, models: ModelRegistry, store: str) -> dict:
     category = name.split("/")[0]
     part, instruction = INSTRUCTIONS[category]
     params = PipelineParams(record_rollouts=0, **protocol)
     result = run_pipeline(Source.library(name), instruction, params, store_root=store, progress=False,
                           models=models, keep_sam_embeddings=False)
-    with SessionStore(store).open(result["session"]) as session:
-        outcomes = session.load_json("simulate", "outcomes")
-        q_geo = session.load_array("assess", "q_geo")
-        kept = session.load_npz("generate", "trajectory")["kept"].astype(bool)
-    held = np.array([o["success"] for o in outcomes])
-    top1 = int(np.flatnonzero(kept)[np.argmax(q_geo[kept])]) if kept.any() else None
+    _, held, _, top1 = judged_candidates(store, result["session"])
     grounding = result["grounding"] or {}
     best = result["best"]
     return {"object": name, "category": category, "part": part,

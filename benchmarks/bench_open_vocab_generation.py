@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_observations import judged_candidates  # noqa: E402
 from bench_open_vocab_grounding import pick_instances  # noqa: E402
 from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
@@ -35,22 +36,16 @@ def measure(name: str, models, store: str) -> dict:
     from ovgrasp_studio.pipeline.params import PipelineParams
     from ovgrasp_studio.pipeline.run import run_pipeline
     from ovgrasp_studio.pipeline.source import Source
-    from ovgrasp_studio.session import SessionStore
 
     category = name.split("/")[0]
     instruction = f"pick up the {VOCABULARY[category]['display']}"
     result = run_pipeline(Source.library(name), instruction, PipelineParams(record_rollouts=0), store_root=store,
                           progress=False, models=models, keep_sam_embeddings=False)
-    with SessionStore(store).open(result["session"]) as session:
-        outcomes = session.load_json("simulate", "outcomes")
-        q_geo = session.load_array("assess", "q_geo")
-        kept = session.load_npz("generate", "trajectory")["kept"].astype(bool)
-    held = np.array([o["success"] for o in outcomes])
+    outcomes, held, kept, top1 = judged_candidates(store, result["session"])
     reasons: dict[str, int] = {}
     for o in outcomes:
         if not o["success"]:
             reasons[o["reason"]] = reasons.get(o["reason"], 0) + 1
-    top1 = int(np.flatnonzero(kept)[np.argmax(q_geo[kept])]) if kept.any() else None
     return {"object": name, "category": category, "raw_success": round(float(held.mean()), 4),
             "top1_held": bool(top1 is not None and held[top1]), "kept": int(kept.sum()), "failure_reasons": reasons}
 

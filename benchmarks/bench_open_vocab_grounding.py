@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_grounding import pixel_iou, point_iou  # noqa: E402
 from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
 from ovgrasp_studio.atomic import write_text  # noqa: E402
@@ -53,15 +54,13 @@ def pick_instances(category: str, split: str, per_category: int) -> list[str]:
 def method_cloud(name: str, seed: int):
     """The cut-out cloud the pipeline would ground on (and its ground-truth part ids, for scoring)."""
     from ovgrasp_studio.perception.depth_noise import SENSOR
-    from ovgrasp_studio.perception.downsample import farthest_point_sample
     from ovgrasp_studio.perception.observe import observe
     from ovgrasp_studio.perception.segment_scene import segment_scene
+    from ovgrasp_studio.pipeline.segment_scene import cut_instance
 
     obs = observe([name], seed=seed, n_points=None, depth_noise=SENSOR, scene_cloud=True)
     seg = segment_scene(obs.cloud.points, camera_pose=obs.camera.pose, seed=seed, colors=obs.cloud.colors)
-    instance = obs.cloud.subset(seg.chosen_mask(), min_points=1)
-    sample_ss = np.random.SeedSequence(seed).spawn(5)[3]
-    return farthest_point_sample(instance, min(4096, len(instance)), rng=np.random.default_rng(sample_ss))
+    return cut_instance(obs.cloud, seg, seed=seed, n_points=4096)
 
 
 def ground(scorer, parser, text: str, cloud, views, masks, emb, truth: np.ndarray) -> dict:
@@ -76,8 +75,7 @@ def ground(scorer, parser, text: str, cloud, views, masks, emb, truth: np.ndarra
     result = fuse(FusionInputs(points=cloud.points, views=tuple(views), masks=tuple(masks), scores=tuple(scores)),
                   tau_s=scorer.default_tau_s)
     known = familiarity(scorer, part_prompt(target))
-    union = (result.target | truth).sum()
-    iou = float((result.target & truth).sum() / union) if union else 0.0
+    iou = point_iou(result.target, truth)
     status = "no_target" if result.n_target == 0 else "ok"
     if known is not None and not known["familiar"]:
         status = "unfamiliar" if status == "ok" else status
@@ -91,17 +89,15 @@ def oracle_iou(cloud, views, masks, part_id: int, truth: np.ndarray) -> float:
 
     scores = []
     for view, m in zip(views, masks):
-        region = (np.where(view.index >= 0, cloud.part_id[np.maximum(view.index, 0)], -1) == part_id).ravel()
+        region = np.where(view.index >= 0, cloud.part_id[np.maximum(view.index, 0)], -1) == part_id
         if not len(m):
             scores.append(np.zeros(0, np.float32))
             continue
-        flat = m.reshape(len(m), -1)
-        ious = (flat & region).sum(1) / np.maximum((flat | region).sum(1), 1)
+        ious = pixel_iou(m, region)
         best = int(np.argmax(ious)) if ious.max() >= 0.5 else -1
         scores.append(np.where(np.arange(len(m)) == best, 1.0, 0.0).astype(np.float32))
     result = fuse(FusionInputs(points=cloud.points, views=tuple(views), masks=tuple(masks), scores=tuple(scores)), 0.5)
-    union = (result.target | truth).sum()
-    return round(float((result.target & truth).sum() / union) if union else 0.0, 4)
+    return round(point_iou(result.target, truth), 4)
 
 
 def summarise(rows: list[dict]) -> dict:

@@ -10,8 +10,8 @@ Per instance, under trial protocol 2 (the default TrialParams):
   pairs    antipodal contact pairs from ``--contacts`` sampled contacts and the feasible hand
            poses around them (datagen/antipodal.py, the dataset's sampler), per part: a pair
            counts for a part when both contacts lie on it, else under "mixed".
-  coacd    the decomposition runs first in a child process (CoACD can abort its process): a
-           failure is recorded as coacd_failed and the instance skipped.
+  coacd    the decomposition runs in a child process (objects/collision.py: CoACD can abort its
+           process): a failure is recorded as coacd_failed and the instance skipped.
   trials   per part, up to ``--trials-per-part`` of its feasible candidates (seeded order) run as
            trials until one holds: held yes/no per part, which parts held, the first success.
 The first run decomposes each instance with CoACD (~2-30 s, cached on disk).
@@ -24,8 +24,6 @@ from __future__ import annotations
 import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
 
 import argparse
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -37,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, command_line, machine_info  # noqa: E402
 
 from ovgrasp_studio.atomic import write_json  # noqa: E402
+from ovgrasp_studio.errors import OvgraspError  # noqa: E402
 from ovgrasp_studio.datagen.antipodal import AntipodalConfig, contact_pairs, sample_antipodal  # noqa: E402
 from ovgrasp_studio.objects.library import load_object  # noqa: E402
 from ovgrasp_studio.simulation import TrialParams, run_trial  # noqa: E402
@@ -45,7 +44,6 @@ from ovgrasp_studio.simulation.trial import _Run, scene_for  # noqa: E402
 TOOLS = ("screwdriver", "wrench", "spoon", "fork", "ladle", "toothbrush", "paintbrush", "flashlight", "dumbbell",
          "rolling_pin", "axe")
 OUT = RESULTS / "library_check_tools.json"
-ROOT = Path(__file__).resolve().parents[1]
 TOPPLE_TILT_DEG = 10.0
 TOPPLE_DRIFT_M = 0.02
 
@@ -77,24 +75,14 @@ def pair_parts(obj, contacts: np.ndarray) -> list[str]:
     return [obj.part_names[a] if a == b else "mixed" for a, b in ids]
 
 
-def decompose_apart(name: str) -> int:
-    """Run (and cache) the instance's CoACD decomposition in a child process: CoACD aborts the
-    whole process on some inputs, and a crash should be reported, not end the check."""
-    code = ("from ovgrasp_studio.objects.library import load_object; "
-            "from ovgrasp_studio.objects.collision import convex_parts; "
-            f"convex_parts(load_object({name!r}))")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True).returncode
-
-
 def check_instance(name: str, args, params: TrialParams) -> dict:
     t0 = time.perf_counter()
-    rc = decompose_apart(name)
-    if rc != 0:
-        return {"name": name, "coacd_failed": rc, "held": False, "held_parts": [],
-                "settle": {"drift_mm": None, "tilt_deg": None, "toppled": None}, "parts": {}, "seconds": {"total": 0}}
     obj = load_object(name)
-    scene_for(obj, params)                          # CoACD + compile (cached)
+    try:
+        scene_for(obj, params)                      # CoACD (in a child process, objects/collision.py) + compile
+    except OvgraspError as exc:                     # CoACD crashed, also without preprocessing
+        return {"name": name, "coacd_failed": exc.message, "held": False, "held_parts": [],
+                "settle": {"drift_mm": None, "tilt_deg": None, "toppled": None}, "parts": {}, "seconds": {"total": 0}}
     t_scene = time.perf_counter() - t0
     rest = settle(obj, params, args.settle_s)
     rng = np.random.default_rng(args.seed)
@@ -176,7 +164,7 @@ def main(argv=None) -> int:
             rows.append(row)
             s = row["settle"]
             if "coacd_failed" in row:
-                print(f"{row['name']:18s} CoACD failed (exit {row['coacd_failed']})", flush=True)
+                print(f"{row['name']:18s} CoACD failed ({row['coacd_failed']})", flush=True)
                 continue
             print(f"{row['name']:18s} settle drift {s['drift_mm']:6.2f} mm tilt {s['tilt_deg']:5.2f} deg"
                   f"{' TOPPLED' if s['toppled'] else ''} | held {row['held_parts'] or 'none'} | "

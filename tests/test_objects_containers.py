@@ -4,6 +4,7 @@ grasps where a Panda hand can hold it (slow)."""
 
 import numpy as np
 import pytest
+from support.objects import measured
 
 from ovgrasp_studio.grounding.instruction import parse_instruction
 from ovgrasp_studio.grounding.vocabulary import VOCABULARY
@@ -55,13 +56,6 @@ GRASP_WIDTH = {"kettle": "handle_thickness", "teapot": "handle_thickness", "pitc
                "bucket": "grip_diameter", "spray_bottle": "body_depth"}
 
 
-def measured(obj, key):
-    ext = obj.mesh.extents
-    if key in ("x", "y", "z"):
-        return ext["xyz".index(key)]
-    if key == "xy_min":
-        return min(ext[0], ext[1])
-    return obj.meta["dims"][key]
 
 
 def part_area_fractions(obj) -> np.ndarray:

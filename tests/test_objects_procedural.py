@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from support.objects import measured
 
 from ovgrasp_studio.objects.procedural import N_INSTANCES, SPECS, build_instance
 from ovgrasp_studio.objects.procedural.assemble import union_with_labels
@@ -32,13 +33,6 @@ GRASP_WIDTH = {"bottle": "body_diameter", "box": "narrow_side", "mug": "handle_t
                "bowl": "wall", "scissors": "handle_thickness"}
 
 
-def measured(obj, key):
-    ext = obj.mesh.extents
-    if key in ("x", "y", "z"):
-        return ext["xyz".index(key)]
-    if key == "xy_min":
-        return min(ext[0], ext[1])
-    return obj.meta["dims"][key]
 
 
 def check_instance(obj):

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from support.objects import measured
 import trimesh
 
 from ovgrasp_studio.grounding.vocabulary import VOCABULARY
@@ -49,10 +50,6 @@ GRASP_WIDTH = {"screwdriver": "handle_width", "wrench": "handle_width", "spoon":
                "axe": "handle_width"}
 
 
-def measured(obj, key):
-    if key in ("x", "y", "z"):
-        return obj.mesh.extents["xyz".index(key)]
-    return obj.meta["dims"][key]
 
 
 def test_the_categories_are_registered():

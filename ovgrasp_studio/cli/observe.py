@@ -18,8 +18,7 @@ def cmd_observe(args) -> None:
         names = read_scene_spec(args.scene)
     else:
         names = args.object
-    objects = names[0] if len(names) == 1 else names
-    result = observe_into_session(objects, seed=args.seed, n_points=args.points, store_root=args.store,
+    result = observe_into_session(names, seed=args.seed, n_points=args.points, store_root=args.store,
                                   progress=not args.json)
     emit(args, result, "\n".join(f"{k}: {v}" for k, v in result.items() if not isinstance(v, (dict, list))))
 

@@ -48,10 +48,9 @@ def cmd_run(args) -> None:
         if args.scene:
             from ovgrasp_studio.pipeline.scene_spec import read_scene_spec
 
-            names = read_scene_spec(args.scene)
-            source = Source.library(names[0] if len(names) == 1 else names)
+            source = Source.library(read_scene_spec(args.scene))   # a list of one is that one object
         elif args.object:
-            source = Source.library(args.object[0] if len(args.object) == 1 else args.object)
+            source = Source.library(args.object)
         elif args.mesh:
             source = Source.mesh(args.mesh, _parts(args.part), scale=args.scale)
         else:

@@ -1,8 +1,8 @@
 """The object library: list and load objects by name.
 
 Names are ``<category>/<NNN>`` for procedural instances (NNN = 000-059; splits in
-``objects/splits.py``: 000-019 train, 020-039 validation, 040-059 test) and ``packaged/<source>_<thing>`` for real meshes from installed
-packages. Listing never builds a mesh; loading builds once per process (memoised).
+``objects/splits.py``: 000-019 train, 020-039 validation, 040-059 test) and
+``packaged/<source>_<thing>`` for real meshes from installed packages. Listing never builds a mesh; loading builds once per process (memoised).
 """
 
 from __future__ import annotations

@@ -119,9 +119,14 @@ def ranking_inputs(ctx: RunContext):
     return cache, ctx.files.q_geo(), scores
 
 
+def score_familiarity(session) -> dict | None:
+    """The score stage's familiarity record (grounding/familiarity.py); None for scorers without one."""
+    return ((session.manifest["stages"].get("score") or {}).get("summary") or {}).get("familiarity")
+
+
 def scorer_familiar(session) -> bool:
     """False when the score stage found the target phrase far from all the offline scorer learned."""
-    known = ((session.manifest["stages"].get("score") or {}).get("summary") or {}).get("familiarity")
+    known = score_familiarity(session)
     return known is None or bool(known["familiar"])
 
 

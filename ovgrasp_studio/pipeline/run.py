@@ -162,10 +162,8 @@ def grounding_status(session: Session, files: StageFiles, best: dict) -> dict:
     """What the method itself can say about its grounding, ground truth or not: "ok", "unfamiliar"
     (the offline scorer was never trained on anything near the phrase; grounding.familiarity) or
     "no_target" (no point's S(p) clears tau_s: the best score and the tau_s that would admit it)."""
-    known = ((session.manifest["stages"].get("score") or {}).get("summary") or {}).get("familiarity")
-    status = {"status": "ok", "familiarity": known}
-    if known is not None and not known["familiar"]:
-        status["status"] = "unfamiliar"
+    status = {"status": "ok" if evaluation.scorer_familiar(session) else "unfamiliar",
+              "familiarity": evaluation.score_familiarity(session)}
     if files.completed("fuse"):
         scores = files.point_scores(stored=True)
         finite = scores[np.isfinite(scores)]

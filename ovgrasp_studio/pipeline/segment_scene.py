@@ -49,11 +49,20 @@ def touches_border(points: np.ndarray, camera: dict | None) -> int:
     return int(near.sum())
 
 
+def cut_instance(scene, seg, *, seed: int, n_points: int):
+    """The chosen instance's points of ``scene`` (a PointCloud, labels riding along), downsampled
+    by farthest-point sampling to ``n_points``: the cloud every later stage sees."""
+    from ovgrasp_studio.perception.downsample import farthest_point_sample
+
+    instance = scene.subset(seg.chosen_mask(), min_points=1)
+    sample_ss = np.random.SeedSequence(seed).spawn(5)[3]          # observe's sampling stream, as before
+    return farthest_point_sample(instance, min(int(n_points), len(instance)), rng=np.random.default_rng(sample_ss))
+
+
 def segment_into(files, *, seed: int, n_points: int, relation: str | None = None, camera_pose=None,
                  sensor: bool = False, camera: dict | None = None) -> dict:
     """Segment ``files``' scene cloud and write the stage's files; returns the stage summary.
     ``camera``: observation.json's camera record (for the image-border check), when rendered."""
-    from ovgrasp_studio.perception.downsample import farthest_point_sample
     from ovgrasp_studio.perception.segment_scene import segment_scene
 
     scene = files.scene_cloud()
@@ -79,15 +88,13 @@ def segment_into(files, *, seed: int, n_points: int, relation: str | None = None
                            + "; ".join(seg.warnings or ["no cluster above the plane"]),
                            hint="aim the camera at the objects on the table (the segmentation stage "
                                 "records the plane it found)")
-    instance = scene.subset(seg.chosen_mask(), min_points=1)
-    border = touches_border(instance.points, camera)
+    border = touches_border(scene.points[seg.chosen_mask()], camera)
     if border:
         seg.warnings.append(f"the chosen instance touches the image border ({border} of its points within "
                             f"{BORDER_PX} px of it): part of the object may be out of view")
         record["warnings"] = list(seg.warnings)
-    n = min(int(n_points), len(instance))
-    sample_ss = np.random.SeedSequence(seed).spawn(5)[3]          # observe's sampling stream, as before
-    instance = farthest_point_sample(instance, n, rng=np.random.default_rng(sample_ss))
+    instance = cut_instance(scene, seg, seed=seed, n_points=n_points)
+    n = len(instance)
     files.write_segmentation(record | {"n_points": n}, seg.labels, instance)
     return {"table_z": seg.table_z, "clusters": len(seg.clusters), "chosen": seg.chosen, "points": n,
             "rule": seg.rule, "warnings": seg.warnings}

@@ -17,8 +17,9 @@ Each mask's label is its pixel IoU with every part and with the whole object, so
 tell a perfect handle mask from a half one. The hard negatives are the other parts of the same
 object: they are in the same view's pool and compete with the right mask in the loss. Crops
 carry the view's normals and relative depth when the config asks for them (geometry.py). Each
-observation is rendered once into ``cache_dir()/scorer/obs-<recipe>/<name>-<k>-<mesh>.npz`` and reused,
-so a larger library renders only its new objects and a killed run resumes where it stopped.
+observation is rendered once into ``cache_dir()/scorer/obs-<recipe>/<name>-<k>-<mesh>.npz`` and
+reused, so a larger library renders only its new objects and a killed run resumes where it
+stopped.
 """
 
 from __future__ import annotations
@@ -231,7 +232,7 @@ def _worker(args) -> tuple[Path, dict[str, np.ndarray]]:
 @dataclass(frozen=True, eq=False)
 class CropDataset:
     x: np.ndarray            # (N, C, S, S) uint8 tower inputs
-    rel: np.ndarray          # (N, MAX_PARTS + 1) float32 IoU with parts 0..2 and the whole object
+    rel: np.ndarray          # (N, MAX_PARTS + 1) float32 IoU with parts 0..MAX_PARTS-1 and the whole object
     category: np.ndarray     # (N,) int16 index into sorted category names
     group: np.ndarray        # (N,) int32 one id per (observation, view): the masks that compete at inference
     instance: np.ndarray     # (N,) int32 index into names

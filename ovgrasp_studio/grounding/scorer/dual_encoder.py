@@ -10,8 +10,8 @@ two concentric crops of each mask, stacked as 8 channels at 48 × 48 px:
 so the tower sees the region's shape and what it is attached to (a T-shape's stem and bar
 look alike until you see which end the crossbar is on). With ``geometry`` (the default of
 weights trained since session 8) each crop also carries the view's normals and relative depth
-(geometry.py): 14 channels, so parts of one colour are told apart by shape. Text tower: frozen all-MiniLM-L6-v2
-(text_encoder.py) plus a learned two-layer projection. Both end in L2-normalised 128-d
+(geometry.py): 14 channels, so parts of one colour are told apart by shape. Text tower: frozen
+all-MiniLM-L6-v2 (text_encoder.py) plus a learned two-layer projection. Both end in L2-normalised 128-d
 vectors; Eq. (2) is their dot product. Weights: safetensors (fp16) + a JSON config under
 ``assets/scorer/``.
 """
