@@ -9,11 +9,11 @@ import pytest
 
 from ovgrasp_studio.bench import BenchConfig, ResultsFolder, build_trials, run_bench
 from ovgrasp_studio.bench.executor import SerialExecutor, make_executor
-from ovgrasp_studio.bench.methods import CASCADE_MIN_SCORE_SEM, method_ranking, resolve_methods
+from ovgrasp_studio.bench.methods import METHODS, method_ranking, resolve_methods
 from ovgrasp_studio.bench.results import RunIncompleteError
 from ovgrasp_studio.bench.suite import INSTRUCTIONS
 from ovgrasp_studio.bench.sweep import pareto
-from ovgrasp_studio.bench.tables import paired_t
+from ovgrasp_studio.bench.tables import table2, table3
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
 TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1,
@@ -32,6 +32,30 @@ def test_every_category_has_an_instruction_naming_a_labelled_part():
         assert len(infos) >= 10 and all(part in i.parts for i in infos)
         target = parser.parse(instruction)
         assert (target.object, target.part) == (category, part)
+
+
+def test_the_bank_asks_every_labelled_part_and_the_whole_object_in_split_phrasings():
+    from ovgrasp_studio.bench.instructions import DEV_TEMPLATES, TEST_TEMPLATES
+    from ovgrasp_studio.objects.library import categories
+    from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES
+
+    test = build_trials(BenchConfig(trials_per_category=10))
+    assert {t.category for t in test} == set(categories())           # both suites by default
+    for category, parts in categories().items():
+        asked = [t for t in test if t.category == category]
+        assert {t.part for t in asked} == {*parts, None}               # every part, and the whole object
+        assert len({t.object for t in asked}) == 10                    # each trial on its own instance
+    dev_stems = {t.split("{")[0] for t in DEV_TEMPLATES}
+    assert not any(t.instruction.startswith(tuple(s for s in dev_stems if s)) for t in test if t.part)
+    val = build_trials(BenchConfig(suite="val", suites=("seen",), trials_per_category=4))
+    assert not {t.category for t in val} & set(HELDOUT_CATEGORIES)
+    assert all(t.object.endswith(tuple(f"/{i:03d}" for i in range(20, 40))) for t in val)
+    test_stems = {t.split("{")[0] for t in TEST_TEMPLATES}
+    assert not any(t.instruction.startswith(tuple(test_stems)) for t in val)
+    unseen = BenchConfig(suites=("unseen",))
+    assert set(unseen.chosen_categories) == set(HELDOUT_CATEGORIES)
+    fixed = BenchConfig.from_dict({"categories": ["mug"], "trials_per_category": 2}, version=2)   # a v1 run
+    assert fixed.instructions == "fixed" and {t.instruction for t in build_trials(fixed)} == {INSTRUCTIONS["mug"][1]}
 
 
 def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
@@ -54,6 +78,9 @@ def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
 
 @pytest.mark.parametrize("bad, text", [(dict(categories=("mugg",)), "did you mean mug"),
                                        (dict(suite="paper"), "unknown suite"),
+                                       (dict(instructions="free"), "unknown instruction set"),
+                                       (dict(suites=("zoo",)), "unknown category suite"),
+                                       (dict(instructions="fixed", categories=("kettle",)), "unknown category"),
                                        (dict(trials_per_category=-1), "trials_per_category"),
                                        (dict(pipeline={"candidates": 0}), "candidates"),
                                        (dict(pipeline={"sampler": "euler"}), "unknown sampler"),
@@ -65,16 +92,47 @@ def test_bad_settings_are_clear_errors(bad, text):
 
 
 def test_methods_are_validated_and_ours_comes_first():
-    assert resolve_methods("cascade, ours")[:2] == ("ours", "cascade")
+    assert resolve_methods("hard-filter-0.5, ours")[:2] == ("ours", "hard-filter-0.5")
+    assert {"hard-filter-0.25+fallback", "hard-filter-0.75", "antipodal+qgeo", "antipodal+ours"} <= set(METHODS)
     with pytest.raises(InvalidInputError, match="unknown method 'geometry'.*geometry-only"):
         resolve_methods(["geometry"])
     with pytest.raises(InvalidInputError, match="unknown executor"):
         make_executor("slurm")
 
 
-def test_paired_t_and_pareto():
-    assert paired_t([1, 0, 1, 1], [1, 0, 1, 1])["p"] is None
-    assert paired_t([1, 1, 1, 1, 1, 0], [0, 0, 1, 0, 0, 0])["p"] < 0.05
+def _row(i, category, part, ours, other, chance=(10, 3, 7)):
+    def verdict(strict, paper=True, held=True):
+        return {"best": 0, "success": held, "strict": held and strict, "paper": held and paper, "mode": "semantic",
+                "failure_type": "success" if held and strict else ("semantic_miss" if held else "geometric_miss")}
+
+    return {"trial": f"main-{category}-{i:04d}", "category": category, "object": f"{category}/{40 + i % 20:03d}",
+            "suite": "unseen" if category == "kettle" else "seen", "part": part,
+            "methods": {"ours": verdict(*ours), "geometry-only": verdict(*other)},
+            "chance": dict(zip(("held", "strict", "paper"), chance))}
+
+
+def test_table2_is_strict_first_per_suite_with_intervals_chance_and_paired_tests():
+    rows = [_row(i, "mug", "handle", (True,), (False,)) for i in range(30)]            # ours on the part, other off
+    rows += [_row(i, "mug", None, (True,), (True,)) for i in range(30, 40)]              # whole object: apart
+    rows += [_row(i, "kettle", "spout", (False, True), (False, False)) for i in range(6)]
+    t2 = table2(rows, ("ours", "geometry-only"))
+    seen, unseen = t2["suites"]["seen"], t2["suites"]["unseen"]
+    ours, other = seen["methods"]["ours"], seen["methods"]["geometry-only"]
+    assert seen["n_trials"] == 30 and seen["whole_object"]["ours"]["n"] == 10          # whole asks never lift SAR
+    assert (ours["sar_strict"], other["sar_strict"], other["sar_2cm"]) == (1.0, 0.0, 1.0)
+    lo, hi = other["ci"]["hmean_strict"]
+    assert lo == hi == 0.0 and ours["ci"]["gsr"] == [1.0, 1.0]
+    assert seen["p_values"]["geometry-only"] < 0.01 and seen["chance"] == {"held_candidates": 300, "strict": 0.3,
+                                                                           "2cm": 0.7}
+    assert unseen["methods"]["ours"]["sar_strict"] == 0.0 and unseen["methods"]["ours"]["sar_2cm"] == 1.0
+    assert t2["targets"]["seen"]["sar_strict"]["met"] and not t2["targets"]["unseen"]["sar_strict"]["met"]
+    assert t2["targets"]["seen_beats_every_row"]["geometry-only"]["met"]
+    t3 = table3(rows, ("ours", "geometry-only"))
+    assert [(r["category"], r["part"], r["n"]) for r in t3["rows"]] == [
+        ("mug", "(whole object)", 10), ("mug", "handle", 30), ("kettle", "spout", 6)]
+
+
+def test_pareto():
     pts = [{"gsr": 0.9, "sar": 0.5}, {"gsr": 0.8, "sar": 0.8}, {"gsr": 0.7, "sar": 0.7}, {"gsr": 0.8, "sar": 0.8}]
     assert pareto(pts) == [{"gsr": 0.8, "sar": 0.8}, {"gsr": 0.9, "sar": 0.5}]
 
@@ -105,12 +163,15 @@ def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
     assert all(SessionStore(store).open(i).status == "complete" for i in ids)
     assert run["status"] == "complete" and run["command"] == "pytest tiny" and run["machine"]["cpu_count"]
     t2 = json.loads((out / "table2.json").read_text())
-    assert set(t2["methods"]) == {"ours", "geometry-only", "cascade", "cascade-any", "semantics-only", "no-opt"}
-    assert all(set(m) >= {"gsr", "sar", "hmean", "n"} and m["n"] == 2 for m in t2["methods"].values())
-    assert set(t2["p_values"]) == {"geometry-only", "cascade", "cascade-any", "semantics-only", "no-opt"}
-    assert set(t2["targets"]) == {"gsr", "sar", "hmean"} and t2["why"]
+    seen = t2["suites"]["seen"]                                   # hammer and box are training categories
+    no_antipodal = set(METHODS) - {"antipodal+qgeo", "antipodal+ours"}     # TINY runs no antipodal trials
+    assert set(t2["suites"]) == {"seen"} and set(seen["methods"]) == no_antipodal
+    assert all(set(m) >= {"gsr", "sar_strict", "sar_2cm", "hmean_strict", "ci", "n"} and m["n"] == 2
+               for m in seen["methods"].values())
+    assert set(seen["p_values"]) == no_antipodal - {"ours"} and seen["chance"]["held_candidates"] >= 0
+    assert set(t2["targets"]["seen"]) == {"gsr", "sar_strict", "hmean_strict"} and "paper" in t2
     t3 = json.loads((out / "table3.json").read_text())
-    assert set(t3["categories"]) == {"hammer", "box"}
+    assert {(r["category"], r["part"]) for r in t3["rows"]} == {("hammer", "handle"), ("box", "lid")}
     t4 = json.loads((out / "table4.json").read_text())
     assert {(c["sampler"], c["steps"]) for c in t4["cells"]} == {("ddpm", 3), ("ddim", 3)}
     assert all(c["denoise_ms"] > 0 for c in t4["cells"])
@@ -146,20 +207,22 @@ def test_methods_are_re_rankings_of_the_same_session(tiny_run):
     verdicts = json.loads((out / "verdicts.json").read_text())["trials"]
     for row in verdicts:
         record = json.loads((out / "trials" / f"{row['trial']}.json").read_text())
-        ours = row["methods"]["ours"]                           # = the pipeline's own judge stage
-        assert ours["failure_type"] == record["failure_type"] and ours["best"] == record["best"]
+        ours = row["methods"]["ours"]                           # = the pipeline's own choice, judged by the ask
+        assert ours == record["asked"] and ours["best"] == record["best"]
         live = LiveSession.load(row["session"], store)
         kept, q = live.files.kept(), live.files.q_geo()
         geo = method_ranking(live, "geometry-only")
         assert geo.best == int(np.flatnonzero(kept)[np.argmax(q[kept])])
         assert method_ranking(live, "no-opt").best == int(np.flatnonzero(kept)[0])
-        loose, hard = method_ranking(live, "cascade-any"), method_ranking(live, "cascade")
-        assert loose.best is None or loose.score_sem[loose.best] > 0
+        hard, soft = method_ranking(live, "hard-filter-0.5"), method_ranking(live, "hard-filter-0.5+fallback")
         # the hard filter: the best-Q_geo candidate among those with Score_sem >= 0.5, or none
-        passing = np.flatnonzero(kept & (loose.score_sem >= CASCADE_MIN_SCORE_SEM))
+        passing = np.flatnonzero(kept & (hard.score_sem >= 0.5))
         assert hard.best == (int(passing[np.argmax(q[passing])]) if len(passing) else None)
-        if hard.best is None and loose.best is not None:
+        if hard.best is None:
             assert "hard filter kept no candidate" in hard.failure
+            assert soft.best == geo.best and soft.mode == "geometry_only"   # the stated fallback
+        else:
+            assert soft.best == hard.best
 
 
 @pytest.mark.slow
@@ -184,7 +247,7 @@ def test_resuming_skips_finished_trials_and_never_double_counts(tiny_run, tmp_pa
                       progress=False, whatif_timing=False)
     assert calls == ["main-box-0000"] and again["skipped"] == 5
     t2 = json.loads((copy / "table2.json").read_text())
-    assert t2["methods"]["ours"]["n"] == 2
+    assert t2["suites"]["seen"]["methods"]["ours"]["n"] == 2
     assert len(json.loads((copy / "run.json").read_text())["sessions"]) == 5
 
 
@@ -221,17 +284,20 @@ def test_an_interrupted_or_older_or_different_run_is_a_clear_error(tiny_run, tmp
 
 @pytest.mark.slow
 def test_whatif_and_sweep_use_the_studio_engine(tiny_run):
+    from ovgrasp_studio.bench.methods import method_verdicts
     from ovgrasp_studio.bench.sweep import sweep
+    from ovgrasp_studio.bench.tables import metrics
     from ovgrasp_studio.bench.whatif import load_engine, whatif
-    from ovgrasp_studio.pipeline.live import LiveSession, batch_whatif
+    from ovgrasp_studio.pipeline.live import LiveSession
 
     out, store, _ = tiny_run
     folder = ResultsFolder.open(out)
     engine = load_engine(folder)
     got = whatif(engine, w_sem=0.8, delta=0.03)
-    lives = [LiveSession.load(r["session"], store) for r in folder.ok_records("main")]
-    expected, _ = batch_whatif(lives, w_sem=0.8, delta=0.03)
-    assert (got["metrics"]["gsr"], got["metrics"]["sar"]) == (expected.gsr, expected.sar)
+    # the engine's SAR is Table II's: strict, against the asked part
+    expected = metrics([method_verdicts(LiveSession.load(r["session"], store), r["part"], ["ours"],
+                                        {"w_sem": 0.8, "delta": 0.03})["ours"] for r in folder.ok_records("main")])
+    assert (got["metrics"]["gsr"], got["metrics"]["sar"]) == (expected["gsr"], expected["sar_strict"])
     result = sweep(engine, taus=[0.4, 0.55])
     assert len(result["points"]) == 2 * 21 and result["pareto"]
     assert all(0 <= p["gsr"] <= 1 for p in result["points"])
@@ -252,12 +318,15 @@ def test_cli_bench_commands(tiny_run, tmp_path, capsys):
     assert payload["params"]["w_sem"] == 0.9 and payload["whatif_ms_1000"] < 1000
     assert main(["bench", "sweep", str(copy), "--tau-s", "0.5,0.6"]) == 0
     assert (copy / "sweep.png").stat().st_size > 100 and (copy / "sweep.json").exists()
-    assert main(["bench", "tables", str(copy), "--methods", "ours,cascade", "--json"]) == 0
-    assert set(json.loads((copy / "table2.json").read_text())["methods"]) == {"ours", "cascade"}
-    # re-ranked at w_sem = 1, ours is the semantics-only baseline, trial by trial
+    assert main(["bench", "tables", str(copy), "--methods", "ours,hard-filter-0.5", "--json"]) == 0
+    assert set(json.loads((copy / "table2.json").read_text())["suites"]["seen"]["methods"]) == {"ours", "hard-filter-0.5"}
+    # re-ranked at w_sem = 1, ours is the semantics-only ablation trial by trial, or its stated fallback
     assert main(["bench", "tables", str(copy), "--w-sem", "1", "--json"]) == 0
     rows = json.loads((copy / "verdicts.json").read_text())["trials"]
-    assert all(r["methods"]["ours"] == r["methods"]["semantics-only"] for r in rows)
+    for r in rows:
+        ours = r["methods"]["ours"]
+        same = r["methods"]["semantics-only" if ours["mode"] == "semantic" else "geometry-only"]
+        assert {k: v for k, v in ours.items() if k != "mode"} == {k: v for k, v in same.items() if k != "mode"}
     table2 = json.loads((copy / "table2.json").read_text())
     assert table2["ranking_changes"] == {"w_sem": 1.0} and "--w-sem 1" in table2["tables_command"]
     assert "re-rank the run's sessions at w_sem = 1" in (copy / "tables.md").read_text()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ovgrasp_studio.bench.tables import failure_summary
+
 
 def pct(x) -> str:
     return "–" if x is None else f"{100 * x:.1f}"
@@ -19,63 +21,94 @@ def ranking_changes_md(changes: dict, command: str | None) -> list[str]:
             f"parameters; Table IV and Fig. 2 keep those)" + (f": `{command}`" if command else "") + ".", ""]
 
 
+def _ci(r: dict, key: str) -> str:
+    lo, hi = r["ci"][key]
+    return f"{pct(r[key])} [{pct(lo)}, {pct(hi)}]"
+
+
 def table2_md(t2: dict) -> list[str]:
-    lines = ["## Table II: methods (re-rankings of the same sessions)", "",
-             "| method | GSR % | SAR % | H-Mean % | SAR % fingers on part | n | p (paired t vs ours) "
-             "| paper GSR / SAR / H |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for m, r in t2["methods"].items():
-        p = t2["paper"][m]
-        lines.append(f"| {r['label']} | {pct(r['gsr'])} | {pct(r['sar'])} | {pct(r['hmean'])} | "
-                     f"{pct(r.get('sar_fingers_on_part'))} | {r['n']} | "
-                     f"{_p(t2['p_values'].get(m)) if m != 'ours' else ''} | "
-                     + (f"{pct(p['gsr'])} / {pct(p['sar'])} / {pct(p['hmean'])} |" if p else "– |"))
-    lines += ["", "Targets for ours: " + "; ".join(
-        f"{k.upper()} {pct(v['value'])} vs ≥ {pct(v['target'])} "
-        + ("met" if v["met"] else f"(missed by {pct(v['missed_by'])} points)")
-        for k, v in t2["targets"].items()), ""]
-    lines += ["SAR: held grasps whose two finger contacts lie within 2 cm of the asked-for part's surface "
-              "(Sec. IV-B); \"fingers on part\": both contacts on the part's own faces.", ""]
-    if t2["pattern"]:
-        lines.append("Pattern: " + "; ".join(f"{k}: {'yes' if v else 'no'}" for k, v in t2["pattern"].items()))
-    lines += ["", f"Why: {t2['why']}.", f"Trials that errored (not counted): {t2['errors']}.", ""]
-    return lines
+    lines = ["## Table II: methods, per suite (test figures are on trials asking for a part)", "",
+             f"Strict rule: {t2['rules']['strict']}; 2 cm rule: {t2['rules']['2cm']}. Brackets: 95 % bootstrap "
+             "intervals clustered by object instance. p: " + t2["paired_test"] + ".", ""]
+    for suite, st in t2["suites"].items():
+        ch = st["chance"]
+        lines += [f"### {suite}: {st['n_trials']} trials on {st['instances']} instances", "",
+                  "| method | GSR % | SAR % strict | H-Mean % strict | SAR % 2 cm | H-Mean % 2 cm | p vs ours |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        for m, r in st["methods"].items():
+            lines.append(f"| {r['label']} | {_ci(r, 'gsr')} | {_ci(r, 'sar_strict')} | {_ci(r, 'hmean_strict')} | "
+                         f"{pct(r['sar_2cm'])} | {pct(r['hmean_2cm'])} | "
+                         f"{'' if m == 'ours' else _p(st['p_values'].get(m))} |")
+        lines += ["", f"Chance (a random MuJoCo-held candidate of the same pools, {ch['held_candidates']} of them): "
+                      f"SAR strict {pct(ch['strict'])} %, 2 cm {pct(ch['2cm'])} %.", ""]
+        if st["whole_object"]:
+            w = st["whole_object"]
+            lines += ["Whole-object asks (any held grasp is aligned; not in the figures above): "
+                      + "; ".join(f"{m} GSR {pct(r['gsr'])} % of {r['n']}" for m, r in w.items()) + ".", ""]
+        if "ours" in st["methods"]:
+            lines += [f"Why ours lost: {failure_summary(st['methods']['ours'])}.", ""]
+    lines += _targets_md(t2["targets"])
+    lines += [f"Trials that errored (not counted): {t2['errors']}.", "",
+              "### paper (its own suite; not comparable)", "", "| row | GSR % | SAR % | H-Mean % |", "| --- | --- | --- | --- |"]
+    lines += [f"| {k} | {pct(v['gsr'])} | {pct(v['sar'])} | {pct(v['hmean'])} |" for k, v in t2["paper"]["rows"].items()]
+    return lines + ["", t2["paper"]["note"] + ".", ""]
+
+
+def _targets_md(targets: dict) -> list[str]:
+    lines = []
+    for s in ("seen", "unseen"):
+        if s in targets:
+            lines.append(f"Targets, {s}: " + "; ".join(
+                f"{k} {pct(v['value'])} vs ≥ {pct(v['target'])} " + ("met" if v["met"] else f"(missed by {pct(v['missed_by'])})")
+                for k, v in targets[s].items()))
+    beats = targets.get("seen_beats_every_row")
+    if beats:
+        lost = [m for m, v in beats.items() if not v["met"]]
+        lines.append("Ours beats every other row on seen strict H-Mean at p < 0.01: "
+                     + ("yes" if not lost else "no, not " + ", ".join(
+                         f"{m} ({pct(beats[m]['other_hmean'])} %, p {_p(beats[m]['p'])})" for m in lost)))
+    return lines + [""] if lines else []
 
 
 def table3_md(t3: dict) -> list[str]:
-    methods = list(t3["average"])
-    head = " | ".join(f"{m} GSR | {m} SAR" for m in methods)
-    lines = ["## Table III: per category, count (%)", "", f"| category | n | {head} |",
-             "| --- | --- | " + " | ".join("--- | ---" for _ in methods) + " |"]
-    rows = list(t3["categories"].items()) + [("average", t3["average"])]
-    for c, by_m in rows:
-        n = by_m[methods[0]]["n"]
-        cells = " | ".join(f"{r['held']} ({pct(r['gsr'])}) | {r['held_on_part']} ({pct(r['sar'])})"
-                           for r in (by_m[m] for m in methods))
-        lines.append(f"| {c} | {n} | {cells} |")
-    return lines + ["", "SAR counts are held grasps with both contacts within 2 cm of the asked-for part; SAR % is of the held grasps.", ""]
+    main = [m for m in ("ours", "geometry-only", "antipodal+ours") if t3["rows"] and m in t3["rows"][0]["methods"]]
+    head = " | ".join(f"{m} GSR / SAR strict / SAR 2 cm" for m in main)
+    lines = ["## Table III: per category and asked part, % (n trials)", "",
+             f"| suite | category | part | n | chance strict / 2 cm | {head} | ours' failures |",
+             "| --- | --- | --- | --- | --- | " + " | ".join("---" for _ in main) + " | --- |"]
+    for row in t3["rows"]:
+        ch = row["chance"]
+        cells = " | ".join(f"{pct(r['gsr'])} / {pct(r['sar_strict'])} / {pct(r['sar_2cm'])}"
+                           for r in (row["methods"].get(m) for m in main) if r is not None)
+        fails = ", ".join(f"{k} {v}" for k, v in row["methods"]["ours"]["failure_types"].items() if k != "success") \
+            if "ours" in row["methods"] else ""
+        lines.append(f"| {row['suite']} | {row['category']} | {row['part']} | {row['n']} | "
+                     f"{pct(ch['strict'])} / {pct(ch['2cm'])} | {cells} | {fails} |")
+    return lines + ["", "Chance: the share of all MuJoCo-held candidates of the row's sessions aligned by each rule "
+                        "(what a random held grasp of the same pool would score); a row whose chance is near 100 % "
+                        "tests nothing semantic.", ""]
 
 
 def table4_md(t4: dict) -> list[str]:
     lines = ["## Table IV: denoising steps T × sampler (separate sessions, re-generated and re-simulated)", "",
-             "| sampler | T | GSR % | SAR % | denoising ms | n | paper GSR / SAR / ms (T, DDPM) |",
+             "| sampler | T | GSR % | SAR % strict | denoising ms | n | paper GSR / SAR (2 cm) / ms (T, DDPM) |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for c in t4["cells"]:
         p = t4["paper_ddpm"].get(str(c["steps"]))
         paper = f"{p['gsr']} / {p['sar']} / {p['ms']}" if p else ""
         ms = "–" if c["denoise_ms"] is None else f"{c['denoise_ms']:.0f}"
-        lines.append(f"| {c['sampler']} | {c['steps']} | {pct(c['gsr'])} | {pct(c['sar'])} | {ms} | {c['n']} "
+        lines.append(f"| {c['sampler']} | {c['steps']} | {pct(c['gsr'])} | {pct(c['sar_strict'])} | {ms} | {c['n']} "
                      f"| {paper} |")
     return lines + [""]
 
 
 def robustness_md(rob: dict) -> list[str]:
-    lines = ["## Fig. 2: robustness", "", "| visible surface ratio | GSR % | SAR % | H-Mean % | n |",
+    lines = ["## Fig. 2: robustness", "", "| visible surface ratio | GSR % | SAR % strict | H-Mean % strict | n |",
              "| --- | --- | --- | --- | --- |"]
-    lines += [f"| {r['visible_ratio']:.2f} | {pct(r['gsr'])} | {pct(r['sar'])} | {pct(r['hmean'])} | {r['n']} |"
+    lines += [f"| {r['visible_ratio']:.2f} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} | {r['n']} |"
               for r in rob["visible_surface"]]
-    lines += ["", "| points | GSR % | SAR % | H-Mean % | n |", "| --- | --- | --- | --- | --- |"]
-    lines += [f"| {r['n_points']} | {pct(r['gsr'])} | {pct(r['sar'])} | {pct(r['hmean'])} | {r['n']} |"
+    lines += ["", "| points | GSR % | SAR % strict | H-Mean % strict | n |", "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {r['n_points']} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} | {r['n']} |"
               for r in rob["point_density"]]
     return lines + [""]
 

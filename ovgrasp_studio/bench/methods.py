@@ -1,22 +1,26 @@
-"""Table II's methods: every one a re-ranking of the same session's cached candidates, Q_geo
-scores, contact distances and MuJoCo outcomes. Nothing is re-sampled or re-simulated, so the
-methods differ only in how g* is chosen (a paired comparison, trial by trial).
+"""Table II's methods. All but the antipodal rows re-rank the same session's cached candidates,
+Q_geo scores, contact distances and MuJoCo outcomes; nothing is re-sampled or re-simulated, so
+they differ only in how g* is chosen (a paired comparison, trial by trial). Each row is named
+for what it is:
 
-    ours            Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem (default 0.35),
-                    with the session's geometry-only fallback when the target is unknown
-                    (ranking.rank_with_fallback; sessions before schema 4 have none)
-    geometry-only   argmax Q_geo over every kept candidate, no semantic filter ("6-DoF GraspNet")
-    cascade         hard semantic filter, then geometry ("GraspNet+CLIP"): keep the candidates whose
-                    contacts lie mostly on the target (Score_sem >= CASCADE_MIN_SCORE_SEM, a binary
-                    decision at the majority), then argmax Q_geo (w_sem = 0); none kept: no grasp
-    cascade-any     the loosest such filter, Score_sem > 0 (Eq. 9's own feasible set), then argmax
-                    Q_geo: the cascade of sessions 1-5, kept beside it for comparison
-    semantics-only  Eq. (9) with w_sem = 1 (Table VI)
-    no-opt          the first candidate the generator returns that passes its collision filter:
-                    no Q_geo screening and no semantic ranking (Table VI's "Baseline (no opt.)")
+    ours                 Eq. (9): argmax Score_final over Score_sem > 0, the session's w_sem, with the
+                         geometry-only fallback when the target is unknown (ranking.rank_with_fallback)
+    geometry-only        ablation: argmax Q_geo over every kept candidate, no semantics (the paper's
+                         "6-DoF GraspNet" row is this idea on its own generator)
+    hard-filter-T        ablation: keep the candidates with Score_sem >= T (a binary decision on the
+                         share of contacts on the target, Eq. 6), then argmax Q_geo; none kept: no grasp
+    hard-filter-T+fallback   the same, but with none kept it falls back to the best Q_geo grasp
+                         (the paper's "GraspNet + CLIP" is a cascade of this kind)
+    semantics-only       ablation: Eq. (9) with w_sem = 1 (Table VI)
+    no-opt               ablation: the first candidate the generator returns that passes its collision
+                         filter: no Q_geo screening, no semantic ranking (Table VI's "no opt.")
+    antipodal+qgeo       another GENERATOR: the classical antipodal sampler on the observed cloud
+                         (generation/antipodal_cloud.py), argmax Q_geo; its own sessions (trial kind
+                         "antipodal", paired with the main trial: same object, instruction and seed)
+    antipodal+ours       the antipodal sampler's candidates ranked by the same Eq. (5)-(9) as ours
 
-"Kept" is the generator's collision-aware filter (Sec. III-A), part of generation, which
-every method shares.
+"Kept" is the generator's collision-aware filter (Sec. III-A), part of generation, which every
+method shares. The paper's own numbers are printed apart, as the paper's (its suite is not ours).
 """
 
 from __future__ import annotations
@@ -27,19 +31,19 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 
-METHODS = ("ours", "geometry-only", "cascade", "cascade-any", "semantics-only", "no-opt")
-PAPER_NAMES = {"ours": "Ours", "geometry-only": "6-DoF GraspNet (geometry only)",
-               "cascade": "GraspNet + CLIP (cascade, Score_sem >= 0.5)",
-               "cascade-any": "cascade, Score_sem > 0 (not in the paper)",
-               "semantics-only": "Semantics-only (Table VI)", "no-opt": "Baseline, no opt. (Table VI)"}
-# The cascade's hard filter: a binary decision on the share of a grasp's contact points that lie
-# on the target (Eq. 6), at the majority. The paper: "hard filtering strategies (e.g.
-# GraspNet+CLIP) that impose binary decision boundaries" against its soft score.
-CASCADE_MIN_SCORE_SEM = 0.5
-# The paper's numbers (Table II; Table VI for semantics-only and no-opt), GSR / SAR / H-Mean in %;
-# methods the paper has no row for are missing.
-PAPER = {"ours": (86.5, 90.3, 88.4), "geometry-only": (82.4, 35.6, 49.7), "cascade": (76.8, 84.2, 80.3),
-         "semantics-only": (58.6, 92.1, 71.6), "no-opt": (65.2, 42.5, 51.5)}
+HARD_FILTER_THRESHOLDS = (0.25, 0.5, 0.75)
+HARD_FILTERS = tuple(f"hard-filter-{t:g}{f}" for t in HARD_FILTER_THRESHOLDS for f in ("", "+fallback"))
+ANTIPODAL_METHODS = ("antipodal+qgeo", "antipodal+ours")
+METHODS = ("ours", "geometry-only", *HARD_FILTERS, "semantics-only", "no-opt", *ANTIPODAL_METHODS)
+LABELS = {"ours": "Ours (Eq. 9, geometry-only fallback)", "geometry-only": "geometry-only ablation (w_sem = 0)",
+          **{m: f"hard-filter ablation, Score_sem >= {m.split('-')[2].split('+')[0]}"
+             + (", else best Q_geo" if m.endswith("+fallback") else ", else no grasp") for m in HARD_FILTERS},
+          "semantics-only": "semantics-only ablation (w_sem = 1)", "no-opt": "no-opt ablation (first kept candidate)",
+          "antipodal+qgeo": "antipodal generator, ranked by Q_geo", "antipodal+ours": "antipodal generator, ranked by Eq. 9"}
+# The paper's own numbers (its Table II; Table VI for semantics-only and no-opt), GSR / SAR / H-Mean in %,
+# on its own suite: printed in a separate table, never beside ours as if comparable.
+PAPER = {"Ours": (86.5, 90.3, 88.4), "6-DoF GraspNet": (82.4, 35.6, 49.7), "GraspNet + CLIP": (76.8, 84.2, 80.3),
+         "Semantics-only (Table VI)": (58.6, 92.1, 71.6), "Baseline, no opt. (Table VI)": (65.2, 42.5, 51.5)}
 
 
 def resolve_methods(names) -> tuple[str, ...]:
@@ -57,10 +61,17 @@ def resolve_methods(names) -> tuple[str, ...]:
     return tuple(["ours"] + [n for n in dict.fromkeys(names) if n != "ours"])
 
 
+def session_method(method: str) -> str:
+    """The method whose choice a row makes in its own session (antipodal rows: in the antipodal session)."""
+    return {"antipodal+qgeo": "geometry-only", "antipodal+ours": "ours"}.get(method, method)
+
+
 def method_ranking(live, method: str, params=None):
-    """The Ranking by which ``method`` chooses g* in a LiveSession (params: the session's own)."""
+    """The Ranking by which ``method`` chooses g* in a LiveSession (params: the session's own);
+    an antipodal row's live session is the antipodal trial's."""
     from ovgrasp_studio.ranking import rank
 
+    method = session_method(method)
     params = params or live.ranking_params()
     cache, geo, scores = live.ranking_inputs()
     kept = live.files.kept()
@@ -68,17 +79,19 @@ def method_ranking(live, method: str, params=None):
         return live.rank(params)             # the pipeline's own choice, fallback included
     if method == "geometry-only":
         return rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept, require_semantic=False)
-    if method in ("cascade", "cascade-any"):
-        ranking = rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept)
-        if method == "cascade-any":
-            return ranking
-        if ranking.best is None:
-            return ranking
+    if method in HARD_FILTERS:
+        threshold = float(method.split("-")[2].split("+")[0])
+        ranking = rank(cache, geo, replace(params, w_sem=0.0), scores, eligible=kept, require_semantic=False)
         # the hard filter keeps a subset of the same Q_geo order (w_sem = 0), so it filters the order
-        order = ranking.order[ranking.score_sem[ranking.order] >= CASCADE_MIN_SCORE_SEM]
-        failure = None if len(order) else (f"the cascade's hard filter kept no candidate: none has Score_sem "
-                                           f">= {CASCADE_MIN_SCORE_SEM} (best {ranking.score_sem[kept].max():.2f})")
-        return replace(ranking, order=order, failure=failure)
+        order = ranking.order[ranking.score_sem[ranking.order] >= threshold]
+        if len(order):
+            return replace(ranking, order=order)
+        if method.endswith("+fallback"):
+            return replace(ranking, mode="geometry_only",
+                           note=f"no candidate has Score_sem >= {threshold:g}: the best Q_geo grasp instead")
+        best = float(ranking.score_sem[kept].max()) if kept.any() else 0.0
+        return replace(ranking, order=order, failure=f"the hard filter kept no candidate: none has Score_sem "
+                                                     f">= {threshold:g} (best {best:.2f})")
     if method == "semantics-only":
         return rank(cache, geo, replace(params, w_sem=1.0), scores, eligible=kept)
     if method == "no-opt":     # all scores equal: the stable order is the generator's own order
@@ -88,13 +101,21 @@ def method_ranking(live, method: str, params=None):
     raise AssertionError(method)
 
 
-def method_verdicts(live, methods=METHODS, ranking_changes: dict | None = None) -> dict[str, dict]:
-    """{method: verdict} for one session (LiveSession.verdict: cached outcome and failure type);
-    ``ranking_changes`` (tau_s, delta, r_grip, w_sem) replace the session's own ranking parameters."""
-    params = live.ranking_params(**(ranking_changes or {}))
+def method_verdicts(live, part: str | None, methods=METHODS, ranking_changes: dict | None = None,
+                    antipodal=None) -> dict[str, dict]:
+    """{method: verdict} for one trial, judged against the ASKED part (bench.judging);
+    ``antipodal``: the LiveSession of the paired antipodal trial (None: its rows are skipped);
+    ``ranking_changes`` (tau_s, delta, r_grip, w_sem) replace the sessions' own ranking parameters."""
+    from ovgrasp_studio.bench.judging import AskJudge
+
+    judges = {id(live): AskJudge.of(live, part)}
+    if antipodal is not None:
+        judges[id(antipodal)] = AskJudge.of(antipodal, part)
     out = {}
     for m in methods:
-        v = live.verdict(method_ranking(live, m, params))
-        out[m] = {"best": v["best"], "success": bool(v["success"]), "semantic_ok": bool(v["semantic_ok"]),
-                  "fingers_on_part": bool(v.get("fingers_on_part")), "failure_type": v["failure_type"]}
+        session = antipodal if m in ANTIPODAL_METHODS else live
+        if session is None:
+            continue
+        ranking = method_ranking(session, m, session.ranking_params(**(ranking_changes or {})))
+        out[m] = judges[id(session)].verdict(ranking.best, ranking.mode)
     return out

@@ -24,19 +24,26 @@ def _save(fig, path: Path) -> Path:
 
 
 def plot_table2(t2: dict, path: Path) -> Path:
+    """Strict H-Mean with its 95 % interval per method, one panel per suite; chance as a line."""
     plt = _plt()
-    methods = list(t2["methods"])
-    fig, ax = plt.subplots(figsize=(7, 3.4))
-    width = 0.26
-    for j, key in enumerate(("gsr", "sar", "hmean")):
-        ax.bar([i + (j - 1) * width for i in range(len(methods))], [100 * t2["methods"][m][key] for m in methods],
-               width, label=key.upper().replace("HMEAN", "H-Mean"))
-    ax.set_xticks(range(len(methods)), methods)
-    ax.set_ylabel("%")
-    ax.set_ylim(-2, 102)
-    n = t2["methods"]["ours"]["n"]
-    ax.set_title(f"Table II on this suite (n = {n} trials per method)")
-    ax.legend(loc="upper left", fontsize=8)
+    suites = list(t2["suites"])
+    fig, axes = plt.subplots(1, max(len(suites), 1), figsize=(6.5 * max(len(suites), 1), 3.8), squeeze=False)
+    for ax, s in zip(axes[0], suites):
+        rows = t2["suites"][s]["methods"]
+        names = list(rows)
+        for j, (key, label) in enumerate((("gsr", "GSR"), ("sar_strict", "SAR strict"), ("hmean_strict", "H strict"))):
+            values = [100 * rows[m][key] for m in names]
+            err = [[100 * (rows[m][key] - rows[m]["ci"][key][0]) for m in names],
+                   [100 * (rows[m]["ci"][key][1] - rows[m][key]) for m in names]]
+            ax.bar([i + (j - 1) * 0.27 for i in range(len(names))], values, 0.27, yerr=err, capsize=2, label=label)
+        ch = t2["suites"][s]["chance"]["strict"]
+        if ch is not None:
+            ax.axhline(100 * ch, color="k", ls=":", lw=1, label="chance SAR strict")
+        ax.set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=7)
+        ax.set_ylim(-2, 102)
+        ax.set_ylabel("%")
+        ax.set_title(f"{s}: {t2['suites'][s]['n_trials']} part asks, {t2['suites'][s]['instances']} instances")
+        ax.legend(loc="upper right", fontsize=6)
     return _save(fig, path)
 
 
@@ -48,7 +55,7 @@ def plot_table4(t4: dict, path: Path) -> Path:
         cells = [c for c in t4["cells"] if c["sampler"] == sampler]
         steps = [c["steps"] for c in cells]
         a.plot(steps, [100 * c["gsr"] for c in cells], "o-", color=color, label=f"{sampler} GSR")
-        a.plot(steps, [100 * c["sar"] for c in cells], "s--", color=color, label=f"{sampler} SAR")
+        a.plot(steps, [100 * c["sar_strict"] for c in cells], "s--", color=color, label=f"{sampler} SAR strict")
         b.plot(steps, [c["denoise_ms"] or 0 for c in cells], "o-", color=color, label=sampler)
     for ax in (a, b):
         ax.set_xscale("log")
@@ -71,8 +78,8 @@ def plot_robustness(rob: dict, path: Path) -> Path:
         if rows:
             x = [r[key] for r in rows]
             ax.plot(x, [100 * r["gsr"] for r in rows], "o-", label="GSR")
-            ax.plot(x, [100 * r["sar"] for r in rows], "s--", label="SAR")
-            ax.plot(x, [100 * r["hmean"] for r in rows], "^:", label="H-Mean")
+            ax.plot(x, [100 * r["sar_strict"] for r in rows], "s--", label="SAR strict")
+            ax.plot(x, [100 * r["hmean_strict"] for r in rows], "^:", label="H-Mean strict")
             ax.legend(fontsize=7)
         else:
             ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)

@@ -80,29 +80,38 @@ def refuse_other_protocol(out) -> None:
 
 def main_rows(folder: ResultsFolder, methods, progress: bool = False,
               ranking_changes: dict | None = None) -> tuple[list[dict], dict]:
-    """Per main trial: every method's verdict; and Q_geo's predictions against MuJoCo."""
+    """Per main trial: every method's verdict against the asked part, with the paired antipodal
+    trial's rows when it ran; and Q_geo's predictions against MuJoCo (diffusion candidates)."""
+    from ovgrasp_studio.bench.judging import AskJudge
+    from ovgrasp_studio.bench.suite import category_suite
     from ovgrasp_studio.pipeline.live import LiveSession
+    from ovgrasp_studio.progress import bar as progress_bar
+    from ovgrasp_studio.simulation.table import BELOW_TABLE
 
     records = folder.ok_records("main")
+    antipodal = {r["trial"].replace("antipodal-", "main-", 1): r for r in folder.ok_records("antipodal")}
     rows, q_all, s_all, outcome_lists = [], [], [], []
-    from ovgrasp_studio.progress import bar as progress_bar
 
-    bar = progress_bar(len(records), "re-ranking sessions", unit="session", enabled=progress)
-    for r in records:
-        bar.update(1)
+    def load(r):
         try:
-            live = LiveSession.load(r["session"], folder.store_root)
+            return LiveSession.load(r["session"], folder.store_root)
         except OvgraspError as exc:
             raise OvgraspError(f"trial {r['trial']}: {exc.message}", hint=exc.hint or
                                f"its session should be in {folder.store_root}; delete "
                                f"{folder.path}/trials/{r['trial']}.json to re-run it") from None
-        rows.append({"trial": r["trial"], "category": r["category"], "session": r["session"],
-                     "methods": method_verdicts(live, methods, ranking_changes)})
+
+    bar = progress_bar(len(records), "re-ranking sessions", unit="session", enabled=progress)
+    for r in records:
+        bar.update(1)
+        live = load(r)
+        paired = load(antipodal[r["trial"]]) if r["trial"] in antipodal else None
+        rows.append({"trial": r["trial"], "category": r["category"], "suite": category_suite(r["category"]),
+                     "object": r["object"], "part": r["part"], "instruction": r["instruction"],
+                     "session": r["session"], "antipodal_session": paired.id if paired else None,
+                     "methods": method_verdicts(live, r["part"], methods, ranking_changes, antipodal=paired),
+                     "chance": AskJudge.of(live, r["part"]).chance()})
         if live.outcomes is not None:
-            from ovgrasp_studio.simulation.table import BELOW_TABLE
-
             outcome_lists.append(live.outcomes)
-
             judged = [i for i, o in enumerate(live.outcomes) if o.get("detail") != BELOW_TABLE]
             q_all.append(np.asarray(live.files.q_geo())[judged])
             s_all.append(np.array([bool(live.outcomes[i]["success"]) for i in judged]))

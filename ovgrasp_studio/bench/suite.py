@@ -1,9 +1,20 @@
 """The suite and its trial list: which object, instruction, seed and settings each trial uses.
 
-The instruction table below is the only place the benchmark names target parts. Trials
-cycle over a category's held-out instances, then seeds: trial i of a category uses instance
-i mod n and seed ``seed + i``. Table IV and Fig. 2 trials cycle over the categories and use
-the same (object, seed) at every level of their grid, so the levels are paired.
+Two instruction sets (``instructions``):
+
+- ``bank`` (benchmark v2, the default): every labelled part of every category, and the whole
+  object, are asked; trial i of a category asks ask ``(i + i // n) mod A`` of its A asks on
+  instance ``i mod n`` (so each ask meets different instances), in a phrasing drawn from the
+  template bank by the trial's seed (bench/instructions.py: test-only templates and held-out
+  words on the test split, development templates elsewhere). The categories come from
+  ``suites``: ``seen`` (the training categories) and ``unseen`` (objects/splits.py's held-out
+  ones, never trained or tuned on).
+- ``fixed`` (benchmark v1, kept to read old runs): one phrase per category, INSTRUCTIONS below.
+
+Every trial uses seed ``seed + i``. Table IV and Fig. 2 trials cycle over the categories and use
+the same (object, ask, seed) at every level of their grid, so the levels are paired; so are the
+``antipodal`` trials (the same trial with the classical antipodal generator instead of the
+diffusion model) with the main trials.
 """
 
 from __future__ import annotations
@@ -17,7 +28,7 @@ from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.pipeline.params import SAMPLERS, PipelineParams
 from ovgrasp_studio.session.manifest import check_seed
 
-# category -> (target part, instruction); every part is one the category's objects label.
+# benchmark v1's table: category -> (target part, instruction); every part is one the category's objects label.
 INSTRUCTIONS: dict[str, tuple[str, str]] = {
     "bottle": ("neck", "grasp the bottle by its neck"),
     "bowl": ("rim", "grasp the bowl by its rim"),
@@ -32,10 +43,12 @@ INSTRUCTIONS: dict[str, tuple[str, str]] = {
 }
 # suite -> the object split its instances come from
 SUITES = {"test": "test", "val": "val", "train": "train"}
+INSTRUCTION_SETS = ("bank", "fixed")
+CATEGORY_SUITES = ("seen", "unseen")             # training categories / held-out (zero-shot) ones
 STEPS_GRID = (5, 10, 25, 50, 100)                # Table IV
 VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the observed surface kept
 DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
-KINDS = ("main", "steps", "visible", "density")
+KINDS = ("main", "antipodal", "steps", "visible", "density")
 
 
 def _choose(kind: str, name: str, known) -> str:
@@ -58,16 +71,30 @@ def _nest_pipeline(data: dict) -> dict:
     return data | {"pipeline": flat}
 
 
+def _fixed_instructions(data: dict) -> dict:
+    """Schema 2 -> 3: runs before the template bank asked benchmark v1's one phrase per category."""
+    return {"instructions": "fixed"} | data
+
+
 @dataclass(frozen=True)
 class BenchConfig:
     """Everything that decides which trials exist and how each is run."""
 
-    SCHEMA_VERSION = 2              # run.json's "config_version"; older records migrate (configs.py)
-    MIGRATIONS = {1: _nest_pipeline}
+    SCHEMA_VERSION = 3              # run.json's "config_version"; older records migrate (configs.py)
+    MIGRATIONS = {1: _nest_pipeline, 2: _fixed_instructions}
 
     suite: str = knob("test", "object split the trials draw from: test (reported figures), val (choices) or train", choices=tuple(SUITES))
-    categories: tuple[str, ...] = knob(tuple(INSTRUCTIONS), "categories, comma-separated")
-    trials_per_category: int = knob(100, "Table II/III trials per category (the paper: 100)")
+    instructions: str = knob("bank", "bank: every labelled part and the whole object, phrasings from the template "
+                                     "bank (benchmark v2); fixed: benchmark v1's one phrase per category",
+                             choices=INSTRUCTION_SETS)
+    suites: tuple[str, ...] = knob(CATEGORY_SUITES, "category suites (bank): seen (training categories), "
+                                                    "unseen (the held-out, zero-shot ones)")
+    categories: tuple[str, ...] = knob((), "categories, comma-separated (default: every category of --suites; "
+                                           "fixed: benchmark v1's ten)")
+    trials_per_category: int = knob(100, "Table II/III trials per category (the paper: 100); bank: cycling over "
+                                         "the category's asks")
+    antipodal: bool = knob(False, "also run every main trial with the classical antipodal generator on the "
+                                  "observed cloud (the baseline with another generator; twice the trials)")
     seed: int = knob(0, "first trial seed: trial i of a category uses seed + i")
     # the pipeline of every trial; its seed is each trial's own (suite seed + trial index)
     pipeline: PipelineParams = PipelineParams(record_rollouts=1)   # g*'s rollout, so a failure replays
@@ -80,12 +107,18 @@ class BenchConfig:
 
     def __post_init__(self):
         _choose("suite", self.suite, SUITES)
-        if not self.categories:
-            raise InvalidInputError("no categories chosen", hint=f"categories: {', '.join(INSTRUCTIONS)}")
+        _choose("instruction set", self.instructions, INSTRUCTION_SETS)
+        if not self.suites:
+            raise InvalidInputError("no category suite chosen", hint=f"suites: {', '.join(CATEGORY_SUITES)}")
+        for s in self.suites:
+            _choose("category suite", s, CATEGORY_SUITES)
+        known = tuple(INSTRUCTIONS) if self.instructions == "fixed" else tuple(_library_categories())
         for c in self.categories:
-            _choose("category", c, INSTRUCTIONS)
+            _choose("category", c, known)
         if len(set(self.categories)) != len(self.categories):
             raise InvalidInputError(f"a category is named twice in {list(self.categories)}")
+        if not isinstance(self.antipodal, bool):
+            raise InvalidInputError(f"antipodal={self.antipodal!r} must be true or false")
         for name, lo in (("trials_per_category", 1), ("steps_trials", 0), ("robustness_trials", 0)):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or not lo <= value <= 100_000:
@@ -99,6 +132,15 @@ class BenchConfig:
         for r in self.visible_ratios:
             if not 0.05 <= r <= 1.0:
                 raise InvalidInputError(f"visible ratio {r} must lie in [0.05, 1]")
+
+    @property
+    def chosen_categories(self) -> tuple[str, ...]:
+        """The categories the trials ask about: the given ones, else every one of the suites."""
+        if self.categories:
+            return self.categories
+        if self.instructions == "fixed":
+            return tuple(INSTRUCTIONS)
+        return tuple(c for c in _library_categories() if category_suite(c) in self.suites)
 
     def pipeline_params(self, **changes) -> PipelineParams:
         return replace(self.pipeline, **changes)
@@ -119,7 +161,7 @@ class BenchConfig:
     def run_settings(self) -> dict:
         """The settings a resumed run must share with the first (counts may grow), flat."""
         d = self.flat()
-        for k in ("categories", "trials_per_category", "steps_trials", "robustness_trials"):
+        for k in ("categories", "suites", "trials_per_category", "antipodal", "steps_trials", "robustness_trials"):
             d.pop(k)
         return d
 
@@ -131,7 +173,7 @@ class Trial:
     category: str
     object: str
     instruction: str
-    part: str
+    part: str | None             # the part the judge measures against (None: the whole object)
     seed: int
     params: dict                 # PipelineParams as a dict (JSON, for worker processes and Ray)
     level: dict = field(default_factory=dict)     # e.g. {"steps": 5, "sampler": "ddim"} or {"visible_ratio": 0.6}
@@ -144,6 +186,24 @@ class Trial:
         return cls(**data)
 
 
+def _library_categories() -> dict[str, tuple[str, ...]]:
+    from ovgrasp_studio.objects.library import categories
+
+    return categories()
+
+
+def category_suite(category: str) -> str:
+    """"unseen" for a held-out (zero-shot) category, else "seen"."""
+    from ovgrasp_studio.objects.splits import is_heldout
+
+    return "unseen" if is_heldout(category) else "seen"
+
+
+def category_asks(category: str) -> list[str | None]:
+    """What the bank asks of a category: each labelled part, then the whole object (None)."""
+    return [*_library_categories()[category], None]
+
+
 def instances(suite: str, category: str) -> list[str]:
     from ovgrasp_studio.objects.library import list_objects
 
@@ -154,21 +214,38 @@ def instances(suite: str, category: str) -> list[str]:
 
 
 def build_trials(config: BenchConfig) -> list[Trial]:
-    """Every trial of the configuration, in a fixed order (main first, then Table IV, then Fig. 2)."""
-    pools = {c: instances(config.suite, c) for c in config.categories}
+    """Every trial of the configuration, in a fixed order (main, antipodal, Table IV, Fig. 2)."""
+    cats = list(config.chosen_categories)
+    pools = {c: instances(config.suite, c) for c in cats}
+    phrasing = "test" if config.suite == "test" else "dev"
     trials: list[Trial] = []
 
-    def make(tid, kind, category, j, params, level=None):
-        part, instruction = INSTRUCTIONS[category]
+    def ask(category, j) -> tuple[str, str | None, str]:
+        """(object, part, instruction) of the category's j-th trial."""
         pool = pools[category]
+        if config.instructions == "fixed":
+            part, instruction = INSTRUCTIONS[category]
+            return pool[j % len(pool)], part, instruction
+        from ovgrasp_studio.bench.instructions import draw
+
+        asks = category_asks(category)
+        part = asks[(j + j // len(pool)) % len(asks)]
+        return pool[j % len(pool)], part, draw(category, part, config.seed + j, phrasing).text
+
+    def make(tid, kind, category, j, params, level=None):
+        obj, part, instruction = ask(category, j)
         seed = config.seed + j
-        trials.append(Trial(id=tid, kind=kind, category=category, object=pool[j % len(pool)], instruction=instruction,
+        trials.append(Trial(id=tid, kind=kind, category=category, object=obj, instruction=instruction,
                             part=part, seed=seed, params=params.to_dict() | {"seed": seed}, level=level or {}))
 
-    for c in config.categories:
+    for c in cats:
         for i in range(config.trials_per_category):
             make(f"main-{c}-{i:04d}", "main", c, i, config.pipeline_params())
-    cats = list(config.categories)
+    if config.antipodal:
+        for c in cats:
+            for i in range(config.trials_per_category):
+                make(f"antipodal-{c}-{i:04d}", "antipodal", c, i, config.pipeline_params(generator="antipodal"),
+                     {"generator": "antipodal"})
 
     def cycled(j):                       # the j-th paired trial: category, index within it
         return cats[j % len(cats)], j // len(cats)

@@ -1,91 +1,146 @@
-"""The paper's tables from a results folder: Table II (methods, paired t-tests), Table III
-(per category), Table IV (T × sampler), Fig. 2's data (robustness), Q_geo's accuracy and
-the latency breakdown. Metrics are BatchMetrics' (Sec. IV-B): GSR over trials, SAR over
-physically successful grasps (both finger contacts within 2 cm of the target part's surface,
-pipeline/alignment.py), H-Mean of the two; ``sar_fingers_on_part`` is SAR by the stricter rule
-(both contacts on the part's faces). Trials that errored are not in any metric;
-their count is reported beside it.
+"""The tables from a results folder: Table II (methods per suite, intervals, paired tests,
+chance), Table III (per category and asked part), Table IV (T × sampler), Fig. 2's data
+(robustness), Q_geo's accuracy and the latency breakdown.
+
+Benchmark v2's metrics (bench/judging.py judges each g* against the part the trial asked):
+GSR over trials, SAR over held grasps, H-Mean of the two; SAR by the strict rule (both finger
+contacts within 5 mm of the asked part) first, the paper's 2 cm rule beside it. Table II's
+figures are over the trials that ask for a part; whole-object asks (any held grasp is aligned)
+are reported apart, so they cannot lift SAR. Intervals: 95 % bootstrap clustered by object
+instance; tests: paired sign-flip by instance (bench/stats.py). Trials that errored are in
+no metric; their count is reported beside them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ovgrasp_studio.bench.methods import PAPER, PAPER_NAMES
-from ovgrasp_studio.pipeline.live import BatchMetrics
+from ovgrasp_studio.bench import stats
+from ovgrasp_studio.bench.methods import LABELS, PAPER
 
-# Issue 7's targets for ours on this suite (the paper: 86.5 / 90.3 / 88.4).
-TARGETS = {"gsr": 0.90, "sar": 0.92, "hmean": 0.91}
+# Issue 18's targets for ours on the test split, strict SAR.
+TARGETS = {"seen": {"gsr": 0.90, "sar_strict": 0.85, "hmean_strict": 0.87},
+           "unseen": {"gsr": 0.80, "sar_strict": 0.60}}
+TARGET_P = 0.01                     # ours must beat every other row on seen strict H-Mean at this p
 PAPER_TABLE4 = {5: (45.8, 62.4, 132.5), 10: (68.2, 75.6, 268.4), 25: (85.4, 90.3, 685.2), 50: (86.8, 91.5, 1342.6),
                 100: (87.2, 92.0, 2715.3)}
 LATENCY_GROUPS = {"parse": ("parse",), "grounding": ("render", "segment", "score", "fuse"),
                   "generation": ("encode", "generate", "assess"), "ranking": ("rank",)}
 PAPER_LATENCY = {"parse": 125.6, "grounding": 315.4, "generation": 678.5, "ranking": 84.5, "total": 1204}
+WHOLE = "(whole object)"            # Table III's row name for whole-object asks
 
 
 def metrics(verdicts: list[dict]) -> dict:
-    m = BatchMetrics.from_verdicts(verdicts).to_dict()
-    m["held"] = sum(1 for v in verdicts if v["success"])
-    m["held_on_part"] = sum(1 for v in verdicts if v["success"] and v["semantic_ok"])
-    # the strict reading beside the paper's: both finger contacts on faces of the asked-for part
-    strict = sum(1 for v in verdicts if v["success"] and v.get("fingers_on_part"))
-    m["sar_fingers_on_part"] = strict / m["held"] if m["held"] else 0.0
-    return m
+    """GSR, SAR by both rules and H-Mean for verdicts with "success", "strict", "paper"."""
+    n = len(verdicts)
+    held = sum(1 for v in verdicts if v["success"])
+    strict = sum(1 for v in verdicts if v["success"] and v["strict"])
+    paper = sum(1 for v in verdicts if v["success"] and v["paper"])
+    gsr = held / n if n else 0.0
+
+    def hmean(sar):
+        return 2 * gsr * sar / (gsr + sar) if gsr + sar else 0.0
+
+    sar_strict, sar_2cm = (strict / held if held else 0.0), (paper / held if held else 0.0)
+    types: dict[str, int] = {}
+    for v in verdicts:
+        types[v["failure_type"]] = types.get(v["failure_type"], 0) + 1
+    return {"n": n, "held": held, "held_strict": strict, "held_2cm": paper, "gsr": gsr, "sar_strict": sar_strict,
+            "sar_2cm": sar_2cm, "hmean_strict": hmean(sar_strict), "hmean_2cm": hmean(sar_2cm),
+            "failure_types": dict(sorted(types.items()))}
 
 
 def record_verdict(record: dict) -> dict:
-    """The pipeline's own verdict (ours at the run's parameters) from a trial record."""
-    return {"success": bool(record.get("success")), "semantic_ok": bool(record.get("semantic_ok")),
-            "fingers_on_part": bool(record.get("fingers_on_part")), "failure_type": record.get("failure_type") or "grounding_miss"}
+    """A trial record's own verdict (ours at the run's parameters), judged against the asked part
+    (``asked``); records of benchmark v1 fall back to the session's 2 cm / on-part checks."""
+    asked = record.get("asked")
+    if asked is not None:
+        return asked
+    return {"success": bool(record.get("success")), "strict": bool(record.get("fingers_on_part")),
+            "paper": bool(record.get("semantic_ok")), "failure_type": record.get("failure_type") or "no_grasp"}
 
 
 def indicator(verdict: dict) -> int:
-    """Per-trial outcome the t-tests pair: held by the asked-for part."""
-    return int(bool(verdict["success"]) and bool(verdict["semantic_ok"]))
+    """Per-trial outcome the paired tests compare: held by the asked-for part (strict rule)."""
+    return int(bool(verdict["success"]) and bool(verdict["strict"]))
 
 
-def paired_t(ours: list[int], other: list[int]) -> dict:
-    from scipy.stats import ttest_rel
+def _with_ci(rows: list[dict], m: str) -> dict:
+    verdicts = [r["methods"][m] for r in rows]
+    out = metrics(verdicts) | {"label": LABELS.get(m, m)}
+    if verdicts:
+        ci = stats.cluster_bootstrap([v["success"] for v in verdicts], [v["strict"] for v in verdicts],
+                                     [r["object"] for r in rows])
+        out["ci"] = {"gsr": ci["gsr"].to_dict()["ci95"], "sar_strict": ci["sar"].to_dict()["ci95"],
+                     "hmean_strict": ci["hmean"].to_dict()["ci95"]}
+    return out
 
-    a, b = np.asarray(ours, float), np.asarray(other, float)
-    out = {"n": int(len(a)), "mean_diff": float(np.mean(a - b)) if len(a) else None}
-    if len(a) < 2:
-        return out | {"p": None, "t": None, "note": "fewer than 2 paired trials"}
-    if np.all(a - b == a[0] - b[0]):
-        return out | {"p": None, "t": None, "note": "the differences are constant (often: identical choices)"}
-    res = ttest_rel(a, b)
-    return out | {"p": float(res.pvalue), "t": float(res.statistic), "note": None}
+
+def chance(rows: list[dict]) -> dict:
+    """Chance rates: the share of every MuJoCo-held candidate of these trials' pools aligned by each rule."""
+    held = sum(r["chance"]["held"] for r in rows)
+    return {"held_candidates": held,
+            "strict": sum(r["chance"]["strict"] for r in rows) / held if held else None,
+            "2cm": sum(r["chance"]["paper"] for r in rows) / held if held else None}
+
+
+def suite_table(rows: list[dict], methods) -> dict:
+    """One suite's Table II: part asks in the figures, whole-object asks apart."""
+    part_rows = [r for r in rows if r["part"] is not None]
+    whole = [r for r in rows if r["part"] is None]
+    present = [m for m in methods if part_rows and all(m in r["methods"] for r in part_rows)]
+    out = {"n_trials": len(part_rows), "instances": len({r["object"] for r in part_rows}),
+           "methods": {m: _with_ci(part_rows, m) for m in present}, "p_values": {}, "tests": {},
+           "chance": chance(part_rows),
+           "whole_object": {m: {k: v for k, v in metrics([r["methods"][m] for r in whole]).items()
+                                if k in ("n", "held", "gsr")} for m in present if whole}}
+    if "ours" in present:
+        ours = [indicator(r["methods"]["ours"]) for r in part_rows]
+        for m in present:
+            if m != "ours":
+                test = stats.paired_sign_flip(ours, [indicator(r["methods"][m]) for r in part_rows],
+                                              [r["object"] for r in part_rows])
+                out["tests"][m] = test
+                out["p_values"][m] = test["p"]
+    return out
 
 
 def table2(rows: list[dict], methods, errors: int = 0) -> dict:
-    """rows: one per main trial, {"trial", "category", "methods": {m: verdict}}."""
-    out = {"methods": {}, "order": list(methods), "p_values": {}, "t_tests": {}, "errors": errors, "paper": {},
-           "t_test_outcome": "per trial: 1 if g* was held by the asked-for part, else 0 (scipy.stats.ttest_rel)"}
-    for m in methods:
-        out["methods"][m] = metrics([r["methods"][m] for r in rows])
-        out["methods"][m]["label"] = PAPER_NAMES[m]
-        out["paper"][m] = dict(zip(("gsr", "sar", "hmean"), (x / 100 for x in PAPER[m]))) if m in PAPER else None
-    ours = [indicator(r["methods"]["ours"]) for r in rows]
-    for m in methods:
-        if m != "ours":
-            test = paired_t(ours, [indicator(r["methods"][m]) for r in rows])
-            out["t_tests"][m] = test
-            out["p_values"][m] = test["p"]
-    o = out["methods"]["ours"]
-    out["targets"] = {k: {"target": t, "value": o[k], "met": o[k] >= t, "missed_by": max(0.0, t - o[k])}
-                      for k, t in TARGETS.items()}
-    pattern = {}
-    if "geometry-only" in out["methods"]:
-        pattern["geometry-only has lower SAR than ours"] = out["methods"]["geometry-only"]["sar"] < o["sar"]
-    if "cascade" in out["methods"]:
-        pattern["cascade has lower GSR than ours"] = out["methods"]["cascade"]["gsr"] < o["gsr"]
-    out["pattern"] = pattern
-    out["why"] = failure_summary(o)
+    """rows: one per main trial, {"trial", "category", "suite", "object", "part", "methods", "chance"}."""
+    suites = {s: suite_table([r for r in rows if r["suite"] == s], methods)
+              for s in ("seen", "unseen") if any(r["suite"] == s and r["part"] is not None for r in rows)}
+    out = {"suites": suites, "order": list(methods), "errors": errors,
+           "rules": {"strict": f"both finger contacts within {stats.STRICT_M * 1000:g} mm of the asked part",
+                     "2cm": f"both within {stats.PAPER_M * 100:g} cm (the paper's delta)"},
+           "paired_test": "per trial: 1 if g* was held with both contacts on the asked part (strict), else 0; "
+                          "two-sided sign-flip test clustered by object instance (bench/stats.py)",
+           "paper": {"note": "the paper's Table II/VI on its own suite and its own baselines: not comparable",
+                     "rows": {k: dict(zip(("gsr", "sar", "hmean"), (x / 100 for x in v))) for k, v in PAPER.items()}}}
+    out["targets"] = targets(suites)
+    return out
+
+
+def targets(suites: dict) -> dict:
+    """Issue 18's targets, met or missed by how much (only for the suites that ran)."""
+    out = {}
+    for s, goals in TARGETS.items():
+        o = suites.get(s, {}).get("methods", {}).get("ours")
+        if o is None:
+            continue
+        out[s] = {k: {"target": t, "value": o[k], "met": o[k] >= t, "missed_by": max(0.0, t - o[k])}
+                  for k, t in goals.items()}
+    seen = suites.get("seen")
+    if seen and "ours" in seen["methods"]:
+        o = seen["methods"]["ours"]["hmean_strict"]
+        out["seen_beats_every_row"] = {
+            m: {"ours_hmean": o, "other_hmean": r["hmean_strict"], "p": seen["p_values"].get(m),
+                "met": o > r["hmean_strict"] and (seen["p_values"].get(m) or 1.0) < TARGET_P}
+            for m, r in seen["methods"].items() if m != "ours"}
     return out
 
 
 def failure_summary(m: dict) -> str:
-    """Where ours loses trials, from the failure taxonomy (pipeline.evaluation)."""
+    """Where ours loses trials, from the failure taxonomy (bench/judging.py)."""
     n = m["n"] or 1
     types = {k: v for k, v in m["failure_types"].items() if k != "success"}
     if not types:
@@ -95,12 +150,15 @@ def failure_summary(m: dict) -> str:
 
 
 def table3(rows: list[dict], methods) -> dict:
-    cats = sorted({r["category"] for r in rows})
-    out = {"categories": {}}
-    for c in cats:
-        sub = [r for r in rows if r["category"] == c]
-        out["categories"][c] = {m: metrics([r["methods"][m] for r in sub]) for m in methods}
-    out["average"] = {m: metrics([r["methods"][m] for r in rows]) for m in methods}
+    """Per (category, asked part): every method's figures, the row's chance rates, ours' failures."""
+    keys = sorted({(r["suite"], r["category"], r["part"] or WHOLE) for r in rows})
+    out = {"rows": []}
+    for suite, category, part in keys:
+        sub = [r for r in rows if r["category"] == category and (r["part"] or WHOLE) == part]
+        present = [m for m in methods if all(m in r["methods"] for r in sub)]
+        out["rows"].append({"suite": suite, "category": category, "part": part, "n": len(sub),
+                            "chance": chance(sub),
+                            "methods": {m: metrics([r["methods"][m] for r in sub]) for m in present}})
     return out
 
 
@@ -116,8 +174,8 @@ def table4(records: list[dict]) -> dict:
     out = {"cells": [], "paper_ddpm": {str(t): dict(zip(("gsr", "sar", "ms"), v)) for t, v in PAPER_TABLE4.items()}}
     for (sampler, steps), recs in sorted(cells.items()):
         m = metrics([record_verdict(r) for r in recs])
-        out["cells"].append({"sampler": sampler, "steps": steps, "n": m["n"], "gsr": m["gsr"], "sar": m["sar"],
-                             "hmean": m["hmean"],
+        out["cells"].append({"sampler": sampler, "steps": steps, "n": m["n"], "gsr": m["gsr"],
+                             "sar_strict": m["sar_strict"], "sar_2cm": m["sar_2cm"], "hmean_strict": m["hmean_strict"],
                              "denoise_ms": _mean([r["timings_ms"].get("generate") for r in recs]),
                              "encode_ms": _mean([r["timings_ms"].get("encode") for r in recs])})
     return out
@@ -131,8 +189,8 @@ def robustness(visible: list[dict], density: list[dict]) -> dict:
         rows = []
         for level, recs in sorted(groups.items(), reverse=True):
             m = metrics([record_verdict(r) for r in recs])
-            row = {key: level, "n": m["n"], "gsr": m["gsr"], "sar": m["sar"], "hmean": m["hmean"],
-                   "failure_types": m["failure_types"]}
+            row = {key: level, "n": m["n"], "gsr": m["gsr"], "sar_strict": m["sar_strict"], "sar_2cm": m["sar_2cm"],
+                   "hmean_strict": m["hmean_strict"], "failure_types": m["failure_types"]}
             if key == "visible_ratio":
                 row["kept_fraction"] = _mean([(r.get("occlusion") or {}).get("kept", 1) /
                                               max((r.get("occlusion") or {}).get("observed", 1), 1) for r in recs])

@@ -55,6 +55,7 @@ def run_trial(spec: dict, store_root: str) -> dict:
                    "error": None}
         if "occlusion" in result:
             record["occlusion"] = result["occlusion"]
+        record["asked"] = judge_asked(result["session"], store_root, spec["part"])
     except BaseException as exc:                       # noqa: BLE001 - a trial's failure is data
         if isinstance(exc, KeyboardInterrupt):
             raise
@@ -62,6 +63,18 @@ def run_trial(spec: dict, store_root: str) -> dict:
                    "traceback": traceback.format_exc(limit=8)[-4000:]}
     record["wall_s"] = round(time.perf_counter() - started, 3)
     return record
+
+
+def judge_asked(session_id: str, store_root: str, part: str | None) -> dict | None:
+    """g* judged against the part the trial asked (bench/judging.py); None when nothing was simulated."""
+    from ovgrasp_studio.bench.judging import AskJudge
+    from ovgrasp_studio.pipeline.live import LiveSession
+
+    live = LiveSession.load(session_id, store_root)
+    if live.outcomes is None:
+        return None
+    ranking = live.rank()
+    return AskJudge.of(live, part).verdict(ranking.best, ranking.mode)
 
 
 def _run(spec: dict, store_root: str) -> dict:

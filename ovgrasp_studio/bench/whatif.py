@@ -1,6 +1,10 @@
 """What-ifs over a finished run, from cached outcomes: the studio's BatchEngine
 (pipeline/whatif.py) over the run's main trials; no re-sampling, no re-simulation.
 
+The benchmark's engines judge against the part each trial ASKED for by the strict rule
+(bench/judging.py), not the session's own 2 cm check of the part the parser read, so SAR in a
+what-if or a sweep is Table II's strict SAR and the sweep's choice is made on that figure.
+
 ``time_whatif`` measures re-scoring 1000 trials. A run with fewer trials is replicated to
 1000 for the timing: each replica shares its session's read-only arrays but has its own
 contact and target caches, so every replica does the full work of a distinct trial (the
@@ -17,8 +21,9 @@ from ovgrasp_studio.errors import InvalidInputError
 
 
 def load_engine(folder, progress: bool = False):
-    from ovgrasp_studio.pipeline.whatif import BatchEngine, SessionEngine
+    from ovgrasp_studio.bench.judging import AskJudge
     from ovgrasp_studio.pipeline.live import LiveSession
+    from ovgrasp_studio.pipeline.whatif import BatchEngine, SessionEngine
 
     records = folder.ok_records("main")
     if not records:
@@ -29,7 +34,10 @@ def load_engine(folder, progress: bool = False):
     with progress_bar(len(records), "loading sessions", unit="session", enabled=progress) as bar:
         engines = []
         for r in records:
-            engines.append(SessionEngine(LiveSession.load(r["session"], folder.store_root)))
+            engine = SessionEngine(LiveSession.load(r["session"], folder.store_root))
+            if engine.judged:
+                engine.semantic = AskJudge.of(engine.live, r["part"]).aligned["strict"]
+            engines.append(engine)
             bar.update(1)
     return BatchEngine(engines)
 
@@ -46,10 +54,11 @@ def whatif(engine, **changes) -> dict:
     per_cat: dict[str, list] = {}
     for v in result.verdicts:
         per_cat.setdefault(v["category"], []).append(v)
-    from ovgrasp_studio.bench.tables import metrics
+    from ovgrasp_studio.pipeline.live import BatchMetrics
 
-    return {"params": params.to_dict(), "metrics": metrics(result.verdicts), "ms": round(ms, 3),
-            "categories": {c: metrics(vs) for c, vs in sorted(per_cat.items())},
+    return {"params": params.to_dict(), "metrics": result.metrics.to_dict(), "ms": round(ms, 3),
+            "sar_rule": "strict, against the asked part (bench/judging.py)",
+            "categories": {c: BatchMetrics.from_verdicts(vs).to_dict() for c, vs in sorted(per_cat.items())},
             "curve": [p.__dict__ for p in result.curve]}
 
 

@@ -64,11 +64,14 @@ def _bench_summary(out) -> str:
     if not path.exists():
         return ""
     t2 = json.loads(path.read_text())
-    lines = ["method            GSR %   SAR %   H-Mean %   p vs ours"]
-    for m in t2.get("order") or list(t2["methods"]):
-        r, p = t2["methods"][m], t2["p_values"].get(m)
-        lines.append(f"{m:<16} {100 * r['gsr']:6.1f}  {100 * r['sar']:6.1f}  {100 * r['hmean']:8.1f}   "
-                     f"{'' if m == 'ours' else ('-' if p is None else f'{p:.2g}')}")
+    lines = []
+    for suite, st in t2["suites"].items():
+        lines += [f"{suite} ({st['n_trials']} part asks)", "method                      GSR %   SAR % strict   H-Mean % strict"
+                  "   SAR % 2 cm   p vs ours"]
+        for m in [m for m in t2["order"] if m in st["methods"]]:
+            r, p = st["methods"][m], st["p_values"].get(m)
+            lines.append(f"{m:<26} {100 * r['gsr']:6.1f}  {100 * r['sar_strict']:13.1f}  {100 * r['hmean_strict']:15.1f}"
+                         f"  {100 * r['sar_2cm']:11.1f}   {'' if m == 'ours' else ('-' if p is None else f'{p:.2g}')}")
     return "\n".join(lines) + f"\ntables: {Path(out) / 'tables.md'}"
 
 

@@ -90,8 +90,10 @@ class Source:
                               "mesh_hashes": [o.mesh_hash for o in objs]})
 
     def check_instruction(self, target) -> None:
-        """A library object's instruction must name that object's category (when the parser knows
-        the category at all): "grasp the bottle by its neck" on mug/003 is refused, not run."""
+        """A library object's instruction must name that object's category when the parser knows the
+        word it names: "grasp the bottle by its neck" on mug/003 is refused, not run. A word the
+        vocabulary does not know ("the mallet", "the carafe") passes: it may well name the object
+        in front of the camera, and only the scorer can tell (open vocabulary)."""
         if self.kind != "object":
             return
         from ovgrasp_studio.grounding.vocabulary import VOCABULARY
@@ -100,7 +102,8 @@ class Source:
         names = self.object_names
         categories = [load_object(n).category for n in names]
         known = [c for c in categories if c in VOCABULARY]
-        if known and len(known) == len(categories) and target.object not in categories:
+        named_known = getattr(target, "object_known", True)
+        if named_known and known and len(known) == len(categories) and target.object not in categories:
             if len(names) == 1:
                 raise InvalidInputError(
                     f"the instruction asks for a {target.object}, but the scene holds {names[0]} "

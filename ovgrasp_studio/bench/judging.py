@@ -1,0 +1,93 @@
+"""Benchmark v2's judge: each held grasp measured against the part the trial ASKED for.
+
+The session's own check (pipeline/evaluation.alignment) measures against the part the parser
+read, which is right for a user but not for a benchmark: a held-out word ("the helve") passes
+through the parser verbatim and names no labelled part, and a misread instruction would be
+judged against its own misreading. The trial record keeps the asked part (Trial.part, which
+the method never sees), and this module measures every candidate's finger contacts to that
+part's mesh surface (pipeline/alignment.PartAlignment), so:
+
+- ``strict``: both finger contacts within bench.stats.STRICT_M (5 mm) of the asked part;
+- ``paper``: both within 2 cm (Sec. IV-B's delta);
+- a whole-object ask (part None) is aligned whenever the grasp holds;
+- the chance rate of a row: the share of the session's MuJoCo-held candidates (every candidate
+  is judged) that pass each rule, i.e. what a uniformly random held grasp of the same pool scores.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ovgrasp_studio.bench.stats import PAPER_M, STRICT_M
+from ovgrasp_studio.pipeline.evaluation import GROUNDING_MIN_PRECISION
+
+RULES = {"strict": STRICT_M, "paper": PAPER_M}
+
+
+@dataclass(frozen=True)
+class AskJudge:
+    """Per candidate of one session: held in MuJoCo, and aligned with the asked part by each rule."""
+
+    part: str | None
+    held: np.ndarray                       # (K,) bool
+    aligned: dict[str, np.ndarray]         # rule -> (K,) bool (held or not)
+    grounding_precision: float | None      # share of P_target on the asked part (None: nothing to measure)
+
+    @classmethod
+    def of(cls, live, part: str | None) -> "AskJudge":
+        from ovgrasp_studio.pipeline.alignment import PartAlignment
+        from ovgrasp_studio.pipeline.evaluation import _object
+
+        outcomes = live.outcomes or []
+        held = np.array([bool(o["success"]) for o in outcomes], bool)
+        if part is None:
+            aligned = {rule: held.copy() for rule in RULES}
+        else:
+            dist = PartAlignment(_object(live.ctx), part).distances(outcomes)
+            finite = np.all(np.isfinite(dist), axis=1)          # both fingers touched, positions stored
+            aligned = {rule: finite & np.all(np.nan_to_num(dist, nan=np.inf) <= m, axis=1)
+                       for rule, m in RULES.items()}
+        return cls(part=part, held=held, aligned=aligned,
+                   grounding_precision=_grounding_precision(live, part))
+
+    def verdict(self, best: int | None, mode: str | None = None) -> dict:
+        """g*'s outcome by both rules and its failure type (v2 taxonomy, below)."""
+        if best is None:
+            return {"best": None, "success": False, "strict": False, "paper": False, "failure_type": "no_grasp",
+                    "mode": mode}
+        held = bool(self.held[best]) if len(self.held) else False
+        strict = held and bool(self.aligned["strict"][best])
+        paper = held and bool(self.aligned["paper"][best])
+        return {"best": int(best), "success": held, "strict": strict, "paper": paper, "mode": mode,
+                "failure_type": self.failure_type(held, strict)}
+
+    def failure_type(self, held: bool, strict: bool) -> str:
+        """success | geometric_miss (not held) | grounding_miss (held off the part, P_target mostly off
+        it too) | semantic_miss (held off the part although P_target was on it: the ranking's choice)."""
+        if not held:
+            return "geometric_miss"
+        if strict:
+            return "success"
+        precision = self.grounding_precision
+        return "grounding_miss" if precision is None or precision < GROUNDING_MIN_PRECISION else "semantic_miss"
+
+    def chance(self) -> dict[str, int]:
+        """Counts behind the row's chance rate: held candidates, and those aligned by each rule."""
+        return {"held": int(self.held.sum())} | {rule: int((self.held & a).sum()) for rule, a in self.aligned.items()}
+
+
+def _grounding_precision(live, part: str | None) -> float | None:
+    """The share of P_target (at the session's tau_s) on the asked part of the judged object."""
+    files = live.files
+    pc = files.cloud()
+    if part is None or pc.part_id is None or part not in files.part_names():
+        return None
+    in_target = files.point_scores(stored=True) > live.ranking_params().tau_s
+    if not in_target.any():
+        return 0.0
+    on_part = pc.part_id == files.part_names().index(part)
+    if pc.object_id is not None:
+        on_part &= pc.object_id == files.judged_object()
+    return float(np.count_nonzero(in_target & on_part) / np.count_nonzero(in_target))
