@@ -18,6 +18,13 @@ def fake_trial(spec, store_root):
         time.sleep(120)
     if spec["id"] == "raise":
         raise RuntimeError("never escapes run_trial in real use")
+    if spec["id"] == "child":                 # CoACD's crash guard starts a child process inside a trial
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        with cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
+            return {"trial": spec["id"], "status": "ok", "child_pid": pool.submit(os.getpid).result(),
+                    "pid": os.getpid()}
     return {"trial": spec["id"], "status": "ok", "pid": os.getpid(), "store": store_root}
 
 
@@ -33,6 +40,12 @@ def test_a_crashed_local_worker_loses_only_its_trial():
     assert by_id["boom"]["status"] == "error" and "exit code 7" in by_id["boom"]["error"]
     assert all(by_id[t]["status"] == "ok" and by_id[t]["store"] == "/tmp/s" for t in "abcd")
     assert by_id["a"]["pid"] != os.getpid()
+
+
+def test_a_trial_may_start_a_child_process():
+    """Workers are not daemonic (a daemonic process may not have children): PDEATHSIG stops them."""
+    (record,) = LocalExecutor(workers=1).map([spec("child")], "/tmp/s", fake_trial)
+    assert record["status"] == "ok" and record["child_pid"] not in (record["pid"], os.getpid())
 
 
 def test_an_interrupted_map_stops_busy_workers_at_once():

@@ -82,7 +82,9 @@ class LocalExecutor:
 
     def _start(self, ctx, fn, store_root):
         parent, child = ctx.Pipe()
-        proc = ctx.Process(target=_worker_main, args=(child, fn, store_root, self.threads, os.getpid()), daemon=True)
+        # Not daemonic: a trial may start a child of its own (CoACD's crash guard in objects/collision.py);
+        # PR_SET_PDEATHSIG and map()'s finally block stop the workers instead.
+        proc = ctx.Process(target=_worker_main, args=(child, fn, store_root, self.threads, os.getpid()), daemon=False)
         proc.start()
         child.close()
         return proc, parent
