@@ -53,3 +53,19 @@ def test_rates_stay_in_the_unit_interval(rows):
     ci = cluster_bootstrap(held, on, clusters, n_boot=50)
     for v in ci.values():
         assert 0.0 <= v.low <= v.high <= 1.0 and 0.0 <= v.value <= 1.0
+
+
+def test_the_asked_part_judge_types_failures_and_counts_chance():
+    from ovgrasp_studio.bench.judging import AskJudge
+
+    held = np.array([True, True, True, False])
+    strict = np.array([True, False, False, False])
+    paper = np.array([True, True, False, False])
+    judge = AskJudge(part="handle", held=held, aligned={"strict": strict, "paper": paper}, grounding_precision=0.8)
+    assert judge.verdict(0)["failure_type"] == "success"
+    assert judge.verdict(1) | {} == {"best": 1, "success": True, "strict": False, "paper": True, "mode": None,
+                                     "failure_type": "semantic_miss"}     # P_target was on the part: the ranking
+    assert judge.verdict(3)["failure_type"] == "geometric_miss" and judge.verdict(None)["failure_type"] == "no_grasp"
+    off = AskJudge(part="handle", held=held, aligned={"strict": strict, "paper": paper}, grounding_precision=0.2)
+    assert off.verdict(2)["failure_type"] == "grounding_miss"             # P_target mostly off the part
+    assert judge.chance() == {"held": 3, "strict": 1, "paper": 2}
