@@ -28,9 +28,11 @@ import numpy as np
 from ovgrasp_studio import gripper
 from ovgrasp_studio.datagen import feasibility
 from ovgrasp_studio.errors import InvalidInputError
+from ovgrasp_studio.generation import antipodal_geometry
+# the mesh-free half of the recipe, shared with the cloud sampler (generation/antipodal_cloud.py)
+from ovgrasp_studio.generation.antipodal_geometry import (PAD_HALF_LENGTH, hand_poses_on_pairs,  # noqa: F401
+                                                          perpendicular_basis, sample_in_cone)
 from ovgrasp_studio.objects.model import ObjectModel
-
-PAD_HALF_LENGTH = 0.5 * (gripper.PAD_Z_MAX - gripper.PAD_Z_MIN)   # 8.8 mm along the approach
 RAY_START_OFFSET = 1e-4   # start rays just inside the surface so they do not hit their own face
 
 
@@ -83,26 +85,6 @@ class AntipodalCandidates:
         return len(self.poses)
 
 
-def sample_in_cone(axes: np.ndarray, half_angle: float, rng: np.random.Generator) -> np.ndarray:
-    """(N, 3) unit vectors uniform over the solid angle of the cone of ``half_angle`` about each axis."""
-    axes = axes / np.linalg.norm(axes, axis=1, keepdims=True)
-    n = len(axes)
-    cos_t = rng.uniform(math.cos(half_angle), 1.0, n)
-    sin_t = np.sqrt(np.clip(1.0 - cos_t**2, 0.0, None))
-    phi = rng.uniform(0.0, 2 * math.pi, n)
-    u, v = perpendicular_basis(axes)
-    return cos_t[:, None] * axes + sin_t[:, None] * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v)
-
-
-def perpendicular_basis(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors (N, 3) each, orthogonal to each axis and to each other (u x v = axis)."""
-    helper = np.eye(3)[np.argmin(np.abs(axes), axis=1)]   # the coordinate axis least aligned
-    u = np.cross(axes, helper)
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    v = np.cross(axes, u)
-    return u, v
-
-
 def contact_pairs(obj: ObjectModel, n: int, rng: np.random.Generator, config: AntipodalConfig) -> tuple[np.ndarray, np.ndarray]:
     """Antipodal pairs from ``n`` sampled contacts: (p1 (P, 3), p2 (P, 3)) in the object frame."""
     points, normals, _ = obj.sample_surface(int(n), seed=int(rng.integers(2**31)))
@@ -124,34 +106,16 @@ def poses_around_pairs(p1: np.ndarray, p2: np.ndarray, rng: np.random.Generator,
     """Hand poses (P*A, 4, 4) float64 for each pair and A approaches; contacts repeated alongside."""
     a = config.approaches_per_pair
     p1, p2 = np.repeat(p1, a, axis=0), np.repeat(p2, a, axis=0)
-    y = (p2 - p1) / np.linalg.norm(p2 - p1, axis=1, keepdims=True)
-    u, v = perpendicular_basis(y)
-    theta = rng.uniform(0.0, 2 * math.pi, len(y))
-    z = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * v
-    x = np.cross(y, z)
-    depth = rng.uniform(*config.depth_range, len(y))
-    tcp = 0.5 * (p1 + p2) + depth[:, None] * z
-    poses = np.tile(np.eye(4), (len(y), 1, 1))
-    poses[:, :3, 0], poses[:, :3, 1], poses[:, :3, 2] = x, y, z
-    poses[:, :3, 3] = tcp - gripper.TCP_Z * z
-    return poses, np.stack([p1, p2], axis=1), depth
+    theta = rng.uniform(0.0, 2 * math.pi, len(p1))
+    depth = rng.uniform(*config.depth_range, len(p1))
+    return hand_poses_on_pairs(p1, p2, theta, depth), np.stack([p1, p2], axis=1), depth
 
 
 def retract_to_clear_table(poses: np.ndarray, depth: np.ndarray, config: AntipodalConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Pull each hand back along its approach until it clears the table, if that keeps the contact on
+    """Pull each hand back along its approach until it clears the table (z = 0), if that keeps the contact on
     the pad; returns the moved poses and a (K,) bool of the poses that now clear the table."""
-    poses = poses.copy()
-    lowest = feasibility.lowest_hand_z(poses)
-    approach_z = poses[:, 2, 2]
-    short = config.table_clearance - lowest                      # > 0: how far the hand must rise
-    need = short > 0
-    # moving the hand by s along its approach raises its lowest point by -s * approach_z
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shift = np.where(need & (approach_z < -1e-6), short / approach_z, 0.0)   # negative: a pull-back
-    new_depth = depth + shift
-    fixable = need & (approach_z < -1e-6) & (new_depth >= -config.max_retract)
-    poses[fixable, :3, 3] += shift[fixable, None] * poses[fixable, :3, 2]
-    return poses, (~need) | fixable
+    return antipodal_geometry.retract_to_clear_table(poses, depth, clearance=config.table_clearance,
+                                                     max_retract=config.max_retract)
 
 
 def sample_antipodal(obj: ObjectModel, n_contacts: int, rng: np.random.Generator,

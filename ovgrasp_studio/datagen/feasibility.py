@@ -25,30 +25,9 @@ def clears_table(poses: np.ndarray, clearance: float = 0.0) -> np.ndarray:
     return lowest_hand_z(poses) >= clearance
 
 
-def _hand_frame_coords(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N, K, 3) float32 coordinates of every point in every hand frame, via one matrix product."""
-    rot = poses[:, :3, :3].astype(np.float32)                       # (K, 3, 3), columns = hand axes
-    rcat = rot.transpose(1, 0, 2).reshape(3, -1)                    # (3, 3K): [R_0 | R_1 | ...]
-    local = (points @ rcat).reshape(len(points), len(poses), 3)     # p @ R_k = R_k^T p
-    offset = np.einsum("ki,kij->kj", poses[:, :3, 3].astype(np.float32), rot)   # R_k^T t_k
-    return local - offset[None]
-
-
 def count_points_in_open_hand(poses: np.ndarray, points: np.ndarray, margin: float = 0.0, chunk: int = 256) -> np.ndarray:
-    """(K,) points inside the open hand's boxes: gripper.points_in_hand at OPEN_WIDTH, computed with
-    one BLAS product per chunk of poses instead of a per-pose einsum (about 10x faster here)."""
-    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
-    points = np.asarray(points, np.float32).reshape(-1, 3)
-    boxes = [(b.center.astype(np.float32), (b.half_extents + margin).astype(np.float32))
-             for b in gripper.hand_boxes(OPEN_WIDTH)]
-    counts = np.zeros(len(poses), np.int64)
-    for start in range(0, len(poses), chunk):
-        local = _hand_frame_coords(poses[start:start + chunk], points)
-        inside = np.zeros(local.shape[:2], bool)
-        for center, half in boxes:
-            inside |= (np.abs(local - center) <= half).all(-1)
-        counts[start:start + chunk] = inside.sum(0)
-    return counts
+    """(K,) points inside the open hand's boxes (gripper.count_points_in_hand at OPEN_WIDTH)."""
+    return gripper.count_points_in_hand(poses, points, OPEN_WIDTH, margin, chunk)
 
 
 def collision_free(poses: np.ndarray, surface_points: np.ndarray, margin: float = 0.0) -> np.ndarray:
