@@ -122,3 +122,33 @@ def test_a_session_says_which_schema_its_params_have():
     newer = PipelineParams.SCHEMA_VERSION + 1
     with pytest.raises(InvalidInputError, match=f"schema version {newer}"):
         PipelineParams.from_dict({}, version=newer)
+
+
+def test_schema_4_sessions_were_generated_by_the_diffusion_model():
+    old = {k: v for k, v in PipelineParams().to_dict().items() if k != "generator"}
+    assert PipelineParams.from_dict(old, version=4).generator == "diffusion"
+    assert PipelineParams.of_session({"params": old, "params_version": 4}) == PipelineParams()
+    given = PipelineParams.from_dict({"generator": "antipodal"}, version=4)
+    assert given.generator == "antipodal"                            # the migration fills in, never overwrites
+    with pytest.raises(InvalidInputError, match="generator"):
+        PipelineParams(generator="gan")
+    with pytest.raises(InvalidInputError):
+        PipelineParams().with_ranking(generator="antipodal")      # a new generator means new candidates
+
+
+def test_the_generator_choice_leaves_every_diffusion_sessions_generate_hash_as_it_was(session):
+    """generate's hash takes the generator only when it is not the diffusion model, so sessions
+    made before the choice (and every diffusion run) stay current: `run --resume` re-samples nothing."""
+    from ovgrasp_studio.pipeline.graph import stage_hashes
+    from ovgrasp_studio.session.manifest import input_hash
+
+    generate = next(s for s in STAGES if s.name == "generate")
+    diffusion = ctx_for(session, PipelineParams())
+    hashes = stage_hashes(STAGES, diffusion)
+    values = PipelineParams().to_dict()
+    before = input_hash("generate", diffusion.inputs, {p: values[p] for p in generate.params},
+                        [hashes["segment_scene"]], None)           # the formula when generate had no extra inputs
+    assert hashes["generate"] == before
+    antipodal = stage_hashes(STAGES, ctx_for(session, PipelineParams(generator="antipodal")))
+    assert antipodal["generate"] != hashes["generate"] and antipodal["segment_scene"] == hashes["segment_scene"]
+    assert antipodal["simulate"] != hashes["simulate"] and antipodal["fuse"] == hashes["fuse"]

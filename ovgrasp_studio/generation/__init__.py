@@ -6,6 +6,7 @@
     process    schedule.py, diffusion.py   noise levels, q(G_s | G_0), the loss of Eq. (1)
     samplers   schedulers.py   DDPM (ancestral) and DDIM (deterministic) behind one interface
     sampling   sampling.py     sample_grasps -> SampleResult (poses, trajectory, noise levels)
+    baseline   antipodal_cloud.py   sample_antipodal: classical friction-cone pairs on the observed cloud
     Q_geo      qgeo.py         local-cloud grasp quality network and its BCE loss
     storage    checkpoint.py   safetensors + JSON config
     training   train.py, dataset.py   seeded AdamW + cosine loops over any GraspDataset
@@ -28,6 +29,7 @@ _EXPORTS = {
     "save_loss_curve": "plots",
     "QGeo": "qgeo", "QGeoConfig": "qgeo", "qgeo_loss": "qgeo", "score_grasps": "qgeo",
     "SampleResult": "sampling", "sample_grasps": "sampling",
+    "AntipodalCloudConfig": "antipodal_cloud", "AntipodalResult": "antipodal_cloud", "sample_antipodal": "antipodal_cloud",
     "DDIMScheduler": "schedulers", "DDPMScheduler": "schedulers", "make_scheduler": "schedulers",
     "TrainConfig": "train", "TrainResult": "train", "evaluate_qgeo": "train", "train_discriminator": "train",
     "train_generator": "train",

@@ -23,7 +23,7 @@ from ovgrasp_studio.notebook.denoise import DenoiseStepper
 from ovgrasp_studio.pipeline.sessions import open_live, open_many
 from ovgrasp_studio.pipeline.whatif import BatchEngine, BatchResult
 from ovgrasp_studio.pipeline.alignment import distance_text
-from ovgrasp_studio.pipeline.wording import verdict_words
+from ovgrasp_studio.pipeline.wording import no_steps_words, verdict_words
 from ovgrasp_studio.ranking import Ranking, RankingParams
 
 TOP_ROWS = 10
@@ -110,8 +110,11 @@ class SessionPanel:
         self.viewer, note = make_viewer(live.session, viewer)
         if note:
             self.message.value = note
-        traj = live.files.trajectory() if live.files.has_trajectory() else None
+        traj = live.files.trajectory() if live.files.has_denoising_steps() else None
         self.stepper = DenoiseStepper(traj, self.viewer) if traj is not None else None
+        # the antipodal baseline has no steps to slide over: say so where the slider would be
+        self.no_steps = (W.HTML(f"<span style='color:#57606a'>{H.esc(no_steps_words(live.files.generator()))}</span>")
+                         if traj is None and live.files.has_trajectory() else None)
         self.save_button = W.Button(description="Save as variant", tooltip="store this ranking as a named variant")
         self.save_button.on_click(lambda _b: self.save_variant())
         self.report_button = W.Button(description="Write report", tooltip="self-contained HTML report of this session")
@@ -120,6 +123,8 @@ class SessionPanel:
         left = [W.HTML(header_html(live)), self.sliders.widget]
         if self.stepper is not None:
             left.append(self.stepper.widget)
+        elif self.no_steps is not None:
+            left.append(self.no_steps)
         left += [W.HBox([self.save_button, self.report_button]), self.message, self.verdict_html, self.timing]
         parts = [W.HBox([W.VBox(left), W.VBox([W.HTML("<b>Ranked grasps</b>"), self.ranking_html])])]
         if self.viewer is not None:

@@ -54,8 +54,11 @@ class ModelRegistry:
         A load that fails there is simply not cached: the stage that needs the model loads it
         again on the run's own thread and reports the error as it always does.
         """
+        # the antipodal baseline needs no generator weights, only open3d's normals (~1 s to import)
+        generate = self.generator if params.generator == "diffusion" else (lambda: __import__("open3d"))
+
         def work():
-            for load in (lambda: self.scorer(params).text_encoder, self.generator, self.qgeo,
+            for load in (lambda: self.scorer(params).text_encoder, generate, self.qgeo,
                          lambda: __import__("pandas"), lambda: __import__("rerun")):
                 try:
                     load()

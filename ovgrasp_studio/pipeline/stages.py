@@ -28,6 +28,13 @@ def _mask_corrections(ctx):
     return [note["file"] for note in ctx.files.correction_notes()]
 
 
+def _generator(ctx):
+    """The generator enters generate's hash only when it is not the diffusion model, so every
+    diffusion session keeps the hash it had before the choice existed (a resume re-samples and
+    re-simulates nothing); an antipodal run hashes its sampler's settings too."""
+    return geometric.generator_inputs(ctx.params)
+
+
 STAGES: list[Stage] = [
     Stage("observe", run_observe, params=("seed", "n_points", "appearance", "clean_depth")),
     Stage("segment_scene", run_segment_scene, deps=("observe",), params=("seed", "n_points")),
@@ -38,7 +45,8 @@ STAGES: list[Stage] = [
     Stage("score", semantic.run_score, deps=("segment", "parse"), params=("scorer", "scorer_checkpoint")),
     Stage("fuse", semantic.run_fuse, deps=("score",), extra_inputs=_mask_corrections),
     Stage("generate", geometric.run_generate, deps=("segment_scene",),
-          params=("candidates", "steps", "sampler", "temperature", "seed", "collision_filter")),
+          params=("candidates", "steps", "sampler", "temperature", "seed", "collision_filter"),
+          extra_inputs=_generator),
     Stage("assess", geometric.run_assess, deps=("generate",)),
     Stage("contacts", geometric.run_contacts, deps=("generate",)),
     Stage("simulate", evaluation.run_simulate, deps=("generate",), needs_ground_truth=True),

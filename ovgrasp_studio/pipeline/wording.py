@@ -38,3 +38,9 @@ def verdict_words(verdict: dict, part: str | None) -> str:
     if verdict.get("best") is None:
         return f"no grasp chosen: {verdict.get('reason') or 'grounding failed'}"
     return held_words(verdict.get("success"), verdict.get("reason"), verdict.get("semantic_ok"), part)
+
+
+def no_steps_words(generator: str | None) -> str:
+    """What every surface that shows the denoising steps says for a session generated without
+    any (the recording, the tuning panel): "no denoising steps: antipodal generator"."""
+    return f"no denoising steps: {generator or 'unknown'} generator"

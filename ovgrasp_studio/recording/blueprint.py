@@ -10,6 +10,9 @@
     ├──────────┬───────────────────┴──────┬─────────────────────┤
     │ summary  │ noise levels (denoise)   │ prediction norms    │
     └──────────┴──────────────────────────┴─────────────────────┘
+
+A session without denoising steps (the antipodal baseline) opens on the rank timeline, and its
+two plots give way to one panel saying "no denoising steps: antipodal generator".
 """
 
 from __future__ import annotations
@@ -21,7 +24,9 @@ import numpy as np
 import rerun.blueprint as rrb
 from rerun.blueprint.archetypes import DataframeQuery
 
+from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.recording.data import SessionData
+from ovgrasp_studio.recording.log_generation import GENERATION_NOTE
 from ovgrasp_studio.recording.log_ranking import RankingPaths
 from ovgrasp_studio.recording.log_ranking import TIMELINE as TABLE_TIMELINE
 from ovgrasp_studio.recording.log_rollouts import rollout_candidates, rollout_root
@@ -43,6 +48,7 @@ class Layout:
     initial_timeline: str = "denoise_step"
     rollout_names: dict = field(default_factory=dict)
     has_segmentation: bool = False
+    has_steps: bool = True            # False: the generator had no denoising steps to plot
 
 
 def plan_layout(data: SessionData, ranked_order: list[int] | None = None) -> Layout:
@@ -55,6 +61,7 @@ def plan_layout(data: SessionData, ranked_order: list[int] | None = None) -> Lay
         distance = max(3.2 * radius, 0.25)
         eye = (tuple(float(x) for x in centre + distance * EYE_DIRECTION), tuple(float(x) for x in centre))
     has_views = s.stage_status("views") == "complete" and s.has("views", "views.npz")
+    steps = _has_steps(data)
     rollouts = tuple(rollout_candidates(data, ranked_order)) if s.stage_status("rollouts") == "complete" else ()
     variants = tuple((name, RankingPaths.variant(name, info)) for name, info in data.variants().items())
     return Layout(n_views=data.files.n_views() if has_views else 0,
@@ -62,10 +69,19 @@ def plan_layout(data: SessionData, ranked_order: list[int] | None = None) -> Lay
                   has_scores=s.stage_status("fuse") == "complete" and s.has("fuse", "point_scores.npy"),
                   rollouts=rollouts, variants=variants, eye=eye,
                   has_segmentation=s.stage_status("segment_scene") == "complete" and s.has("segment_scene", "scene_labels.npy"),
-                  initial_timeline="denoise_step" if s.has("generate", "trajectory.npz") else "rank",
+                  initial_timeline="denoise_step" if s.has("generate", "trajectory.npz") and steps else "rank",
+                  has_steps=steps,
                   rollout_names={k: f"Rollout: grasp {k}" + (f" (rank {ranked_order.index(k) + 1})"
                                                             if ranked_order and k in ranked_order else "")
                                  for k in rollouts})
+
+
+def _has_steps(data: SessionData) -> bool:
+    """False only for a readable trajectory.npz without steps (a damaged one is the logger's to note)."""
+    try:
+        return not data.files.has_trajectory() or data.files.has_denoising_steps()
+    except OvgraspError:
+        return True
 
 
 ROLLOUT_ZOOM_OUT = 1.8     # the hand is ~20 cm wide and lifts the object 10 cm: step back
@@ -136,11 +152,12 @@ def build_blueprint(layout: Layout) -> rrb.Blueprint:
                        *(variant_view(layout, name, paths) for name, paths in layout.variants), active_tab=0)
     top = rrb.Horizontal(spatial, rrb.Vertical(image_grid(layout), tables(layout), row_shares=[3, 2]),
                          column_shares=[3, 2])
+    plots = ((rrb.TimeSeriesView(name="Noise levels σ_t, σ_r", origin="/plots/noise"),
+              rrb.TimeSeriesView(name="Prediction norms (mean over K)", origin="/plots/norms")) if layout.has_steps
+             else (rrb.TextDocumentView(name="Generation: no denoising steps", origin=GENERATION_NOTE),))
     bottom = rrb.Horizontal(
         rrb.TextDocumentView(name="Summary: instruction, target, parameters, verdict", origin="/info/summary"),
-        rrb.TimeSeriesView(name="Noise levels σ_t, σ_r", origin="/plots/noise"),
-        rrb.TimeSeriesView(name="Prediction norms (mean over K)", origin="/plots/norms"),
-        column_shares=[2, 1.5, 1.5])
+        *plots, column_shares=[2, 1.5, 1.5][:1 + len(plots)])
     return rrb.Blueprint(rrb.Vertical(top, bottom, row_shares=[3, 1.4]),
                          rrb.TimePanel(timeline=layout.initial_timeline, state="collapsed"),
                          rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"))

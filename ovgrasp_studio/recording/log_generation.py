@@ -7,6 +7,10 @@ denoiser's guess x̂₀ made at step s (thin, in its own colour): where each can
 heading while the sample is still noisy — the first thing to look at when a trajectory ends
 somewhere wrong. The noise levels sigma_t/sigma_r (T + 1) and the norms of the prediction made
 at step s (mean over the K candidates) are plotted on the same timeline.
+
+A session of the antipodal baseline has no steps: its K candidates are logged once (static),
+coloured the same way, and the panels that would show steps say "no denoising steps: antipodal
+generator" (GENERATION_NOTE, and the recording's log).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
+from ovgrasp_studio.pipeline.wording import no_steps_words
 from ovgrasp_studio.recording import colors
 from ovgrasp_studio.recording.data import SessionData
 from ovgrasp_studio.recording.wireframe import STRIPS_PER_GRASP, grasp_strips, per_strip
@@ -21,6 +26,7 @@ from ovgrasp_studio.recording.wireframe import STRIPS_PER_GRASP, grasp_strips, p
 TIMELINE = "denoise_step"
 CANDIDATES = "/world/generation/candidates"
 PREDICTED_CLEAN = "/world/generation/predicted_clean"
+GENERATION_NOTE = "/plots/generation"      # shown where the noise plots would be, for a session without steps
 STRIP_RADIUS = 0.0004
 GUESS_RADIUS = 0.00025
 ALPHA = 170                  # a little see-through: K candidates read as one cloud of grasps
@@ -38,6 +44,9 @@ def log_trajectory(rec: rr.RecordingStream, data: SessionData) -> None:
     traj = load_trajectory(data)
     if traj is None:
         return
+    if "trajectory" not in traj:
+        log_candidates_without_steps(rec, data, traj)
+        return
     poses = np.asarray(traj["trajectory"], np.float32)        # (T + 1, K, 4, 4)
     steps, k = poses.shape[:2]
     kept = np.asarray(traj.get("kept", np.ones(k, bool)), bool)
@@ -47,15 +56,34 @@ def log_trajectory(rec: rr.RecordingStream, data: SessionData) -> None:
     # Colours and labels do not change along the trajectory: logged once at step 0, Rerun's
     # latest-at join carries them to every later step.
     rec.set_time(TIMELINE, sequence=0)
-    labels = [f"candidate {i}" + ("" if kept[i] else " (dropped by the collision filter)") for i in range(k)]
-    rec.log(CANDIDATES, rr.LineStrips3D.from_fields(
-        colors=per_strip(np.concatenate([np.where(kept[:, None], colors.KEPT, colors.DROPPED),
-                                         np.full((k, 1), ALPHA)], axis=1).astype(np.uint8)),
-        radii=STRIP_RADIUS, labels=per_strip(np.asarray(labels)), show_labels=False))
+    rec.log(CANDIDATES, _candidate_style(kept))
     rec.log(CANDIDATES, rr.AnyValues(candidates=k, kept=int(kept.sum()), steps=steps - 1))
     rec.reset_time()
     if "pred_original" in traj:
         log_predicted_clean(rec, np.asarray(traj["pred_original"], np.float32))
+
+
+def _candidate_style(kept: np.ndarray, strips: list | None = None) -> rr.LineStrips3D:
+    """Colour (kept or dropped) and label per candidate; with ``strips``, the geometry too."""
+    k = len(kept)
+    labels = [f"candidate {i}" + ("" if kept[i] else " (dropped by the collision filter)") for i in range(k)]
+    return rr.LineStrips3D.from_fields(
+        strips=strips,
+        colors=per_strip(np.concatenate([np.where(kept[:, None], colors.KEPT, colors.DROPPED),
+                                         np.full((k, 1), ALPHA)], axis=1).astype(np.uint8)),
+        radii=STRIP_RADIUS, labels=per_strip(np.asarray(labels)), show_labels=False)
+
+
+def log_candidates_without_steps(rec: rr.RecordingStream, data: SessionData, traj: dict) -> None:
+    """The K final candidates, static (there is no step to put them on), and a note saying why."""
+    poses = np.asarray(data.files.poses(), np.float32)
+    kept = np.asarray(traj.get("kept", np.ones(len(poses), bool)), bool)
+    words = no_steps_words(data.files.generator())
+    rec.log(CANDIDATES, _candidate_style(kept, grasp_strips(poses)), static=True)
+    rec.log(CANDIDATES, rr.AnyValues(candidates=len(poses), kept=int(kept.sum()), steps=0), static=True)
+    rec.log(GENERATION_NOTE, rr.TextDocument(f"{words}: its {len(poses)} candidates have no trajectory, no noise "
+                                             "levels and no prediction norms."), static=True)
+    data.note("INFO", words)
 
 
 def log_predicted_clean(rec: rr.RecordingStream, guesses: np.ndarray) -> None:

@@ -7,13 +7,15 @@ import re
 
 import rerun as rr
 
+from ovgrasp_studio.pipeline.geometric import UNUSED_BY_ANTIPODAL
 from ovgrasp_studio.pipeline.wording import verdict_words
 from ovgrasp_studio.recording.data import SessionData
 
 SUMMARY = "/info/summary"
 LOG = "/info/log"
-SHOWN_PARAMS = ("tau_s", "delta", "r_grip", "w_sem", "candidates", "steps", "sampler", "temperature", "seed",
-                "n_points", "n_views", "view_size", "sam_model", "sam_mode", "scorer", "collision_filter", "record_rollouts")
+SHOWN_PARAMS = ("tau_s", "delta", "r_grip", "w_sem", "generator", "candidates", "steps", "sampler", "temperature",
+                "seed", "n_points", "n_views", "view_size", "sam_model", "sam_mode", "scorer", "collision_filter",
+                "record_rollouts")
 _MARKDOWN = re.compile(r"([\\`*_{}\[\]()<>#+\-.!|~])")
 
 
@@ -100,6 +102,14 @@ def _stage_lines(data: SessionData) -> list[str]:
     return ["", "### Stages", ""] + _table(["stage", "status", "ms"], rows)
 
 
+def _param(data: SessionData, name: str):
+    value = data.params[name]
+    generator = data.params.get("generator", "diffusion")
+    if generator != "diffusion" and name in UNUSED_BY_ANTIPODAL:
+        return f"{_num(value)} (unused: {generator} generator)"
+    return value
+
+
 def summary_markdown(data: SessionData) -> str:
     source = data.inputs.get("object") or data.inputs.get("mesh") or data.inputs.get("points") or "?"
     lines = [f"## Session {escape(data.manifest['id'])}", "",
@@ -107,7 +117,7 @@ def summary_markdown(data: SessionData) -> str:
              field("Source", f"{data.inputs.get('source', '?')} {source}; session {data.session.status}")]
     lines += _target_fields(data) + verdict_fields(data)
     lines += ["", "### Parameters", ""] + _table(["parameter", "value"],
-                                                [[k, data.params[k]] for k in SHOWN_PARAMS if k in data.params])
+                                                [[k, _param(data, k)] for k in SHOWN_PARAMS if k in data.params])
     lines += _variant_lines(data) + _stage_lines(data)
     if data.notes:
         lines += ["", "### Not in this recording", ""] + [f"- {escape(n.text)}" for n in data.notes]

@@ -27,7 +27,7 @@ Files (``stages/<stage>/``; the stage modules say what the values mean):
   score     scores.parquet
   fuse      point_scores.npy, point_view.npy, best_masks.json
   corrections  <mask_file>.npy, each with a "mask_correction" annotation
-  generate  poses.npy, trajectory.npz
+  generate  poses.npy, trajectory.npz (the antipodal generator's holds no steps)
   assess    q_geo.npy
   contacts  contact_dist.npy
   simulate  outcomes.json
@@ -411,8 +411,21 @@ class StageFiles:
         return self.session.has("generate", "trajectory.npz")
 
     def trajectory(self) -> dict[str, np.ndarray]:
-        """trajectory.npz as stored (pred_original is absent in older sessions)."""
+        """trajectory.npz as stored (pred_original is absent in older sessions; an antipodal
+        session's holds no steps: pipeline/geometric.py lists its arrays)."""
         return self._cached("trajectory", lambda: self.session.load_npz("generate", "trajectory"))
+
+    def generator(self) -> str | None:
+        """Which generator made the candidates: "diffusion" (every session before the choice) or
+        "antipodal"; None before the generate stage wrote its files."""
+        if not self.has_trajectory():
+            return None
+        traj = self.trajectory()
+        return str(traj["generator"]) if "generator" in traj else "diffusion"
+
+    def has_denoising_steps(self) -> bool:
+        """Whether trajectory.npz holds a denoising trajectory to show (the antipodal baseline has none)."""
+        return self.has_trajectory() and "trajectory" in self.trajectory()
 
     def kept(self) -> np.ndarray:
         """(K,) bool: the candidates the collision filter kept."""
