@@ -16,7 +16,7 @@ from ovgrasp_studio.bench.sweep import pareto
 from ovgrasp_studio.bench.tables import table2, table3
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
-TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1,
+TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1, antipodal=True,
                    pipeline=BenchConfig().pipeline_params(candidates=8, steps=3, n_views=2),
                    steps_trials=1, steps_grid=(3,), robustness_trials=1, visible_ratios=(0.5,), densities=())
 
@@ -156,19 +156,19 @@ def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
     from ovgrasp_studio.session import SessionStore
 
     out, store, result = tiny_run
-    assert result["trials"] == {"total": 5, "ok": 5, "errors": 0}, json.dumps(result)
+    assert result["trials"] == {"total": 7, "ok": 7, "errors": 0}, json.dumps(result)
     run = json.loads((out / "run.json").read_text())
     ids = resolve_targets(out)                                  # `ovgrasp-studio report RUN` reads it
-    assert len(ids) == 5 and set(ids) <= set(_sessions(store))
+    with_session = [r for r in ResultsFolder.open(out).ok_records() if r["session"]]
+    assert len(ids) == len(with_session) >= 5 and set(ids) <= set(_sessions(store))
     assert all(SessionStore(store).open(i).status == "complete" for i in ids)
     assert run["status"] == "complete" and run["command"] == "pytest tiny" and run["machine"]["cpu_count"]
     t2 = json.loads((out / "table2.json").read_text())
     seen = t2["suites"]["seen"]                                   # hammer and box are training categories
-    no_antipodal = set(METHODS) - {"antipodal+qgeo", "antipodal+ours"}     # TINY runs no antipodal trials
-    assert set(t2["suites"]) == {"seen"} and set(seen["methods"]) == no_antipodal
+    assert set(t2["suites"]) == {"seen"} and set(seen["methods"]) == set(METHODS)
     assert all(set(m) >= {"gsr", "sar_strict", "sar_2cm", "hmean_strict", "ci", "n"} and m["n"] == 2
                for m in seen["methods"].values())
-    assert set(seen["p_values"]) == no_antipodal - {"ours"} and seen["chance"]["held_candidates"] >= 0
+    assert set(seen["p_values"]) == set(METHODS) - {"ours"} and seen["chance"]["held_candidates"] >= 0
     assert set(t2["targets"]["seen"]) == {"gsr", "sar_strict", "hmean_strict"} and "paper" in t2
     t3 = json.loads((out / "table3.json").read_text())
     assert {(r["category"], r["part"]) for r in t3["rows"]} == {("hammer", "handle"), ("box", "lid")}
@@ -183,6 +183,23 @@ def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
     for name in ("table2.png", "table4.png", "robustness.png", "tables.md", "evaluator.json", "latency.json"):
         assert (out / name).stat().st_size > 100
     assert "Table II" in (out / "tables.md").read_text()
+
+
+@pytest.mark.slow
+def test_antipodal_rows_come_from_their_own_paired_sessions(tiny_run):
+    from ovgrasp_studio.pipeline.live import LiveSession
+
+    out, store, _ = tiny_run
+    for row in json.loads((out / "verdicts.json").read_text())["trials"]:
+        pair = json.loads((out / "trials" / f"{row['trial'].replace('main-', 'antipodal-', 1)}.json").read_text())
+        assert (pair["object"], pair["instruction"], pair["seed"]) == \
+            (row["object"], row["instruction"], json.loads((out / "trials" / f"{row['trial']}.json").read_text())["seed"])
+        if pair.get("no_candidates"):          # no contact pair in the view: the baseline's "no grasp"
+            assert pair["session"] is None and row["methods"]["antipodal+ours"]["failure_type"] == "no_grasp"
+            continue
+        live = LiveSession.load(pair["session"], store)
+        assert live.params.generator == "antipodal" and row["antipodal_session"] == pair["session"]
+        assert row["methods"]["antipodal+ours"] == pair["asked"]        # the pipeline's own choice there
 
 
 @pytest.mark.slow
@@ -241,14 +258,15 @@ def test_resuming_skips_finished_trials_and_never_double_counts(tiny_run, tmp_pa
 
     result = run_bench(TINY, copy, store_root=store, executor=SerialExecutor(), trial_fn=fake_trial,
                        progress=False, whatif_timing=False)
-    assert calls == ["main-box-0000"] and result["skipped"] == 4
+    assert calls == ["main-box-0000"] and result["skipped"] == 6
     assert _sessions(store) == before
     again = run_bench(TINY, copy, store_root=store, executor=SerialExecutor(), trial_fn=fake_trial,
                       progress=False, whatif_timing=False)
-    assert calls == ["main-box-0000"] and again["skipped"] == 5
+    assert calls == ["main-box-0000"] and again["skipped"] == 7
     t2 = json.loads((copy / "table2.json").read_text())
     assert t2["suites"]["seen"]["methods"]["ours"]["n"] == 2
-    assert len(json.loads((copy / "run.json").read_text())["sessions"]) == 5
+    assert len(json.loads((copy / "run.json").read_text())["sessions"]) == len(
+        [r for r in ResultsFolder.open(copy).ok_records() if r["session"]])
 
 
 @pytest.mark.slow
@@ -258,7 +276,7 @@ def test_an_interrupted_or_older_or_different_run_is_a_clear_error(tiny_run, tmp
     shutil.copytree(out, copy)
     run = json.loads((copy / "run.json").read_text())
     (copy / "run.json").write_text(json.dumps(run | {"status": "running"}))
-    with pytest.raises(RunIncompleteError, match="was interrupted: 5 of 5 trials finished") as info:
+    with pytest.raises(RunIncompleteError, match="was interrupted: 7 of 7 trials finished") as info:
         ResultsFolder.open(copy)
     assert "resume" in info.value.hint
     assert ResultsFolder.open(copy, allow_partial=True).status() == "interrupted"

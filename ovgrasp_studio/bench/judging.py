@@ -52,11 +52,15 @@ class AskJudge:
         return cls(part=part, held=held, aligned=aligned,
                    grounding_precision=_grounding_precision(live, part))
 
+    @staticmethod
+    def no_grasp(mode: str | None = None) -> dict:
+        return {"best": None, "success": False, "strict": False, "paper": False, "failure_type": "no_grasp",
+                "mode": mode}
+
     def verdict(self, best: int | None, mode: str | None = None) -> dict:
         """g*'s outcome by both rules and its failure type (v2 taxonomy, below)."""
         if best is None:
-            return {"best": None, "success": False, "strict": False, "paper": False, "failure_type": "no_grasp",
-                    "mode": mode}
+            return self.no_grasp(mode)
         held = bool(self.held[best]) if len(self.held) else False
         strict = held and bool(self.aligned["strict"][best])
         paper = held and bool(self.aligned["paper"][best])

@@ -61,6 +61,9 @@ def resolve_methods(names) -> tuple[str, ...]:
     return tuple(["ours"] + [n for n in dict.fromkeys(names) if n != "ours"])
 
 
+NO_CANDIDATES = object()     # stands for an antipodal trial whose sampler found no contact pair
+
+
 def session_method(method: str) -> str:
     """The method whose choice a row makes in its own session (antipodal rows: in the antipodal session)."""
     return {"antipodal+qgeo": "geometry-only", "antipodal+ours": "ours"}.get(method, method)
@@ -104,17 +107,21 @@ def method_ranking(live, method: str, params=None):
 def method_verdicts(live, part: str | None, methods=METHODS, ranking_changes: dict | None = None,
                     antipodal=None) -> dict[str, dict]:
     """{method: verdict} for one trial, judged against the ASKED part (bench.judging);
-    ``antipodal``: the LiveSession of the paired antipodal trial (None: its rows are skipped);
+    ``antipodal``: the LiveSession of the paired antipodal trial (None: its rows are skipped;
+    NO_CANDIDATES: the antipodal sampler found no contact pair, so its rows give no grasp);
     ``ranking_changes`` (tau_s, delta, r_grip, w_sem) replace the sessions' own ranking parameters."""
     from ovgrasp_studio.bench.judging import AskJudge
 
     judges = {id(live): AskJudge.of(live, part)}
-    if antipodal is not None:
+    if antipodal is not None and antipodal is not NO_CANDIDATES:
         judges[id(antipodal)] = AskJudge.of(antipodal, part)
     out = {}
     for m in methods:
         session = antipodal if m in ANTIPODAL_METHODS else live
         if session is None:
+            continue
+        if session is NO_CANDIDATES:
+            out[m] = AskJudge.no_grasp()
             continue
         ranking = method_ranking(session, m, session.ranking_params(**(ranking_changes or {})))
         out[m] = judges[id(session)].verdict(ranking.best, ranking.mode)

@@ -192,7 +192,8 @@ class ResultsFolder:
         ok = [records[t.id] for t in trials if records.get(t.id, {}).get("status") == "ok"]
         errors = [records[t.id] for t in trials if records.get(t.id, {}).get("status") == "error"]
         self.run["sessions"] = [{"session": r["session"], "trial": r["trial"], "kind": r["kind"],
-                                 "category": r["category"], "failure_type": r.get("failure_type")} for r in ok]
+                                 "category": r["category"], "failure_type": r.get("failure_type")} for r in ok
+                               if r["session"] is not None]    # an antipodal trial without a contact pair has none
         self.run["trials"] = {"total": len(trials), "ok": len(ok), "errors": len(errors)}
         self.run["errors"] = [{"trial": r["trial"], "error": r.get("error")} for r in errors][:50]
         self.run["status"] = "complete"

@@ -10,7 +10,7 @@ from ovgrasp_studio.atomic import write_json, write_text
 from ovgrasp_studio.bench import markdown, plots, tables
 from ovgrasp_studio.bench.executor import make_executor
 from ovgrasp_studio.bench.machine import command_line, machine_info
-from ovgrasp_studio.bench.methods import METHODS, method_verdicts, resolve_methods
+from ovgrasp_studio.bench.methods import METHODS, NO_CANDIDATES, method_verdicts, resolve_methods
 from ovgrasp_studio.bench.results import ResultsFolder, new_out
 from ovgrasp_studio.bench.schema import RUN_FILE, read_json
 from ovgrasp_studio.bench.suite import BenchConfig
@@ -104,10 +104,11 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
     for r in records:
         bar.update(1)
         live = load(r)
-        paired = load(antipodal[r["trial"]]) if r["trial"] in antipodal else None
+        pair = antipodal.get(r["trial"])
+        paired = None if pair is None else (NO_CANDIDATES if pair.get("no_candidates") else load(pair))
         rows.append({"trial": r["trial"], "category": r["category"], "suite": category_suite(r["category"]),
                      "object": r["object"], "part": r["part"], "instruction": r["instruction"],
-                     "session": r["session"], "antipodal_session": paired.id if paired else None,
+                     "session": r["session"], "antipodal_session": pair and pair["session"],
                      "methods": method_verdicts(live, r["part"], methods, ranking_changes, antipodal=paired),
                      "chance": AskJudge.of(live, r["part"]).chance()})
         if live.outcomes is not None:

@@ -59,6 +59,14 @@ def run_trial(spec: dict, store_root: str) -> dict:
     except BaseException as exc:                       # noqa: BLE001 - a trial's failure is data
         if isinstance(exc, KeyboardInterrupt):
             raise
+        from ovgrasp_studio.generation.antipodal_cloud import NoAntipodalPairError
+
+        if isinstance(exc, NoAntipodalPairError):      # the baseline's answer, not a crash: no grasp
+            record |= {"status": "ok", "no_candidates": True, "failure_type": "no_grasp", "success": False,
+                       "asked": {"best": None, "success": False, "strict": False, "paper": False,
+                                 "failure_type": "no_grasp", "mode": None}, "error": None, "note": exc.message}
+            record["wall_s"] = round(time.perf_counter() - started, 3)
+            return record
         record |= {"status": "error", "error": f"{type(exc).__name__}: {exc}",
                    "traceback": traceback.format_exc(limit=8)[-4000:]}
     record["wall_s"] = round(time.perf_counter() - started, 3)

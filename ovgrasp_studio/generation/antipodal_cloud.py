@@ -52,6 +52,11 @@ MAX_CANDIDATES = 10_000
 MAX_APPROACHES = 32            # per pair when the cloud holds few pairs (more are near-duplicates)
 
 
+class NoAntipodalPairError(OvgraspError):
+    """The observed cloud holds no contact pair the hand could close on: the generator has no
+    candidate to offer (the benchmark counts that trial as "no grasp" for the antipodal rows)."""
+
+
 @dataclass(frozen=True)
 class AntipodalCloudConfig:
     mu: float = 0.5                          # friction coefficient of the cone test (datagen's)
@@ -224,7 +229,7 @@ def sample_antipodal(points, *, num_candidates: int = 100, seed: int = 0, table_
     i1, i2 = contact_pairs(cloud, normals, rng, config, radius)
     t_pairs = time.perf_counter()
     if len(i1) == 0:
-        raise OvgraspError(f"no antipodal contact pair in the observed cloud ({len(cloud)} points, "
+        raise NoAntipodalPairError(f"no antipodal contact pair in the observed cloud ({len(cloud)} points, "
                            f"{config.rays} rays in the friction cone)",
                            hint="the view may show no two opposite faces that fit the hand (one side of a box); "
                                 "use the diffusion generator, or a view that sees the object's sides")
