@@ -36,10 +36,11 @@ class RankingParams:
     tau_s: float = knob(0.5, "semantic threshold on S(p), Eq. 4")
     delta: float = knob(0.02, "contact distance to P_target counted as semantic, Eq. 6 (m)")
     r_grip: float = knob(0.05, "radius around the fingers whose points are contacts, Eq. 5 (m)")
-    # Eq. (8); the paper leaves it to the user. 0.35: the best H-Mean over w_sem in 0..1 (steps
-    # of 0.05) on the benchmark's *training* objects at the scorer's default tau_s (300 trials,
-    # docs/bench.md); H-Mean is flat within 0.3 points from 0.2 to 0.35 there.
-    w_sem: float = knob(0.35, "weight of Score_sem in Score_final, Eq. 8 (w_geo = 1 - w_sem)")
+    # Eq. (8); the paper leaves it to the user. 0.85: the best strict H-Mean over w_sem in 0..1
+    # (steps of 0.05) on the VALIDATION split (benchmark v2, 24 seen categories, 73 part asks,
+    # `bench sweep benchmarks/results/bench-val`): 63.0 % against 59.7 % at the v1 choice 0.35, a
+    # gain of ~3 trials, the same from tau_s 0.14 to 0.44; w_sem = 1 drops GSR to 42 %.
+    w_sem: float = knob(0.85, "weight of Score_sem in Score_final, Eq. 8 (w_geo = 1 - w_sem)")
 
     def __post_init__(self):
         for name, lo, hi in (("delta", 0.0, 0.5), ("r_grip", 0.0, R_GRIP_MAX), ("w_sem", 0.0, 1.0)):

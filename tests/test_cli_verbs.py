@@ -37,7 +37,7 @@ def test_a_flag_left_out_keeps_the_dataclass_default_and_help_shows_it():
     from ovgrasp_studio.cli.run import params_from
 
     assert params_from(args) == PipelineParams(n_views=3, waist=False)
-    assert "(default 0.35)" in subparser("run").format_help().replace("\n", " ").replace("  ", " ")
+    assert "(default 0.85)" in subparser("run").format_help().replace("\n", " ").replace("  ", " ")
     bench = subparser("bench", "run").parse_args(["--candidates", "8", "--categories", "box,mug", "--seed", "4"])
     from ovgrasp_studio.cli.bench import config_from
 

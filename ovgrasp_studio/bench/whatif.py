@@ -3,7 +3,9 @@
 
 The benchmark's engines judge against the part each trial ASKED for by the strict rule
 (bench/judging.py), not the session's own 2 cm check of the part the parser read, so SAR in a
-what-if or a sweep is Table II's strict SAR and the sweep's choice is made on that figure.
+what-if or a sweep is Table II's strict SAR and the sweep's choice is made on that figure; and,
+as Table II, they re-score the trials that ask for a part (a whole-object ask is aligned
+whenever it holds, so it would only dilute SAR).
 
 ``time_whatif`` measures re-scoring 1000 trials. A run with fewer trials is replicated to
 1000 for the timing: each replica shares its session's read-only arrays but has its own
@@ -25,7 +27,7 @@ def load_engine(folder, progress: bool = False):
     from ovgrasp_studio.pipeline.live import LiveSession
     from ovgrasp_studio.pipeline.whatif import BatchEngine, SessionEngine
 
-    records = folder.ok_records("main")
+    records = [r for r in folder.ok_records("main") if r["part"] is not None]
     if not records:
         raise InvalidInputError(f"{folder.path} has no finished main trials to re-score",
                                 hint="run (or resume) it first: ovgrasp-studio bench run --out ...")
