@@ -18,7 +18,8 @@ from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
 TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1, antipodal=True,
                    pipeline=BenchConfig().pipeline_params(candidates=8, steps=3, n_views=2),
-                   steps_trials=1, steps_grid=(3,), robustness_trials=1, visible_ratios=(0.5,), densities=())
+                   steps_trials=1, steps_grid=(3,), robustness_trials=1, visible_ratios=(0.5,), densities=(),
+                   noise_levels=(2.0,))
 
 
 # --- fast: the suite, the schema and the statistics ---------------------------------------
@@ -60,10 +61,10 @@ def test_the_bank_asks_every_labelled_part_and_the_whole_object_in_split_phrasin
 
 def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
     config = BenchConfig(categories=("mug", "pan"), trials_per_category=25, steps_trials=3, steps_grid=(5, 10),
-                         robustness_trials=2, visible_ratios=(1.0, 0.6), densities=(512, 128))
+                         robustness_trials=2, visible_ratios=(1.0, 0.6), densities=(512, 128), noise_levels=(1.0, 3.0))
     trials = build_trials(config)
     ids = [t.id for t in trials]
-    assert len(ids) == len(set(ids)) == 50 + 2 * 2 * 3 + 2 * 2 + 2 * 2
+    assert len(ids) == len(set(ids)) == 50 + 2 * 2 * 3 + 2 * 2 + 2 * 2 + 2 * 2
     mugs = [t for t in trials if t.kind == "main" and t.category == "mug"]
     assert mugs[0].object == mugs[20].object == "mug/040" and mugs[1].object == "mug/041"
     assert [t.seed for t in mugs[:3]] == [0, 1, 2] and all(t.params["seed"] == t.seed for t in trials)
@@ -74,6 +75,7 @@ def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
             assert t.params["steps"] == t.level["steps"] and t.params["sampler"] == t.level["sampler"]
     assert all(len(v) == 1 for v in cells.values())          # same object and seed at every level
     assert {t.params["n_points"] for t in trials if t.kind == "density"} == {512, 128}
+    assert {t.params["depth_noise_scale"] for t in trials if t.kind == "noise"} == set(config.noise_levels)
 
 
 @pytest.mark.parametrize("bad, text", [(dict(categories=("mugg",)), "did you mean mug"),
@@ -156,7 +158,7 @@ def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
     from ovgrasp_studio.session import SessionStore
 
     out, store, result = tiny_run
-    assert result["trials"] == {"total": 7, "ok": 7, "errors": 0}, json.dumps(result)
+    assert result["trials"] == {"total": 8, "ok": 8, "errors": 0}, json.dumps(result)
     run = json.loads((out / "run.json").read_text())
     ids = resolve_targets(out)                                  # `ovgrasp-studio report RUN` reads it
     with_session = [r for r in ResultsFolder.open(out).ok_records() if r["session"]]
@@ -178,6 +180,7 @@ def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
     rob = json.loads((out / "robustness.json").read_text())
     assert [r["visible_ratio"] for r in rob["visible_surface"]] == [0.5]
     assert rob["visible_surface"][0]["kept_fraction"] == pytest.approx(0.5, abs=0.01)
+    assert [(r["depth_noise_scale"], r["n"]) for r in rob["depth_noise"]] == [(2.0, 1)]
     whatif = json.loads((out / "whatif.json").read_text())
     assert whatif["whatif_ms_1000"] < 1000 and whatif["timing"]["trials"] == 1000
     for name in ("table2.png", "table4.png", "robustness.png", "tables.md", "evaluator.json", "latency.json"):
@@ -258,11 +261,11 @@ def test_resuming_skips_finished_trials_and_never_double_counts(tiny_run, tmp_pa
 
     result = run_bench(TINY, copy, store_root=store, executor=SerialExecutor(), trial_fn=fake_trial,
                        progress=False, whatif_timing=False)
-    assert calls == ["main-box-0000"] and result["skipped"] == 6
+    assert calls == ["main-box-0000"] and result["skipped"] == 7
     assert _sessions(store) == before
     again = run_bench(TINY, copy, store_root=store, executor=SerialExecutor(), trial_fn=fake_trial,
                       progress=False, whatif_timing=False)
-    assert calls == ["main-box-0000"] and again["skipped"] == 7
+    assert calls == ["main-box-0000"] and again["skipped"] == 8
     t2 = json.loads((copy / "table2.json").read_text())
     assert t2["suites"]["seen"]["methods"]["ours"]["n"] == 2
     assert len(json.loads((copy / "run.json").read_text())["sessions"]) == len(
@@ -276,7 +279,7 @@ def test_an_interrupted_or_older_or_different_run_is_a_clear_error(tiny_run, tmp
     shutil.copytree(out, copy)
     run = json.loads((copy / "run.json").read_text())
     (copy / "run.json").write_text(json.dumps(run | {"status": "running"}))
-    with pytest.raises(RunIncompleteError, match="was interrupted: 7 of 7 trials finished") as info:
+    with pytest.raises(RunIncompleteError, match="was interrupted: 8 of 8 trials finished") as info:
         ResultsFolder.open(copy)
     assert "resume" in info.value.hint
     assert ResultsFolder.open(copy, allow_partial=True).status() == "interrupted"

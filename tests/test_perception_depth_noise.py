@@ -71,3 +71,15 @@ def test_the_outlier_filter_removes_flying_pixels_and_keeps_the_surface():
     cloud = PointCloud(points=np.concatenate([surface, flying]).astype(np.float32), min_points=1)
     kept = remove_outliers(cloud).points
     assert len(kept) >= 0.97 * 3000 and (kept[:, 2] > 0.1).sum() == 0
+
+
+def test_noise_levels_scale_the_axial_noise_and_the_jitter_only():
+    base = DepthNoise(lateral_px=0, edge_dropout=0, subpixel=1e6)
+    twice = base.scaled(2.0)
+    assert (twice.axial_a_m, twice.grazing_start_deg, twice.edge_dropout) == (2 * base.axial_a_m, 75.0, 0.0)
+    assert SENSOR.scaled(3.0).lateral_px == pytest.approx(3 * SENSOR.lateral_px) and SENSOR.scaled(1.0) == SENSOR
+    z = wall(0.8)
+    spread = [np.std(noisy(z, m, seed=1)[20:-20, 20:-20] - 0.8) for m in (base, twice)]
+    assert spread[1] == pytest.approx(2 * spread[0], rel=0.1)
+    with pytest.raises(InvalidInputError, match="scale"):
+        SENSOR.scaled(-1.0)

@@ -152,3 +152,23 @@ def test_the_generator_choice_leaves_every_diffusion_sessions_generate_hash_as_i
     antipodal = stage_hashes(STAGES, ctx_for(session, PipelineParams(generator="antipodal")))
     assert antipodal["generate"] != hashes["generate"] and antipodal["segment_scene"] == hashes["segment_scene"]
     assert antipodal["simulate"] != hashes["simulate"] and antipodal["fuse"] == hashes["fuse"]
+
+
+def test_schema_5_sessions_saw_the_documented_sensor_and_observe_keeps_its_hash(session):
+    """depth_noise_scale (Fig. 2c's levels) enters observe's hash only off the documented 1, so
+    every session made before the knob stays current; another level re-renders everything."""
+    from ovgrasp_studio.pipeline.graph import stage_hashes
+    from ovgrasp_studio.session.manifest import input_hash
+
+    old = {k: v for k, v in PipelineParams().to_dict().items() if k != "depth_noise_scale"}
+    assert PipelineParams.from_dict(old, version=5).depth_noise_scale == 1.0
+    with pytest.raises(InvalidInputError, match="depth_noise_scale"):
+        PipelineParams(depth_noise_scale=-1.0)
+    observe = next(s for s in STAGES if s.name == "observe")
+    ctx = ctx_for(session, PipelineParams())
+    hashes = stage_hashes(STAGES, ctx)
+    values = PipelineParams().to_dict()
+    assert hashes["observe"] == input_hash("observe", ctx.inputs, {p: values[p] for p in observe.params}, [], None)
+    noisier = stage_hashes(STAGES, ctx_for(session, PipelineParams(depth_noise_scale=2.0)))
+    assert noisier["observe"] != hashes["observe"] and noisier["parse"] == hashes["parse"]
+    assert noisier["rank"] != hashes["rank"]

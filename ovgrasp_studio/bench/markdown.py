@@ -110,6 +110,11 @@ def robustness_md(rob: dict) -> list[str]:
     lines += ["", "| points | GSR % | SAR % strict | H-Mean % strict | n |", "| --- | --- | --- | --- | --- |"]
     lines += [f"| {r['n_points']} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} | {r['n']} |"
               for r in rob["point_density"]]
+    if rob.get("depth_noise"):
+        lines += ["", "| depth noise (x sensor model) | GSR % | SAR % strict | H-Mean % strict | n |",
+                  "| --- | --- | --- | --- | --- |"]
+        lines += [f"| {r['depth_noise_scale']:g} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} "
+                  f"| {r['n']} |" for r in rob["depth_noise"]]
     return lines + [""]
 
 

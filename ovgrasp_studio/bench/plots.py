@@ -72,9 +72,10 @@ def plot_table4(t4: dict, path: Path) -> Path:
 
 def plot_robustness(rob: dict, path: Path) -> Path:
     plt = _plt()
-    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(13, 3.4), constrained_layout=True)
     for ax, key, rows, label in ((a, "visible_ratio", rob["visible_surface"], "visible surface ratio"),
-                                 (b, "n_points", rob["point_density"], "points in the cloud")):
+                                 (b, "n_points", rob["point_density"], "points in the cloud"),
+                                 (c, "depth_noise_scale", rob.get("depth_noise", []), "depth noise (x the sensor model)")):
         if rows:
             x = [r[key] for r in rows]
             ax.plot(x, [100 * r["gsr"] for r in rows], "o-", label="GSR")
@@ -93,7 +94,7 @@ def plot_robustness(rob: dict, path: Path) -> Path:
         b.minorticks_off()
     b.invert_xaxis()
     a.set_ylabel("%")
-    fig.suptitle("Fig. 2: robustness under occlusion and sparsity")
+    fig.suptitle("Fig. 2: robustness under occlusion, sparsity and depth noise")
     return _save(fig, path)
 
 

@@ -159,9 +159,9 @@ def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = Fa
         save("table4.json", t4)
         written["table4.png"] = str(plots.plot_table4(t4, out / "table4.png"))
         sections.append(markdown.table4_md(t4))
-    visible, density = folder.ok_records("visible"), folder.ok_records("density")
-    if visible or density:
-        rob = tables.robustness(visible, density)
+    visible, density, noise = folder.ok_records("visible"), folder.ok_records("density"), folder.ok_records("noise")
+    if visible or density or noise:
+        rob = tables.robustness(visible, density, noise)
         save("robustness.json", rob)
         written["robustness.png"] = str(plots.plot_robustness(rob, out / "robustness.png"))
         sections.append(markdown.robustness_md(rob))

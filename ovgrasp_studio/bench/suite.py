@@ -48,7 +48,8 @@ CATEGORY_SUITES = ("seen", "unseen")             # training categories / held-ou
 STEPS_GRID = (5, 10, 25, 50, 100)                # Table IV
 VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the observed surface kept
 DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
-KINDS = ("main", "antipodal", "steps", "visible", "density")
+NOISE_LEVELS = (0.5, 1.0, 2.0, 4.0)              # Fig. 2c: times the sensor model's axial noise and jitter
+KINDS = ("main", "antipodal", "steps", "visible", "density", "noise")
 
 
 def _choose(kind: str, name: str, known) -> str:
@@ -101,9 +102,11 @@ class BenchConfig:
     # optional parts
     steps_trials: int = knob(0, "Table IV: trials per (T, sampler) cell (0: off)")
     steps_grid: tuple[int, ...] = knob(STEPS_GRID, "Table IV's T values")
-    robustness_trials: int = knob(0, "Fig. 2: trials per visible ratio and per density (0: off)")
+    robustness_trials: int = knob(0, "Fig. 2: trials per visible ratio, per density and per noise level (0: off)")
     visible_ratios: tuple[float, ...] = knob(VISIBLE_RATIOS, "Fig. 2a: fractions of the observed surface kept")
     densities: tuple[int, ...] = knob(DENSITIES, "Fig. 2b: points in the cloud")
+    noise_levels: tuple[float, ...] = knob(NOISE_LEVELS, "Fig. 2c: depth-noise scales (times the sensor model's "
+                                                         "axial noise and lateral jitter; 1 = as documented)")
 
     def __post_init__(self):
         _choose("suite", self.suite, SUITES)
@@ -132,6 +135,8 @@ class BenchConfig:
         for r in self.visible_ratios:
             if not 0.05 <= r <= 1.0:
                 raise InvalidInputError(f"visible ratio {r} must lie in [0.05, 1]")
+        for level in self.noise_levels:
+            self.pipeline_params(depth_noise_scale=level)      # validates the level
 
     @property
     def chosen_categories(self) -> tuple[str, ...]:
@@ -265,4 +270,9 @@ def build_trials(config: BenchConfig) -> list[Trial]:
         for j in range(config.robustness_trials):
             c, i = cycled(j)
             make(f"density-{n:04d}-{j:04d}", "density", c, i, config.pipeline_params(n_points=n), {"n_points": n})
+    for level in config.noise_levels:
+        for j in range(config.robustness_trials):
+            c, i = cycled(j)
+            make(f"noise-{round(level * 100):04d}-{j:04d}", "noise", c, i,
+                 config.pipeline_params(depth_noise_scale=level), {"depth_noise_scale": level})
     return trials

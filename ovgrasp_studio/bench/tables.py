@@ -181,7 +181,7 @@ def table4(records: list[dict]) -> dict:
     return out
 
 
-def robustness(visible: list[dict], density: list[dict]) -> dict:
+def robustness(visible: list[dict], density: list[dict], noise: list[dict] = ()) -> dict:
     def curve(records, key):
         groups: dict = {}
         for r in records:
@@ -197,7 +197,8 @@ def robustness(visible: list[dict], density: list[dict]) -> dict:
             rows.append(row)
         return rows
 
-    return {"visible_surface": curve(visible, "visible_ratio"), "point_density": curve(density, "n_points")}
+    return {"visible_surface": curve(visible, "visible_ratio"), "point_density": curve(density, "n_points"),
+            "depth_noise": curve(list(noise), "depth_noise_scale")}
 
 
 def qgeo_accuracy(q: np.ndarray, success: np.ndarray, threshold: float = 0.5) -> dict:

@@ -23,7 +23,7 @@ else). ``--clean-depth`` (PipelineParams.clean_depth) turns the model off for de
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -50,6 +50,15 @@ class DepthNoise:
                 raise InvalidInputError(f"depth noise {name}={getattr(self, name)!r} must be a number >= 0")
         if not 0.0 <= self.edge_dropout <= 1.0 or not 0.0 < self.grazing_start_deg < 90.0:
             raise InvalidInputError("depth noise: edge_dropout must lie in [0, 1] and grazing_start_deg in (0, 90)")
+
+
+    def scaled(self, factor: float) -> "DepthNoise":
+        """The model with its axial noise and lateral jitter times ``factor`` (Fig. 2c's noise
+        levels; dropouts and quantisation stay the sensor's own)."""
+        if not np.isfinite(factor) or factor < 0:
+            raise InvalidInputError(f"depth noise scale {factor!r} must be a number >= 0")
+        return replace(self, axial_a_m=self.axial_a_m * factor, axial_b_m=self.axial_b_m * factor,
+                       axial_angle_m=self.axial_angle_m * factor, lateral_px=self.lateral_px * factor)
 
 
 SENSOR = DepthNoise()

@@ -30,7 +30,7 @@ def run_observe(ctx) -> dict:
     objs = ctx.remember("object_models", lambda: ctx.source.object_models(ctx.session.path))
     p = ctx.params
     obs = observe(objs, seed=p.seed, n_points=None, appearance=p.appearance,
-                  depth_noise=None if p.clean_depth else SENSOR, scene_cloud=True)
+                  depth_noise=None if p.clean_depth else SENSOR.scaled(p.depth_noise_scale), scene_cloud=True)
     ctx.files.write_observation(obs, [list(o.part_names) for o in objs], scene=True)
     return {"scene_points": len(obs.cloud), "object": "+".join(o.name for o in objs)}
 

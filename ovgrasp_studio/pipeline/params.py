@@ -47,10 +47,15 @@ def _diffusion_generated(data: dict) -> dict:
     return {"generator": "diffusion"} | data
 
 
+def _sensor_noise(data: dict) -> dict:
+    """Schema 5 -> 6: sessions before noise levels saw the sensor model as documented (scale 1)."""
+    return {"depth_noise_scale": 1.0} | data
+
+
 @dataclass(frozen=True)
 class PipelineParams:
-    SCHEMA_VERSION = 5              # class constants (no annotation): not fields, not stored
-    MIGRATIONS = {1: _legacy_defaults, 2: _oracle_observations, 3: _semantic_only, 4: _diffusion_generated}
+    SCHEMA_VERSION = 6              # class constants (no annotation): not fields, not stored
+    MIGRATIONS = {1: _legacy_defaults, 2: _oracle_observations, 3: _semantic_only, 4: _diffusion_generated, 5: _sensor_noise}
 
     seed: int = knob(0, "seed of the observation, the sampler and the trials (same seed, same session)")
     n_points: int = knob(4096, "points of the observed cloud after downsampling (Sec. III-D)")
@@ -59,6 +64,8 @@ class PipelineParams:
                                         "in its own shade (a debugging ORACLE: the image shows the part labels)",
                            choices=APPEARANCES)
     clean_depth: bool = knob(False, "the renderer's exact depth instead of the sensor noise model (debugging)")
+    depth_noise_scale: float = knob(1.0, "times the sensor model's axial noise and lateral jitter (robustness "
+                                         "levels; 1 = the documented model, perception/depth_noise.py)")
     # Branch B
     n_views: int = knob(6, "virtual views of the cloud for grounding", flag="views")
     view_size: int = knob(256, "side of each virtual view, pixels")
@@ -115,6 +122,11 @@ class PipelineParams:
                 or not 0.0 <= self.top_band_m <= 0.1:
             raise InvalidInputError(f"top_band_m={self.top_band_m!r} must be a number of metres in 0..0.1",
                                     hint="0 turns the top-band proposal off; the default is 0.01")
+        if isinstance(self.depth_noise_scale, bool) or not isinstance(self.depth_noise_scale, (int, float)) \
+                or not 0.0 <= self.depth_noise_scale <= 10.0:
+            raise InvalidInputError(f"depth_noise_scale={self.depth_noise_scale!r} must be a number in 0..10",
+                                    hint="1 is the documented sensor model; 0 keeps only dropouts and quantisation; "
+                                         "--clean-depth turns the model off")
         if not isinstance(self.waist, bool) or not isinstance(self.clean_depth, bool):
             raise InvalidInputError(f"waist={self.waist!r} and clean_depth={self.clean_depth!r} must be true or false")
         if self.unknown_target not in UNKNOWN_TARGET:

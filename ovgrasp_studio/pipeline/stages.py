@@ -28,6 +28,13 @@ def _mask_corrections(ctx):
     return [note["file"] for note in ctx.files.correction_notes()]
 
 
+def _noise_level(ctx):
+    """The depth-noise scale enters observe's hash only when it is not the documented model's 1,
+    so every session made before the knob keeps its hash (a resume re-renders nothing)."""
+    scale = ctx.params.depth_noise_scale
+    return None if scale == 1.0 else {"depth_noise_scale": float(scale)}
+
+
 def _generator(ctx):
     """The generator enters generate's hash only when it is not the diffusion model, so every
     diffusion session keeps the hash it had before the choice existed (a resume re-samples and
@@ -36,7 +43,8 @@ def _generator(ctx):
 
 
 STAGES: list[Stage] = [
-    Stage("observe", run_observe, params=("seed", "n_points", "appearance", "clean_depth")),
+    Stage("observe", run_observe, params=("seed", "n_points", "appearance", "clean_depth"),
+          extra_inputs=_noise_level),
     Stage("segment_scene", run_segment_scene, deps=("observe",), params=("seed", "n_points")),
     Stage("parse", semantic.run_parse),
     Stage("views", semantic.run_views, deps=("segment_scene",), params=("n_views", "view_size")),
