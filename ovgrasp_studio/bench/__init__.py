@@ -1,11 +1,14 @@
 """The benchmark: the paper's Sec. IV protocol on this project's suite (docs/bench.md).
 
-    suite.py      the instruction table, BenchConfig and the trial list
+    suite.py      BenchConfig and the trial list (benchmark v2's bank, or v1's fixed table)
+    instructions.py  the template bank: every part, many phrasings, test-only templates
+    judging.py    g* judged against the asked part: strict 5 mm and the paper's 2 cm, chance counts
+    stats.py      instance-clustered bootstrap intervals and paired sign-flip tests
     trial.py      one trial = one pipeline session (what every executor runs)
     executor.py   serial, local processes (default), Ray
     results.py    the results folder: run.json, one JSON file per trial, resume, lock
-    methods.py    Table II's methods as re-rankings of the same cached session
-    tables.py     Tables II-IV, Fig. 2 data, Q_geo accuracy, latency
+    methods.py    Table II's rows: ablations re-ranking the same cached session, the antipodal generator
+    tables.py     Tables II (per suite) to IV, Fig. 2 data, Q_geo accuracy, latency
     markdown.py   tables.md;   plots.py   the PNGs
     whatif.py     re-scoring a finished run (the studio's BatchEngine) and its timing
     sweep.py      the GSR-SAR Pareto curve over w_sem x tau_s
