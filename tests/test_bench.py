@@ -129,6 +129,10 @@ def test_table2_is_strict_first_per_suite_with_intervals_chance_and_paired_tests
     assert unseen["methods"]["ours"]["sar_strict"] == 0.0 and unseen["methods"]["ours"]["sar_2cm"] == 1.0
     assert t2["targets"]["seen"]["sar_strict"]["met"] and not t2["targets"]["unseen"]["sar_strict"]["met"]
     assert t2["targets"]["seen_beats_every_row"]["geometry-only"]["met"]
+    for r in rows[:12]:                        # a row only partly run (the antipodal trials of a run still going)
+        r["methods"]["antipodal+ours"] = r["methods"]["geometry-only"]
+    partial = table2(rows, ("ours", "geometry-only", "antipodal+ours"))["suites"]["seen"]
+    assert partial["methods"]["antipodal+ours"]["n"] == 12 and partial["tests"]["antipodal+ours"]["n"] == 12
     t3 = table3(rows, ("ours", "geometry-only"))
     assert [(r["category"], r["part"], r["n"]) for r in t3["rows"]] == [
         ("mug", "(whole object)", 10), ("mug", "handle", 30), ("kettle", "spout", 6)]

@@ -33,11 +33,11 @@ def table2_md(t2: dict) -> list[str]:
     for suite, st in t2["suites"].items():
         ch = st["chance"]
         lines += [f"### {suite}: {st['n_trials']} trials on {st['instances']} instances", "",
-                  "| method | GSR % | SAR % strict | H-Mean % strict | SAR % 2 cm | H-Mean % 2 cm | p vs ours |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
+                  "| method | GSR % | SAR % strict | H-Mean % strict | SAR % 2 cm | H-Mean % 2 cm | n | p vs ours |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         for m, r in st["methods"].items():
             lines.append(f"| {r['label']} | {_ci(r, 'gsr')} | {_ci(r, 'sar_strict')} | {_ci(r, 'hmean_strict')} | "
-                         f"{pct(r['sar_2cm'])} | {pct(r['hmean_2cm'])} | "
+                         f"{pct(r['sar_2cm'])} | {pct(r['hmean_2cm'])} | {r['n']} | "
                          f"{'' if m == 'ours' else _p(st['p_values'].get(m))} |")
         lines += ["", f"Chance (a random MuJoCo-held candidate of the same pools, {ch['held_candidates']} of them): "
                       f"SAR strict {pct(ch['strict'])} %, 2 cm {pct(ch['2cm'])} %.", ""]

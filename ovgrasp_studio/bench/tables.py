@@ -85,21 +85,24 @@ def chance(rows: list[dict]) -> dict:
 
 
 def suite_table(rows: list[dict], methods) -> dict:
-    """One suite's Table II: part asks in the figures, whole-object asks apart."""
+    """One suite's Table II: part asks in the figures, whole-object asks apart. A row whose
+    trials are only partly there (the antipodal rows of a run still going) is computed, and
+    paired with ours, on the trials it has; its n says how many."""
     part_rows = [r for r in rows if r["part"] is not None]
     whole = [r for r in rows if r["part"] is None]
-    present = [m for m in methods if part_rows and all(m in r["methods"] for r in part_rows)]
+    having = {m: [r for r in part_rows if m in r["methods"]] for m in methods}
+    present = [m for m in methods if having[m]]
     out = {"n_trials": len(part_rows), "instances": len({r["object"] for r in part_rows}),
-           "methods": {m: _with_ci(part_rows, m) for m in present}, "p_values": {}, "tests": {},
+           "methods": {m: _with_ci(having[m], m) for m in present}, "p_values": {}, "tests": {},
            "chance": chance(part_rows),
-           "whole_object": {m: {k: v for k, v in metrics([r["methods"][m] for r in whole]).items()
+           "whole_object": {m: {k: v for k, v in metrics([r["methods"][m] for r in whole if m in r["methods"]]).items()
                                 if k in ("n", "held", "gsr")} for m in present if whole}}
     if "ours" in present:
-        ours = [indicator(r["methods"]["ours"]) for r in part_rows]
         for m in present:
             if m != "ours":
-                test = stats.paired_sign_flip(ours, [indicator(r["methods"][m]) for r in part_rows],
-                                              [r["object"] for r in part_rows])
+                sub = having[m]
+                test = stats.paired_sign_flip([indicator(r["methods"]["ours"]) for r in sub],
+                                              [indicator(r["methods"][m]) for r in sub], [r["object"] for r in sub])
                 out["tests"][m] = test
                 out["p_values"][m] = test["p"]
     return out
@@ -155,10 +158,11 @@ def table3(rows: list[dict], methods) -> dict:
     out = {"rows": []}
     for suite, category, part in keys:
         sub = [r for r in rows if r["category"] == category and (r["part"] or WHOLE) == part]
-        present = [m for m in methods if all(m in r["methods"] for r in sub)]
+        present = [m for m in methods if any(m in r["methods"] for r in sub)]
         out["rows"].append({"suite": suite, "category": category, "part": part, "n": len(sub),
                             "chance": chance(sub),
-                            "methods": {m: metrics([r["methods"][m] for r in sub]) for m in present}})
+                            "methods": {m: metrics([r["methods"][m] for r in sub if m in r["methods"]])
+                                        for m in present}})
     return out
 
 
