@@ -76,6 +76,11 @@ def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
     assert all(len(v) == 1 for v in cells.values())          # same object and seed at every level
     assert {t.params["n_points"] for t in trials if t.kind == "density"} == {512, 128}
     assert {t.params["depth_noise_scale"] for t in trials if t.kind == "noise"} == set(config.noise_levels)
+    from ovgrasp_studio.bench.run import running_order
+
+    order = [t.id for t in running_order(trials)]               # every category's i-th trial before any (i+1)-th
+    assert order[:4] == ["main-mug-0000", "main-pan-0000", "main-mug-0001", "main-pan-0001"]
+    assert sorted(order) == sorted(ids)
 
 
 @pytest.mark.parametrize("bad, text", [(dict(categories=("mugg",)), "did you mean mug"),

@@ -37,7 +37,7 @@ def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, 
         folder.run["trial_protocol"] = TRIAL_PROTOCOL
         records = folder.records()
         trials = folder.trials()
-        todo = [t.to_dict() for t in trials if records.get(t.id, {}).get("status") != "ok"]
+        todo = [t.to_dict() for t in running_order(trials) if records.get(t.id, {}).get("status") != "ok"]
         folder.run["executor"] = {"name": executor.name, "workers": executor.workers}
         folder.save_run()
         errors = 0
@@ -57,6 +57,15 @@ def run_bench(config: BenchConfig, out=None, *, store_root=None, executor=None, 
         folder.release()
     outputs = write_outputs(folder, methods=methods, progress=progress, whatif_timing=whatif_timing)
     return {"out": str(folder.path), "trials": counts, "skipped": len(trials) - len(todo), "outputs": outputs}
+
+
+def running_order(trials: list) -> list:
+    """The order trials run in: kind by kind, and within a kind the i-th trial of every category
+    before any (i+1)-th, so a run stopped early (or read with --partial) covers every category
+    evenly. The trial list itself, and so every trial's id and seed, stays as built."""
+    from ovgrasp_studio.bench.suite import KINDS
+
+    return sorted(trials, key=lambda t: (KINDS.index(t.kind), int(t.id.rsplit("-", 1)[1])))
 
 
 def run_protocol(run: dict) -> int:
