@@ -53,7 +53,8 @@ def test_every_candidate_carries_a_failure_type(studio_store):
 def test_parameter_sets_are_the_sessions_variants(studio_store):
     root, ids = studio_store
     browser = FailureBrowser.open(list(ids.values()), root)
-    assert browser.param_filter.options == (AS_RUN, "strict")       # build_session stores a "strict" variant
+    # build_session stores a "strict" variant; each option is (label shown escaped, the variant's name)
+    assert browser.param_filter.options == ((AS_RUN, AS_RUN), ("strict", "strict"))
     browser.type_filter.value = ALL
     browser.param_filter.value = "strict"
     assert len(browser.shown) == 3

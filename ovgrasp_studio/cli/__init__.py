@@ -3,7 +3,8 @@
 Every verb module has ``register(subparsers)``; its flags for config fields are made from the
 dataclasses (cli/flags.py), so a field, its default and its help are written once. Every
 command that prints results takes --json (one JSON document on stdout). Errors caused by
-input or setup print `error:` and `hint:` lines on stderr and exit with status 2.
+input or setup print `error:` and `hint:` lines on stderr and exit with status 2. Messages quote
+inputs (paths, ids, names), so every line printed is escaped for the terminal (escape.py).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import sys
 from ovgrasp_studio.cli import (bench, datagen, demo, objects, observe, parse, record, report, rerank, run,
                                 sessions, train, view)
 from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.escape import for_terminal
 
 VERBS = (objects, observe, sessions, demo, parse, run, rerank, datagen, train, report, bench, record, view)
 
@@ -31,9 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.func(args)
     except OvgraspError as exc:
-        print(f"error: {exc.message}", file=sys.stderr)
+        print(f"error: {for_terminal(exc.message)}", file=sys.stderr)
         if exc.hint:
-            print(f"hint: {exc.hint}", file=sys.stderr)
+            print(f"hint: {for_terminal(exc.hint)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted; finished stages are kept (`run --resume` continues)", file=sys.stderr)

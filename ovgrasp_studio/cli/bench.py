@@ -44,8 +44,10 @@ def cmd_run(args) -> None:
         result = run_bench(config, args.out, store_root=args.store, executor=executor, methods=methods,
                            command=command, progress=not args.json)
     except KeyboardInterrupt:
-        print(f"interrupted; finished trials are kept in {args.out} (the same command resumes, skipping them)",
-              file=sys.stderr)
+        from ovgrasp_studio.escape import for_terminal
+
+        print(f"interrupted; finished trials are kept in {for_terminal(args.out)} (the same command resumes, "
+              "skipping them)", file=sys.stderr)
         raise SystemExit(130) from None
     t = result["trials"]
     text = (f"{t['ok']} of {t['total']} trials finished ({result['skipped']} already done, {t['errors']} errors) "

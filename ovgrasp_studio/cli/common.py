@@ -1,5 +1,10 @@
 """What every verb shares: its parser entry (with --json), the store flag, the JSON-or-text
-output and the process clock a user's stopwatch sees."""
+output and the process clock a user's stopwatch sees.
+
+The text output is escaped line by line (escape.lines_for_terminal): whatever a verb forgot to
+escape, no escape sequence or bidi control reaches the terminal. A verb still escapes each
+value from a user or a session file itself (escape.for_terminal), so a newline in one cannot
+forge a line. JSON (``--json``) is ASCII, every control character escaped by json.dumps."""
 
 from __future__ import annotations
 
@@ -19,7 +24,9 @@ def add_store(p) -> None:
 
 
 def emit(args, payload: dict, text: str) -> None:
-    print(json.dumps(payload, indent=2) if getattr(args, "json", False) else text)
+    from ovgrasp_studio.escape import lines_for_terminal
+
+    print(json.dumps(payload, indent=2) if getattr(args, "json", False) else lines_for_terminal(text))
 
 
 def add_process_times(result: dict, started_ms: float | None) -> None:

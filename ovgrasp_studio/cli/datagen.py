@@ -16,8 +16,10 @@ def cmd_datagen(args) -> None:
     text = (f"{len(summary.generated)} instances generated, {len(summary.skipped)} already done, "
             f"{len(summary.failed)} failed, {len(summary.short)} short of {args.grasps} positives "
             f"in {summary.seconds:.0f} s on {summary.workers} workers -> {summary.out_dir}")
+    from ovgrasp_studio.escape import for_terminal as t
+
     for name, error in summary.failed.items():
-        text += f"\n  failed {name}: {error}"
+        text += f"\n  failed {t(name)}: {t(error)}"
     emit(args, payload, text)
 
 

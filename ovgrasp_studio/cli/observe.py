@@ -20,7 +20,10 @@ def cmd_observe(args) -> None:
         names = args.object
     result = observe_into_session(names, seed=args.seed, n_points=args.points, store_root=args.store,
                                   progress=not args.json)
-    emit(args, result, "\n".join(f"{k}: {v}" for k, v in result.items() if not isinstance(v, (dict, list))))
+    from ovgrasp_studio.escape import for_terminal
+
+    emit(args, result, "\n".join(f"{k}: {for_terminal(v)}" for k, v in result.items()
+                                  if not isinstance(v, (dict, list))))
 
 
 def register(sub) -> None:

@@ -7,6 +7,7 @@ from ovgrasp_studio.cli.common import add_command, emit
 
 
 def cmd_parse(args) -> None:
+    from ovgrasp_studio.escape import for_terminal
     from ovgrasp_studio.grounding.instruction import make_parser, part_prompt
 
     target = make_parser(args.parser).parse(args.text)
@@ -14,11 +15,12 @@ def cmd_parse(args) -> None:
     known = lambda flag: "vocabulary" if flag else "passed through"  # noqa: E731
     lines = [f"object     {target.object!r} ({known(target.object_known)})",
              "part       " + (f"{target.part!r} ({known(target.part_known)})" if target.part else "none (the whole object)"),
-             f"relation   {target.relation or 'none'}"]
+             f"relation   {for_terminal(target.relation or 'none')}"]
     if target.reference:
         lines.append(f"reference  {target.reference!r} (named beside the target, not grasped)")
     if target.passed_through:
-        lines.append(f"modifiers  {', '.join(target.passed_through)} (kept in the instruction, not in the names)")
+        lines.append(f"modifiers  {for_terminal(', '.join(target.passed_through))} "
+                     "(kept in the instruction, not in the names)")
     lines.append(f"prompt     {payload['prompt']!r}")
     emit(args, payload, "\n".join(lines))
 

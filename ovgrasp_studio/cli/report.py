@@ -20,8 +20,10 @@ def cmd_report(args) -> None:
     pdf_path = path.with_suffix(".pdf") if pdf is True else (Path(pdf) if pdf else None)
     if pdf_path is not None:
         payload["pdf"] = str(pdf_path.resolve())
-    emit(args, payload, f"report {payload['report']} ({path.stat().st_size / 1e6:.1f} MB)"
-                        + (f"\npdf    {payload['pdf']}" if pdf_path is not None else ""))
+    from ovgrasp_studio.escape import for_terminal as t
+
+    emit(args, payload, f"report {t(payload['report'])} ({path.stat().st_size / 1e6:.1f} MB)"
+                        + (f"\npdf    {t(payload['pdf'])}" if pdf_path is not None else ""))
 
 
 def register(sub) -> None:

@@ -10,6 +10,7 @@ from ovgrasp_studio.ranking import RankingParams
 
 
 def cmd_rerank(args) -> None:
+    from ovgrasp_studio.escape import for_terminal
     from ovgrasp_studio.pipeline.run import rerank
     from ovgrasp_studio.recording import record_result
 
@@ -19,7 +20,8 @@ def cmd_rerank(args) -> None:
     rows = ["rank  idx  Score_final  Score_sem  Score_geo"] + [
         f"{r['rank']:>4} {r['idx']:>4}  {r['score_final']:>11.3f}  {r['score_sem']:>9.3f}  {r['score_geo']:>9.3f}"
         for r in result["ranking"] if r["rank"] is not None]
-    text = format_result(result) + f"\nvariant      {result['variant']} (re-ranked in {result['timings_ms']['rank']:.1f} ms)\n"
+    text = (format_result(result) + f"\nvariant      {for_terminal(result['variant'])} "
+            f"(re-ranked in {result['timings_ms']['rank']:.1f} ms)\n")
     emit(args, result, text + "\n".join(rows))
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import ipywidgets as W
 
 from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.escape import for_terminal
 from ovgrasp_studio.notebook import html as H
 from ovgrasp_studio.pipeline.sessions import open_many
 from ovgrasp_studio.pipeline.wording import verdict_words
@@ -42,7 +43,8 @@ class Entry:
     def label(self) -> str:
         what = "no g*" if self.candidate is None else f"cand. {self.candidate}" + (
             f" (rank {self.rank})" if self.rank else " (discarded)")
-        return f"{self.failure_type:15s} {self.category:10s} {self.session}  {what}: {self.reason}"
+        t = for_terminal                        # a list entry is plain text: no bidi control may reorder it
+        return f"{t(self.failure_type):15s} {t(self.category):10s} {t(self.session)}  {what}: {t(self.reason)}"
 
 
 def parameter_sets(sessions) -> list[str]:
@@ -100,9 +102,10 @@ class FailureBrowser:
         self.max_list = max_list
         types = [FAILURES, ALL, "grounding_miss", "semantic_miss", "geometric_miss", "success", "unjudged"]
         self.type_filter = W.Dropdown(options=types, value=FAILURES, description="type")
-        self.category_filter = W.Dropdown(options=[ALL] + sorted({_category(s) for s in sessions}), value=ALL,
+        shown = lambda names: [(for_terminal(n), n) for n in names]  # noqa: E731 - session text, shown escaped
+        self.category_filter = W.Dropdown(options=shown([ALL] + sorted({_category(s) for s in sessions})), value=ALL,
                                           description="category")
-        self.param_filter = W.Dropdown(options=parameter_sets(sessions), value=AS_RUN, description="parameters")
+        self.param_filter = W.Dropdown(options=shown(parameter_sets(sessions)), value=AS_RUN, description="parameters")
         self.level = W.ToggleButtons(options=LEVELS, value=LEVELS[0])
         self.listing = W.Select(options=[], rows=10, layout=W.Layout(width="100%"))
         self.listing.add_class("ovgrasp-listing")

@@ -1,21 +1,22 @@
 """Small HTML fragments the widgets show: tables, verdict cards, messages, an SVG curve.
 
-Every piece of text that comes from a session or a user goes through ``esc`` (html.escape),
-so an instruction like "<script>" shows as text. Fragments are plain strings: cheap to build
+Every piece of text that comes from a session or a user goes through ``esc`` (escape.for_html),
+so an instruction like "<script>" shows as text, and U+202E or an ANSI escape as its escape. Fragments are plain strings: cheap to build
 on every slider move, and readable by tests without a browser.
 """
 
 from __future__ import annotations
 
-import html
 import math
+
+from ovgrasp_studio.escape import for_html
 
 FAILURE_COLORS = {"success": "#1a7f37", "semantic_miss": "#9a6700", "geometric_miss": "#cf222e",
                   "grounding_miss": "#8250df", "unjudged": "#57606a"}
 
 
 def esc(value) -> str:
-    return html.escape(str(value), quote=True)
+    return for_html(value)
 
 
 def num(value, digits: int = 3) -> str:

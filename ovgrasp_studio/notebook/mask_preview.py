@@ -63,8 +63,8 @@ def candidates_html(view, edit, width: int = 96) -> str:
 
 def now_html(live, verdict: dict, target_size: int) -> str:
     """Before any edit: the verdict in force, and what an edit will show."""
-    rows = [["|P_target|", target_size], ["g*", verdict.get("best")],
-            ["outcome", verdict_words(verdict, live.target_part)],
+    rows = [["|P_target|", target_size], ["g*", H.esc(verdict.get("best"))],
+            ["outcome", H.esc(verdict_words(verdict, live.target_part))],     # a part name: the session's text
             ["failure type", H.badge(verdict["failure_type"])]]
     return (H.table(["", "now"], rows, raw_columns=(1,))
             + "<div style='color:#57606a;font-size:12px'>no edit yet: edit the mask to see what it would change</div>")
@@ -73,9 +73,10 @@ def now_html(live, verdict: dict, target_size: int) -> str:
 def before_after_html(live, before: dict, before_size: int, after: dict, mask_before: int, mask_after: int,
                       not_visible: bool) -> str:
     """The before → after table of an edit (``after``: corrections.preview's dict)."""
-    rows = [["|P_target|", before_size, after["target_size"]],
-            ["g*", before.get("best"), after["best"]],
-            ["outcome", verdict_words(before, live.target_part), after["outcome"]],
+    e = H.esc                                   # columns 1-2 are raw for the badges: every other cell escaped
+    rows = [["|P_target|", e(before_size), e(after["target_size"])],
+            ["g*", e(before.get("best")), e(after["best"])],
+            ["outcome", e(verdict_words(before, live.target_part)), e(after["outcome"])],
             ["failure type", H.badge(before["failure_type"]), H.badge(after["failure_type"])],
-            ["mask pixels", mask_before, "view left out (not visible)" if not_visible else mask_after]]
+            ["mask pixels", e(mask_before), "view left out (not visible)" if not_visible else e(mask_after)]]
     return H.table(["", "now", "with this mask"], rows, raw_columns=(1, 2))

@@ -192,7 +192,7 @@ class SessionPanel:
 def batch_rows(result: BatchResult, limit: int = 200) -> list[list]:
     rows = []
     for v in result.verdicts[:limit]:
-        rows.append([H.esc(v["session"]), H.esc(v["category"]), "—" if v["best"] is None else v["best"],
+        rows.append([v["session"], v["category"], "—" if v["best"] is None else v["best"],     # H.table escapes
                      "—" if v["best"] is None else verdict_words(v, v.get("part")),
                      H.badge(v["failure_type"])])
     return rows

@@ -1,5 +1,9 @@
 """The text panel (instruction, parsed target, parameters, verdict, grounding check) and the
-text log that says what the recording leaves out and why."""
+text log that says what the recording leaves out and why.
+
+Every value is the session's (or its author's) text: control characters, ANSI escapes and bidi
+controls are shown as escapes (escape.for_terminal) before the markdown escaping, and the log
+entries likewise."""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ import re
 
 import rerun as rr
 
+from ovgrasp_studio.escape import for_terminal
 from ovgrasp_studio.pipeline.wording import verdict_words
 from ovgrasp_studio.recording.data import SessionData
 
@@ -19,7 +24,7 @@ _MARKDOWN = re.compile(r"([\\`*_{}\[\]()<>#+\-.!|~])")
 
 def escape(text) -> str:
     """Text shown literally in markdown (an instruction may hold any character)."""
-    return _MARKDOWN.sub(r"\\\1", str(text))
+    return _MARKDOWN.sub(r"\\\1", for_terminal(text))
 
 
 def _num(value) -> str:
@@ -124,4 +129,4 @@ def log_notes(rec: rr.RecordingStream, data: SessionData) -> None:
     if not data.notes:
         data.note("INFO", "every stage of this session is in the recording")
     for i, note in enumerate(data.notes):
-        rec.log(f"{LOG}/{i:03d}", rr.TextLog(note.text, level=note.level), static=True)
+        rec.log(f"{LOG}/{i:03d}", rr.TextLog(for_terminal(note.text), level=note.level), static=True)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import rerun as rr
 
+from ovgrasp_studio.escape import for_terminal
 from ovgrasp_studio.pipeline.wording import NOT_SIMULATED, held_words
 from ovgrasp_studio.recording import colors
 from ovgrasp_studio.recording.data import SessionData
@@ -106,6 +107,8 @@ def load_ranking(data: SessionData, paths: RankingPaths) -> RankingRows | None:
             failure.append("unjudged")
             semantic.append(None)
     col = lambda name, dtype: np.asarray(table[name], dtype)[order]  # noqa: E731
+    # words made of the session's files (part names, reasons) go into labels and the table as shown text
+    outcome, failure = [for_terminal(o) for o in outcome], [for_terminal(f) for f in failure]
     return RankingRows(idx, col("rank", np.int64), col("score_final", np.float64), col("score_sem", np.float64),
                        col("score_geo", np.float64), col("contacts", np.int64), best, outcome, failure, semantic)
 

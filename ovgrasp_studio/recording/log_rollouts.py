@@ -14,6 +14,7 @@ import rerun as rr
 
 from ovgrasp_studio import gripper
 from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.escape import for_terminal
 from ovgrasp_studio.pipeline.wording import outcome_words
 from ovgrasp_studio.recording import colors
 from ovgrasp_studio.recording.data import SessionData
@@ -100,7 +101,7 @@ def outcome_text(data: SessionData, candidate: int) -> str:
         rows = np.flatnonzero(np.asarray(judged["idx"]) == candidate)
         semantic_ok = bool(judged["semantic_ok"][rows[0]]) if len(rows) else None
     words = outcome_words(o, semantic_ok, (data.files.target(required=False) or {}).get("part"))
-    return words + (f" ({o['detail']})" if o.get("detail") else "")
+    return for_terminal(words + (f" ({o['detail']})" if o.get("detail") else ""))
 
 
 def log_rollouts(rec: rr.RecordingStream, data: SessionData, ranked_order: list[int] | None) -> list[int]:

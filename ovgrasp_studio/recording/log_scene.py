@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
+from ovgrasp_studio.escape import for_terminal
 from ovgrasp_studio.recording.data import SessionData
 
 TABLE_HALF = 0.15          # m: a table patch around the object, enough to read "up" and scale
@@ -101,9 +102,10 @@ def log_segmentation(rec: rr.RecordingStream, data: SessionData) -> None:
         mine = lab == chosen
         rec.log("/world/segmentation/chosen", rr.Points3D(pts[mine], colors=(255, 255, 255), radii=1.5 * radius),
                 static=True)
-    lines = [f"table_z: {record.get('table_z')}", f"normal: {record.get('table_normal')}",
-             f"clusters: {len(record.get('clusters') or [])}", f"chosen: {chosen}", f"rule: {record.get('rule')}"]
-    lines += [f"warning: {w}" for w in record.get("warnings") or []]
+    t = for_terminal                               # the record is the session's text: one line each
+    lines = [f"table_z: {t(record.get('table_z'))}", f"normal: {t(record.get('table_normal'))}",
+             f"clusters: {len(record.get('clusters') or [])}", f"chosen: {t(chosen)}", f"rule: {t(record.get('rule'))}"]
+    lines += [f"warning: {t(w)}" for w in record.get("warnings") or []]
     rec.log("/info/segmentation", rr.TextDocument("\n".join(lines)), static=True)
 
 

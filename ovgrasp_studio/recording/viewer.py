@@ -188,7 +188,9 @@ def serve_viewer(session_or_rrd, *, port: int | None = None, web_port: int | Non
         except (KeyboardInterrupt, StopSignal):
             raise KeyboardInterrupt from None       # stopped while starting: start_viewer ended it
         try:
-            out(f"Rerun web viewer for {server.recording}\n  {server.url}\n(Ctrl-C stops it)")
+            from ovgrasp_studio.escape import for_terminal      # the path may hold any character
+
+            out(f"Rerun web viewer for {for_terminal(server.recording)}\n  {server.url}\n(Ctrl-C stops it)")
             while server.running():
                 time.sleep(0.5)
         except (KeyboardInterrupt, StopSignal):

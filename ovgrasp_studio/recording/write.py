@@ -15,6 +15,7 @@ import rerun as rr
 
 from ovgrasp_studio import atomic
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
+from ovgrasp_studio.escape import for_terminal
 from ovgrasp_studio.recording import log_generation, log_grounding, log_info, log_ranking, log_rollouts, log_scene
 from ovgrasp_studio.recording.blueprint import Layout, build_blueprint, plan_layout
 from ovgrasp_studio.recording.data import Note, SessionData
@@ -128,10 +129,10 @@ def record_result(result: dict, *, store_root=None, progress: bool = True) -> di
     try:
         result["recording"] = str(write_recording(result["session"], store_root=store_root, notes=notes))
     except Exception as exc:  # noqa: BLE001 - the session is complete and intact either way
-        print(f"warning: recording not written ({type(exc).__name__}: {exc}); "
-              f"retry with `ovgrasp-studio record {result['session']}`", file=sys.stderr, flush=True)
-    if progress:
+        print(f"warning: recording not written ({type(exc).__name__}: {for_terminal(exc)}); "
+              f"retry with `ovgrasp-studio record {for_terminal(result['session'])}`", file=sys.stderr, flush=True)
+    if progress:                                # notes quote the session's files
         for note in notes:
-            print(f"recording: {note.level}: {note.text}", file=sys.stderr, flush=True)
+            print(f"recording: {note.level}: {for_terminal(note.text)}", file=sys.stderr, flush=True)
     result.setdefault("timings_ms", {})["record"] = round((time.perf_counter() - started) * 1e3, 3)
     return result

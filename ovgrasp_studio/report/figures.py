@@ -125,6 +125,8 @@ def rollout_plot(rollout: dict, title: str = "", size: tuple[int, int] = (360, 2
     for i, (label, color) in enumerate(ROLLOUT_SERIES):
         draw.line([(left + 6, top + 8 + 11 * i), (left + 20, top + 8 + 11 * i)], fill=color, width=2)
         draw.text((left + 24, top + 3 + 11 * i), label.replace("Δ", "d"), fill=(31, 35, 40))
-    if title:
-        draw.text((left, 3), title, fill=(31, 35, 40))
+    if title:                                   # names from the session: drawn as escapes, on one line
+        from ovgrasp_studio.escape import for_terminal
+
+        draw.text((left, 3), for_terminal(title), fill=(31, 35, 40))
     return np.asarray(image)

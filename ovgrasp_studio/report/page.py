@@ -1,12 +1,13 @@
 """The report as one self-contained HTML document: inline CSS, PNGs as data: URIs, no
 scripts, no external links, so it opens offline and from an e-mail attachment. Every piece
-of text that comes from a session or a user is escaped (html.escape)."""
+of text that comes from a session or a user is escaped (escape.for_html: html.escape of the text
+with its control characters, ANSI escapes and bidi controls shown as escapes)."""
 
 from __future__ import annotations
 
-import html
 import time
 
+from ovgrasp_studio.escape import for_html
 from ovgrasp_studio.report.figures import png_base64
 
 CSS = """
@@ -25,7 +26,7 @@ FAILURE_TYPES = ("grounding_miss", "semantic_miss", "geometric_miss", "success",
 
 
 def esc(value) -> str:
-    return html.escape(str(value), quote=True)
+    return for_html(value)
 
 
 def badge(kind: str) -> str:
