@@ -7,6 +7,10 @@ folders are created one at a time with mkdir, which never follows a link.
 
 The check guards against folders that arrive with links in them, not against a process that
 swaps a folder for a link while we write (that needs openat() everywhere).
+
+``root_for`` picks the trusted root a write goes through: the store for what lands inside it
+(the mask editor's exports), the cache folder for the caches; a path the user named outside
+every root is the user's own and is written as named.
 """
 
 from __future__ import annotations
@@ -28,6 +32,18 @@ def _refuse(path: Path, what: str) -> UnsafePathError:
         hint="session and results folders must hold real files and folders only: replace the link with "
              "a copy of what it points at, or delete it",
     )
+
+
+def root_for(path: str | os.PathLike, *roots: str | os.PathLike) -> Path | None:
+    """The first of ``roots`` that ``path`` lies below (compared as absolute paths, '..'
+    resolved in the text, links not followed), else None. Pass the path on as
+    ``Path(os.path.abspath(path))`` so that inside() sees it in the same form."""
+    absolute = Path(os.path.abspath(path))
+    for root in roots:
+        root = Path(os.path.abspath(root))
+        if absolute == root or root in absolute.parents:
+            return root
+    return None
 
 
 def inside(root: str | os.PathLike, path: str | os.PathLike, *, create_dirs: bool = False) -> Path:

@@ -8,7 +8,9 @@
                                            leaves the view out (its mask file is all False)
     revert_last(session_id, view)        → a new annotation restoring the view's previous mask
                                            (an earlier correction, or back to m_v* and s_v*)
-    export_png(...), export_coco(...)    → corrected masks as PNGs and as COCO RLE
+    export_png(...), export_coco(...)    → corrected masks as PNGs and as COCO RLE (inside the store,
+                                           e.g. the default <session>/exports, written only through
+                                           real folders: safepath)
 
 Annotations are never rewritten or deleted: a revert is one more annotation. A correction is
 refused (nothing written) when the mask is empty (say "not visible" instead) or the wrong size,
@@ -19,12 +21,13 @@ or when the session is not complete or another process holds it.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ovgrasp_studio import atomic
+from ovgrasp_studio import atomic, safepath
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 from ovgrasp_studio.notebook.mask_guard import background_warning
 from ovgrasp_studio.pipeline import evaluation, semantic
@@ -231,7 +234,8 @@ def export_png(session_ids, folder, *, store_root=None) -> list[Path]:
     """<folder>/<session>_view<v>.png (the view) and ..._mask.png (0/255) per corrected view."""
     from ovgrasp_studio.report.figures import png_bytes
 
-    folder = Path(folder)
+    folder = Path(os.path.abspath(folder))
+    root = safepath.root_for(folder, SessionStore(store_root).root)     # in the store: never through a link
     written = []
     for session in _sessions(session_ids, store_root):
         files = StageFiles(session)
@@ -239,7 +243,7 @@ def export_png(session_ids, folder, *, store_root=None) -> list[Path]:
         for v, (mask, _note) in ((v, (c.mask, c.annotation)) for v, c in files.corrections().items()):
             for suffix, image in (("", views["rgb"][v]), ("_mask", mask)):
                 path = folder / f"{session.id}_view{v}{suffix}.png"
-                atomic.write_bytes(path, png_bytes(image))
+                atomic.write_bytes(path, png_bytes(image), root=root)
                 written.append(path)
     return written
 
@@ -250,7 +254,8 @@ def export_coco(session_ids, path, *, store_root=None) -> Path:
     from ovgrasp_studio.notebook import rle
     from ovgrasp_studio.report.figures import png_bytes
 
-    path = Path(path)
+    path = Path(os.path.abspath(path))
+    root = safepath.root_for(path, SessionStore(store_root).root)       # in the store: never through a link
     images, annotations, categories = [], [], {}
     for session in _sessions(session_ids, store_root):
         files = StageFiles(session)
@@ -260,7 +265,7 @@ def export_coco(session_ids, path, *, store_root=None) -> Path:
         fixed = {v: c for v, c in files.corrections().items() if not c.not_visible}   # COCO has no "absent"
         for v, (mask, note) in sorted((v, (c.mask, c.annotation)) for v, c in fixed.items()):
             file_name = f"{session.id}_view{v}.png"
-            atomic.write_bytes(path.parent / file_name, png_bytes(views["rgb"][v]))
+            atomic.write_bytes(path.parent / file_name, png_bytes(views["rgb"][v]), root=root)
             image_id = len(images) + 1
             h, w = mask.shape
             images.append({"id": image_id, "file_name": file_name, "height": int(h), "width": int(w),
@@ -275,5 +280,5 @@ def export_coco(session_ids, path, *, store_root=None) -> Path:
     atomic.write_text(path, json.dumps({"info": {"description": "ovgrasp-studio corrected grounding masks",
                                                  "date_created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
                                         "images": images, "annotations": annotations,
-                                        "categories": list(categories.values())}, indent=1))
+                                        "categories": list(categories.values())}, indent=1), root=root)
     return path

@@ -20,6 +20,7 @@ from ovgrasp_studio.errors import OvgraspError
 from ovgrasp_studio.objects.labeling import points_in_hulls  # noqa: F401  (re-exported for callers)
 from ovgrasp_studio.objects.model import ObjectModel
 from ovgrasp_studio.paths import cache_dir
+from ovgrasp_studio.safepath import root_for
 
 log = logging.getLogger(__name__)
 
@@ -94,6 +95,7 @@ def _to_hulls(pieces: list[tuple[np.ndarray, np.ndarray]]) -> list[trimesh.Trime
 def _save(path, pieces: list[tuple[np.ndarray, np.ndarray]]) -> None:
     save_npz(
         path,
+        root=root_for(path, cache_dir()),        # below the cache folder: never through a planted link
         vertices=np.concatenate([v for v, _ in pieces]) if pieces else np.zeros((0, 3)),
         faces=np.concatenate([f for _, f in pieces]) if pieces else np.zeros((0, 3), dtype=np.int64),
         vertex_counts=np.array([len(v) for v, _ in pieces], dtype=np.int64),

@@ -89,7 +89,8 @@ def pruned_decoder(path) -> tuple[bytes, np.ndarray]:
 
     st = os.stat(path)
     key = hashlib.sha256(f"{os.path.realpath(path)}|{st.st_size}|{st.st_mtime_ns}|{PRUNED_VERSION}".encode())
-    folder = cache_dir() / "sam-derived"
+    root = cache_dir()
+    folder = root / "sam-derived"
     graph_file, grid_file = (folder / f"decoder-{key.hexdigest()[:20]}{ext}" for ext in (".onnx", ".grid.npy"))
     try:
         grid = np.load(grid_file, allow_pickle=False)
@@ -98,9 +99,9 @@ def pruned_decoder(path) -> tuple[bytes, np.ndarray]:
     except (OSError, ValueError):
         pass
     graph, grid = _decoder_with_all_tokens(path)
-    folder.mkdir(parents=True, exist_ok=True)
-    write_bytes(graph_file, graph)        # the graph first: a grid file means both are whole
-    save_npy(grid_file, grid)
+    # the graph first: a grid file means both are whole; never through a link below the cache root
+    write_bytes(graph_file, graph, root=root)
+    save_npy(grid_file, grid, root=root)
     return graph, grid
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -218,13 +219,23 @@ def observation_crops(name: str, seed: int, spec: CropDatasetSpec, config: DualE
 
 
 def _worker(args) -> tuple[Path, dict[str, np.ndarray]]:
-    name, seed, spec, config, use_sam, path = args
+    name, seed, spec, config, use_sam, root, path = args
     import torch
     torch.set_num_threads(1)
     out = observation_crops(name, seed, spec, config, use_sam)
     out["name"] = np.array(name)
-    save_npz(path, **out)
+    save_npz(path, root=root, **out)        # below root only through real folders (safepath)
     return path, out
+
+
+def _cached(path: Path) -> dict[str, np.ndarray] | None:
+    """An observation's cached crops; None (render it again) when missing, damaged or a link."""
+    if path.is_symlink() or not path.is_file():
+        return None
+    try:
+        return load_npz(path)
+    except (OSError, ValueError, zipfile.BadZipFile):
+        return None
 
 
 # --------------------------------------------------------------------------- the cached set
@@ -273,7 +284,14 @@ def build_crop_dataset(spec: CropDatasetSpec, config: DualEncoderConfig = DualEn
         raise InvalidInputError("the crop dataset needs at least one instance", hint="e.g. train_instances()")
     refuse_heldout({n.split("/")[0] for n in spec.instances})
     scratch = None if cache else tempfile.TemporaryDirectory(prefix="ovgrasp-crops-")
-    folder = Path(scratch.name if scratch else (path or cache_dir() / "scorer" / f"obs-{spec.key(config)}"))
+    # root: the folder trusted as it is; below it no write follows a link (a planted one is refused)
+    if scratch is not None:
+        folder = root = Path(scratch.name)
+    elif path:
+        folder = root = Path(path)
+    else:
+        root = cache_dir()
+        folder = root / "scorer" / f"obs-{spec.key(config)}"
     from ovgrasp_studio.objects.library import load_object
 
     # the mesh's hash names the file: a library change re-renders what it changed, never reuses it
@@ -284,8 +302,8 @@ def build_crop_dataset(spec: CropDatasetSpec, config: DualEncoderConfig = DualEn
         for o in range(spec.observations):
             k = i * spec.observations + o
             file = folder / f"{name.replace('/', '_')}-{o}-{shapes[name]}.npz"
-            jobs.append((name, o, spec, config, bool(every) and k % every == 0, file))
-    done = {job[-1]: load_npz(job[-1]) for job in jobs if job[-1].is_file()}
+            jobs.append((name, o, spec, config, bool(every) and k % every == 0, root, file))
+    done = {job[-1]: r for job in jobs if (r := _cached(job[-1])) is not None}
     todo = [job for job in jobs if job[-1] not in done]
     bar = progress_bar(len(todo), "rendering scorer crops", unit="obs", enabled=progress and bool(todo))
     if workers > 1 and len(todo) > 1:

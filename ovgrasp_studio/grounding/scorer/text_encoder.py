@@ -6,7 +6,8 @@ sentence-transformers' own recipe (mean pooling over tokens, L2 normalisation), 
 importing sentence-transformers (several seconds). HF_HUB_OFFLINE=1 is set first so nothing
 reaches for the hub. The tower is frozen, so embeddings are cached per phrase: in memory, and
 on disk (``cache_dir()/scorer/minilm-<model hash>.npz``), so the model is loaded only for
-phrases never seen before. The inference prompts of every known class also ship with the
+phrases never seen before (the cache is written only through real folders below cache_dir():
+a planted link there costs speed, never a write elsewhere). The inference prompts of every known class also ship with the
 weights (``assets/scorer/minilm_prompts.npz``, written by train.py), so grounding a known
 object and part never loads transformers at all.
 """
@@ -25,6 +26,7 @@ import numpy as np
 from ovgrasp_studio.atomic import load_npz, save_npz
 from ovgrasp_studio.errors import NotFoundError
 from ovgrasp_studio.paths import ASSETS_DIR, cache_dir
+from ovgrasp_studio.safepath import UnsafePathError
 
 MINILM_DIM = 384
 PROMPT_CACHE = ASSETS_DIR / "scorer" / "minilm_prompts.npz"
@@ -56,7 +58,8 @@ class MiniLMEncoder:
         self.model_loads = 0
         digest = hashlib.sha256((self.model_dir / "model.safetensors").read_bytes()[:1 << 20]).hexdigest()[:12]
         self.digest = digest
-        self.cache_path = cache_dir() / "scorer" / f"minilm-{digest}.npz" if disk_cache else None
+        self.cache_root = cache_dir() if disk_cache else None
+        self.cache_path = self.cache_root / "scorer" / f"minilm-{digest}.npz" if disk_cache else None
         self._disk_loaded = False
         self._unsaved = 0
         atexit.register(self._flush_if_unsaved)
@@ -83,14 +86,14 @@ class MiniLMEncoder:
         try:
             self._save_disk()
             self._unsaved = 0
-        except OSError:            # a read-only cache folder only costs speed
+        except (OSError, UnsafePathError):      # a read-only (or linked) cache folder only costs speed
             pass
 
     def _save_disk(self) -> None:
         if self.cache_path is None:
             return
         phrases = sorted(self._memory)
-        save_npz(self.cache_path, phrases=np.array(phrases, dtype=np.str_),
+        save_npz(self.cache_path, root=self.cache_root, phrases=np.array(phrases, dtype=np.str_),
                  embeddings=np.stack([self._memory[p] for p in phrases]).astype(np.float32))
 
     def _ensure_model(self) -> None:
