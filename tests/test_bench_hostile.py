@@ -9,6 +9,7 @@ import socket
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -75,13 +76,93 @@ def test_an_unreachable_ray_address_is_a_clear_error_within_the_timeout(tmp_path
     assert not (tmp_path / "run").exists()
 
 
-def test_a_listening_address_passes_the_check():
-    with socket.socket() as server:
-        server.bind(("127.0.0.1", 0))
-        server.listen()
-        plan = ray_setup.plan(f"127.0.0.1:{server.getsockname()[1]}")
+class TinyServer:
+    """A TCP server on 127.0.0.1 that is not Ray: it accepts, then says nothing ("silent"), sends
+    garbage, hangs up, or sends an HTTP/2 SETTINGS frame and nothing more ("h2": it passes the
+    protocol check, and Ray's own connect never finishes)."""
+
+    ANSWERS = {"silent": None, "garbage": b"SSH-2.0-OpenSSH_9.6\r\n" + bytes(range(256)), "close": b"",
+               "h2": bytes(3) + b"\x04" + bytes(5)}
+
+    def __init__(self, mode: str):
+        self.mode, self.held = mode, []
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(16)
+        self.address = f"127.0.0.1:{self.sock.getsockname()[1]}"
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self):
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            answer = self.ANSWERS[self.mode]
+            if answer == b"":
+                conn.close()
+                continue
+            self.held.append(conn)
+            if answer:
+                conn.sendall(answer)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.sock.close()
+        for conn in self.held:
+            conn.close()
+
+
+def test_a_port_that_answers_http2_passes_the_check():
+    with TinyServer("h2") as server:
+        plan = ray_setup.plan(server.address)
     assert not plan.owns_cluster and "RAY_AUTH_TOKEN" not in plan.env
     assert RayExecutor.__init__.__kwdefaults__["allow_local"] is False
+
+
+@pytest.mark.parametrize("mode, why", [("silent", "accepts TCP but sent nothing within 1 s"),
+                                       ("garbage", "not in HTTP/2"),
+                                       ("close", "closed the connection without an answer")])
+def test_a_port_that_accepts_tcp_but_is_not_ray_is_a_clear_error_in_bounded_time(tmp_path, capsys, monkeypatch,
+                                                                                 mode, why):
+    monkeypatch.setattr(ray_setup, "CONNECT_TIMEOUT_S", 1.0)
+    with TinyServer(mode) as server:
+        started = time.monotonic()
+        code = main(["bench", "run", "--executor", "ray", "--ray-address", server.address, "--categories", "box",
+                     "--trials-per-category", "1", "--out", str(tmp_path / "run"), "--store", str(tmp_path / "s")])
+        seconds = time.monotonic() - started
+    err = capsys.readouterr().err
+    assert code == 2 and f"error: cannot reach the Ray cluster at {server.address}" in err and why in err, err
+    assert "is not a Ray GCS" in err and seconds < 5
+    assert not (tmp_path / "run").exists()                        # refused before any results folder
+
+
+BOUNDED_BENCH = textwrap.dedent("""
+    import sys
+    from ovgrasp_studio.bench import ray_setup
+    ray_setup.INIT_TIMEOUT_S = 3.0
+    from ovgrasp_studio.cli import main
+    raise SystemExit(main(["bench", "run", "--executor", "ray", "--ray-address", sys.argv[1], "--categories", "box",
+                           "--trials-per-category", "1", "--out", sys.argv[2], "--store", sys.argv[3]]))
+""")
+
+
+@pytest.mark.slow
+def test_a_port_that_speaks_http2_but_is_not_ray_ends_in_bounded_time(tmp_path):
+    """Past the protocol check ray.init itself would wait 20 x 40 s for a GCS that never answers:
+    the bench stops waiting after INIT_TIMEOUT_S, says so, and the process exits (end to end)."""
+    pytest.importorskip("ray")
+    with TinyServer("h2") as server:
+        started = time.monotonic()
+        proc = subprocess.run([sys.executable, "-c", BOUNDED_BENCH, server.address, str(tmp_path / "run"),
+                               str(tmp_path / "s")], capture_output=True, text=True, timeout=120,
+                              env=dict(os.environ, OMP_NUM_THREADS="1"))
+        seconds = time.monotonic() - started
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert f"error: Ray did not connect to {server.address} within 3 s" in proc.stderr
+    assert "Traceback" not in proc.stderr and seconds < 90
 
 
 # --- flags ---------------------------------------------------------------------------------

@@ -178,7 +178,7 @@ class RayExecutor:
             reaper = ray_setup.start_reaper(plan.env[ray_setup.RUN_MARK]) if plan and plan.owns_cluster else None
             try:
                 if plan is not None:
-                    ray.init(**(plan.init | self.init_kwargs))
+                    ray_setup.connect(ray, plan, **self.init_kwargs)   # bounded for an existing cluster
                 yield from self._map(ray, specs, store_root, fn)
             finally:
                 if plan is not None and plan.owns_cluster:

@@ -13,24 +13,35 @@ cluster checks a token. So:
   the bench and, when the pipe closes, kills every process whose environment holds this run's
   mark (``RAY_OVGRASP_RUN``; the agents Ray starts outlive a killed driver and ignore SIGTERM);
 - ``--ray-address HOST:PORT`` (or ``ray://HOST:PORT``): a TCP connection must open within
-  ``CONNECT_TIMEOUT_S`` first, so an unreachable address is a clear error, not a hang, and
-  Ray's own GCS requests time out after as long (read when ray is imported, so only when
-  this process imports it first). ``auto`` is left to Ray (it fails at once when no cluster
-  runs here).
+  ``CONNECT_TIMEOUT_S`` first, so an unreachable address is a clear error, not a hang; and
+  what answers must speak HTTP/2, as Ray's gRPC services do (``check_speaks_grpc``): a port
+  that accepts and says nothing, or sends anything but an HTTP/2 SETTINGS frame, is refused
+  within the same time. Past those checks ``connect`` bounds ``ray.init`` itself by
+  ``INIT_TIMEOUT_S`` (Ray retries a GCS that never answers 20 times, 40 s each). ``auto`` is
+  left to Ray (it fails at once when no cluster runs here); with ``RAY_USE_TLS`` set the
+  services speak TLS first, so only the TCP check and the bound apply.
 """
 
 from __future__ import annotations
 
+import atexit
+import logging
 import os
 import secrets
+import signal
 import socket
 import subprocess
 import sys
+import threading
+import time
 from dataclasses import dataclass, field
 
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
 CONNECT_TIMEOUT_S = 10.0
+INIT_TIMEOUT_S = 60.0            # a healthy cluster connects in seconds; read at call time (tests shorten it)
+# an HTTP/2 client's preface and an empty SETTINGS frame; a server's first frame must be SETTINGS (RFC 9113, 3.4)
+H2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes(3) + b"\x04" + bytes(5)
 RUN_MARK = "RAY_OVGRASP_RUN"     # RAY_*: the one kind of variable Ray passes on to its agents (not RAY_AUTH_TOKEN)
 
 
@@ -54,19 +65,62 @@ def parse_address(address: str) -> tuple[str, int]:
     return host, int(port)
 
 
-def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
-    host, port = parse_address(address)
+def _unreachable(address: str, why: str, hint: str | None = None) -> OvgraspError:
+    return OvgraspError(f"cannot reach the Ray cluster at {address} ({why})",
+                        hint=hint or "check the address and that the head node is running (`ray status` there), "
+                                     "or use --executor local")
+
+
+def _recv_exactly(sock: socket.socket, n: int, deadline: float) -> bytes:
+    data = b""
+    while len(data) < n:
+        sock.settimeout(max(deadline - time.monotonic(), 0.001))
+        chunk = sock.recv(n - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return data
+
+
+def check_speaks_grpc(sock: socket.socket, address: str, timeout: float, started: float) -> None:
+    """Refuse a port whose first answer to an HTTP/2 preface is not a SETTINGS frame (Ray's GCS
+    and client server are gRPC, so HTTP/2): a silent listener, a web server, an SSH daemon."""
+    hint = ("that port is open but is not a Ray GCS (HOST:PORT, default port 6379) or Ray client server "
+            "(ray://HOST:PORT, default 10001): check the port, or use --executor local")
+    deadline = started + timeout
     try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
+        sock.sendall(H2_PREFACE)
+        head = _recv_exactly(sock, 9, deadline)
+    except (TimeoutError, socket.timeout):
+        raise _unreachable(address, f"it accepts TCP but sent nothing within {timeout:g} s", hint) from None
+    except (ConnectionResetError, BrokenPipeError):           # it hung up before (or while) we spoke
+        head = b""
+    except OSError as exc:
+        raise _unreachable(address, f"it accepts TCP, then {exc.strerror or exc}", hint) from None
+    if len(head) < 9:
+        raise _unreachable(address, "it accepts TCP, then closed the connection without an answer", hint)
+    length, kind, stream = int.from_bytes(head[:3], "big"), head[3], int.from_bytes(head[5:9], "big") & 0x7FFFFFFF
+    if kind != 0x4 or stream != 0 or length % 6:
+        raise _unreachable(address, f"it answers, but not in HTTP/2 as Ray's gRPC does (first bytes {head!r})", hint)
+
+
+def check_reachable(address: str, timeout: float | None = None) -> None:
+    """A TCP connection to ``address`` within ``timeout`` (default CONNECT_TIMEOUT_S), and, unless
+    the cluster speaks TLS (RAY_USE_TLS), an HTTP/2 answer within the same time."""
+    timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
+    host, port = parse_address(address)
+    started = time.monotonic()
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
     except OSError as exc:
         why = "timed out" if isinstance(exc, (TimeoutError, socket.timeout)) else (exc.strerror or str(exc))
-        raise OvgraspError(f"cannot reach the Ray cluster at {address} ({why} after at most {timeout:g} s)",
-                           hint="check the address and that the head node is running (`ray status` there), "
-                                "or use --executor local") from None
+        raise _unreachable(address, f"{why} after at most {timeout:g} s") from None
+    with sock:
+        if os.environ.get("RAY_USE_TLS", "0").lower() not in ("1", "true"):
+            check_speaks_grpc(sock, address, timeout, started)
 
 
-def plan(address: str | None, allow_local: bool = False, timeout: float = CONNECT_TIMEOUT_S) -> RayPlan:
+def plan(address: str | None, allow_local: bool = False, timeout: float | None = None) -> RayPlan:
     base = {"include_dashboard": False, "log_to_driver": False}
     if address is None:
         if not allow_local:
@@ -80,9 +134,60 @@ def plan(address: str | None, allow_local: bool = False, timeout: float = CONNEC
                         RUN_MARK: secrets.token_hex(8)}, owns_cluster=True)
     if address.strip() != "auto":
         check_reachable(address, timeout)
-    # something that accepts TCP but is not Ray answers no GCS request: bound Ray's own retries
-    # (60 s a request by default, retried many times) so the connect fails instead of hanging
+    # bound Ray's own GCS requests too (60 s each by default); connect() bounds the whole ray.init
+    timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
     return RayPlan(base | {"address": address}, {"RAY_gcs_server_request_timeout_seconds": str(int(timeout))})
+
+
+class _NoThreadWarning(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:      # connect() sets the handler Ray would have
+        return "SIGTERM handler is not set" not in record.getMessage()
+
+
+def _exit_on_sigterm(signum, frame):
+    sys.exit(signum)
+
+
+def connect(ray, plan: RayPlan, **kwargs) -> None:
+    """``ray.init`` for ``plan``. A cluster we start is waited for (a loaded machine starts it
+    slowly); a connection to an existing one must finish within INIT_TIMEOUT_S, so something
+    that passed check_reachable but is not a working Ray is an error, not a hang. ray.init then
+    runs on a helper thread (a daemon: a stuck one never holds the process open), and SIGTERM
+    ends the bench through SystemExit as Ray's own handler does on the main thread."""
+    kwargs = plan.init | kwargs
+    if plan.owns_cluster or threading.current_thread() is not threading.main_thread():
+        ray.init(**kwargs)
+        return
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    outcome: dict = {}
+    finished = threading.Event()
+
+    def init() -> None:
+        try:
+            ray.init(**kwargs)
+        except BaseException as exc:          # noqa: BLE001 - handed to the caller's thread
+            outcome["error"] = exc
+        finally:
+            finished.set()
+
+    quiet = _NoThreadWarning()
+    worker_log = logging.getLogger("ray._private.worker")
+    worker_log.addFilter(quiet)
+    try:
+        threading.Thread(target=init, name="ray-init", daemon=True).start()
+        timeout = INIT_TIMEOUT_S
+        if not finished.wait(timeout):
+            # Ray's exit hook would tear down the half-made driver under the stuck thread (a C++ abort)
+            atexit.unregister(ray.shutdown)
+            raise OvgraspError(f"Ray did not connect to {kwargs.get('address')} within {timeout:g} s (ray.init was "
+                               "still waiting for the cluster's GCS; this process stops waiting, nothing ran there)",
+                               hint="the address answers, but not as a working Ray head: check it with `ray status "
+                                    "--address ...` on a machine of the cluster, or use --executor local")
+    finally:
+        worker_log.removeFilter(quiet)
+    if "error" in outcome:
+        raise outcome["error"]
 
 
 _REAPER = r"""
