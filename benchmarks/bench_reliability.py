@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_reliability.py [--seconds 240] [--scale 20] [--seed 0]
 
-1. The regression cases: every test of tests/test_*_hostile.py, tests/test_escape.py, the
+1. The regression cases: every test of tests/test_*_hostile.py, tests/test_escape*.py, the
    #19 tests of the PLY reader and `view`, and the CI-sized fuzz test (one case per target),
    run by pytest in a child process (junit XML).
 2. The fuzz of tests/support/fuzz.py (the same strategies and judge as the test), driven by
@@ -35,12 +35,10 @@ from common import RESULTS, command_line, machine_info  # noqa: E402
 from ovgrasp_studio.atomic import write_json  # noqa: E402
 
 CASES = ["tests/test_store_hostile.py", "tests/test_inputs_hostile.py", "tests/test_bench_hostile.py",
-         "tests/test_escape.py",
+         "tests/test_writes_hostile.py", "tests/test_escape.py", "tests/test_escape_outputs.py",
          "tests/test_perception_io.py::test_ascii_rows_with_the_wrong_number_of_values_are_refused",
          "tests/test_recording_viewer.py::test_sigterm_and_sighup_stop_the_viewer_too",
          "tests/test_fuzz_reliability.py"]
-TEST_EXAMPLES = {"manifest": 150, "stage file": 200, "ply": 300, "npz": 150, "mesh": 200, "instruction": 300,
-                 "cli flags": 150}
 
 
 def run_cases() -> dict:
@@ -68,7 +66,7 @@ def run_cases() -> dict:
 def run_fuzz(seconds: float, scale: float, seed: int) -> dict:
     from hypothesis import HealthCheck, given, settings
     from hypothesis import seed as hypothesis_seed
-    from support.fuzz import TARGETS, Sandbox, Tally, run_case
+    from support.fuzz import TARGETS, TEST_EXAMPLES, Sandbox, Tally, prepare, run_case
 
     tally = Tally()
     started = time.perf_counter()
@@ -86,6 +84,7 @@ def run_fuzz(seconds: float, scale: float, seed: int) -> dict:
         return one
 
     for target, (runner, strategy) in TARGETS.items():
+        prepare(target)                            # outside the target's time (the record target's session)
         fuzzer(target, runner, strategy, time.monotonic() + per_target)()
         counts = tally.by_target[target]
         print(f"{target:<12} {counts['tried']:>6} inputs, {counts['failed']} failed", file=sys.stderr, flush=True)

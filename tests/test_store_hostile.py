@@ -211,6 +211,8 @@ def test_a_huge_or_negative_seed_is_refused_before_a_session_exists(store, capsy
     (lambda m: m | {"inputs": m["inputs"] | {"instruction": {"a": 1}}}, "inputs.instruction"),
     (lambda m: m | {"id": "someone-else"}, "belongs to session"),
     (lambda m: [m], "not a JSON object"),
+    (lambda m: m | {"variants": [["strict", {}]]}, "variants"),            # found by the record fuzz
+    (lambda m: m | {"variants": {"strict": "tau_s0.3"}}, "variants"),
 ])
 def test_a_manifest_with_wrong_types_is_reported_by_id_not_fatal(store, edit, reason, capsys):
     good = finished(store, object="mug/001")
@@ -331,3 +333,25 @@ def test_a_store_not_made_yet_holds_no_complete_sessions(tmp_path):
     from ovgrasp_studio.pipeline.sessions import complete_session_ids
 
     assert complete_session_ids(tmp_path / "fresh") == [] and not (tmp_path / "fresh").exists()
+
+
+# --- found by the fuzz (tests/support/fuzz.py) ----------------------------------------------
+def test_record_leaves_out_a_stage_file_of_another_json_type(studio_store, tmp_path, capsys):
+    """segmentation.json holding ``null`` (or a list) cost the whole recording an AttributeError."""
+    from support.studio import copy_session
+
+    root, ids = studio_store
+    sid = copy_session(root, ids["success"], "null-segmentation", dest_root=tmp_path,
+                       edit=lambda path: (path / "stages/segment_scene/segmentation.json").write_text("null"))
+    assert main(["record", sid, "--store", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "the scene segmentation left out: malformed stage file (AttributeError" in out
+    assert (tmp_path / sid / "recording.rrd").is_file()
+
+
+@pytest.mark.parametrize("flags", [["--port", "-1"], ["--web-port", "70000"], ["--port", "99999999999999999999"]])
+def test_view_refuses_a_port_out_of_range_before_anything_starts(tmp_path, capsys, flags):
+    rrd = tmp_path / "x.rrd"
+    rrd.write_bytes(b"")
+    assert main(["view", str(rrd), *flags]) == 2              # was an OverflowError traceback
+    assert f"error: {flags[0]} {flags[1]} is not a TCP port" in capsys.readouterr().err

@@ -121,6 +121,9 @@ class ViewerServer:
 def start_viewer(session_or_rrd, *, port: int | None = None, web_port: int | None = None, store_root=None,
                  log_path: str | os.PathLike | None = None, timeout: float = STARTUP_TIMEOUT_S) -> ViewerServer:
     """Start the web viewer on 127.0.0.1 and wait until it answers. ``port``: gRPC, ``web_port``: HTTP."""
+    for flag, value in (("--port", port), ("--web-port", web_port)):     # checked before anything is written
+        if value is not None and not 0 <= value <= 65535:
+            raise InvalidInputError(f"{flag} {value} is not a TCP port (1-65535)", hint="omit it for a free one")
     rrd = resolve_recording(session_or_rrd, store_root)
     grpc_port = port or free_port()
     web_port = web_port or free_port()

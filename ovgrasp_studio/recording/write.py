@@ -41,7 +41,7 @@ def _guarded(data: SessionData, what: str, fn, *args):
         return fn(*args)
     except OvgraspError as exc:
         data.note("ERROR", f"{what} left out: {exc}")
-    except (KeyError, ValueError, IndexError, TypeError) as exc:     # a file not in the documented format
+    except (KeyError, ValueError, IndexError, TypeError, AttributeError) as exc:  # a file not in the documented format
         data.note("ERROR", f"{what} left out: malformed stage file ({type(exc).__name__}: {exc})")
     return None
 

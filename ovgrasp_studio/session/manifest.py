@@ -88,6 +88,9 @@ def check_manifest(data, where: str) -> dict:
             [(f"inputs.{k}", data["inputs"].get(k)) for k in ("object", "category", "instruction", "source")]:
         if value is not None and not isinstance(value, str):
             raise InvalidInputError(f"{where}: manifest field {key!r} is a {type(value).__name__}, not text")
+    variants = data.get("variants")          # read by rerank, the recording and the studio's browsers
+    if variants is not None and not (isinstance(variants, dict) and all(isinstance(v, dict) for v in variants.values())):
+        raise InvalidInputError(f"{where}: manifest field 'variants' is not a mapping of names to variant records")
     seed = data["inputs"].get("seed")
     if seed is not None:
         check_seed(seed, f"{where}: inputs.seed")

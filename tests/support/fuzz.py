@@ -8,6 +8,13 @@ Every input runs in a fresh sandbox: ``store/`` (the session store, also $OVGRAS
 planted links point at) and ``cwd/`` (the working folder). An input passes when it ends
 without a traceback (only OvgraspError, or exit status 0/2 from the CLI), within HANG_S
 seconds, and nothing outside ``store/`` and ``inputs/`` was created, changed or removed.
+
+The verbs' targets stop where input validation ends, so nothing heavy runs: ``view`` never
+starts a server (every command line holds something invalid, and a viewer start would be a
+failure), ``record`` writes the recording of a real session (support/synthetic.py, built
+once per process, copied by hard links) with 1-3 of its files damaged, and ``run`` stops at
+the pipeline's first stage (``ValidationPassed``): the session was created and its inputs
+copied, nothing was observed.
 """
 
 from __future__ import annotations
@@ -451,7 +458,243 @@ def fuzz_cli(sandbox: Sandbox, argv: list[str]) -> int:
     return main(real)
 
 
-# target name -> (runner, strategy of its argument tuples)
+# --- view: argument parsing, never a server ----------------------------------------------
+BAD_PORTS = ("-1", "65536", "70000", "99999999999999999999", "abc", "", "1e3", "0x10", "8080.0")
+
+
+@st.composite
+def view_argvs(draw):
+    """A `view` command line that must end in a clear error before a viewer starts: a missing or
+    malformed session id, a recording path that is missing or not a file, or a bad port."""
+    which = draw(st.sampled_from(("missing id", "bad id", "not a recording", "bad port", "same ports")))
+    ports = []
+    any_port = st.one_of(st.sampled_from(BAD_PORTS), st.integers(1, 65535).map(str))
+    for flag in ("--port", "--web-port"):
+        if draw(st.booleans()):
+            ports += [flag, draw(any_port)]
+    if which == "missing id":
+        target = "no-such-" + draw(st.text(alphabet=string.ascii_lowercase, min_size=1, max_size=6))
+    elif which == "bad id":
+        target = draw(flag_value)
+    elif which == "not a recording":
+        target = draw(st.sampled_from(("MISSING.rrd", "FOLDER.rrd", "inputs/../x.rrd")))
+    else:
+        target = draw(st.sampled_from(("FILE.rrd", "LINK.rrd")))
+        port = draw(st.integers(1, 65535).map(str))
+        # last: argparse keeps the last of a repeated flag
+        ports += ["--port", draw(st.sampled_from(BAD_PORTS))] if which == "bad port" else ["--port", port,
+                                                                                          "--web-port", port]
+    return ["view", target, *ports, "--store", "STORE"]
+
+
+class ViewerStarted(AssertionError):
+    """The fuzz made a command line that would start a viewer: the strategy is wrong."""
+
+
+def fuzz_view(sandbox: Sandbox, argv: list[str]) -> int:
+    from unittest import mock
+
+    from ovgrasp_studio.cli import main
+
+    (sandbox.inputs / "FOLDER.rrd").mkdir(exist_ok=True)
+    (sandbox.inputs / "FILE.rrd").write_bytes(b"not a recording")
+    link = sandbox.inputs / "LINK.rrd"
+    link.unlink(missing_ok=True)
+    link.symlink_to(sandbox.victim)
+    named = {"STORE": str(sandbox.store), **{k: str(sandbox.inputs / k) for k in
+                                             ("MISSING.rrd", "FOLDER.rrd", "FILE.rrd", "LINK.rrd")}}
+
+    def started(*args, **kwargs):
+        raise ViewerStarted(f"a viewer would start for {argv}")
+
+    with mock.patch("ovgrasp_studio.recording.viewer.rerun_command", started):     # what start_viewer runs last
+        return main([named.get(a, a) for a in argv])
+
+
+# --- record: a real session with damaged files ----------------------------------------------
+_TEMPLATE: list = []            # (store root, session id) of the session built once per process
+
+
+def template_session() -> tuple[Path, str]:
+    """A small complete session (support/synthetic.py: ~10 s), built on first use."""
+    if not _TEMPLATE:
+        import atexit
+        import shutil
+        import tempfile
+
+        from support.synthetic import PARAMS, build_session
+
+        root = Path(tempfile.mkdtemp(prefix="ovgrasp-fuzz-template-"))
+        atexit.register(shutil.rmtree, root, True)
+        _TEMPLATE.append((root, build_session(root, params=PARAMS, variant=False)))
+    return _TEMPLATE[0]
+
+
+SESSION_FILES = ("session.json", "stages/observe/scene_points.npy", "stages/observe/observation.json",
+                 "stages/observe/rgb.png", "stages/views/views.npz", "stages/segment/masks_0.npz",
+                 "stages/score/scores.parquet", "stages/fuse/point_scores.npy", "stages/fuse/best_masks.json",
+                 "stages/generate/poses.npy", "stages/generate/trajectory.npz", "stages/rank/best.json",
+                 "stages/rank/ranking.parquet", "stages/judge/verdict.json", "stages/judge/candidates.parquet",
+                 "stages/simulate/outcomes.json", "stages/rollouts/rollout_0.npz", "stages/parse/target.json",
+                 "stages/segment_scene/segmentation.json", "stages/segment_scene/scene_labels.npy",
+                 "stages/contacts/contact_dist.npy", "stages/assess/q_geo.npy")
+RECORD_MANIFEST_PATHS = MANIFEST_PATHS + ("stages.rank.status", "stages.judge", "stages.rank.outputs",
+                                          "inputs.source", "params.tau_s", "params.n_views", "params.r_grip")
+
+
+@st.composite
+def session_damage(draw):
+    """1-3 changes to a real session folder: a file truncated, bit-flipped, replaced by random
+    bytes or another JSON value, deleted, or made a link out of the store; or a manifest field
+    changed to another type or deleted."""
+    changes = []
+    for _ in range(draw(st.integers(1, 3))):
+        rel = draw(st.sampled_from(SESSION_FILES))
+        how = draw(st.sampled_from(("truncate", "flip", "random", "json", "delete", "link", "manifest")))
+        if how == "truncate":
+            arg = draw(st.floats(0, 1))
+        elif how == "flip":
+            arg = draw(st.lists(st.tuples(st.floats(0, 1, exclude_max=True), st.integers(0, 7)), min_size=1,
+                                max_size=8))
+        elif how == "random":
+            arg = draw(st.binary(max_size=256))
+        elif how == "json":
+            arg = draw(json_values)
+        elif how == "link":
+            arg = draw(st.booleans())             # True: the file's stage folder, False: the file itself
+        elif how == "manifest":
+            rel, arg = "session.json", (draw(st.sampled_from(RECORD_MANIFEST_PATHS)), draw(json_values),
+                                        draw(st.booleans()))
+        else:
+            arg = None
+        changes.append((rel, how, arg))
+    return changes
+
+
+def _damage(sandbox: Sandbox, folder: Path, rel: str, how: str, arg) -> None:
+    path = folder / rel
+    if not path.is_file() or path.is_symlink():
+        return                                    # an earlier change removed it (or its folder)
+    data = path.read_bytes()
+    path.unlink()                                 # a hard link to the template: never write through it
+    if how == "truncate":
+        path.write_bytes(data[:int(arg * len(data))])
+    elif how == "flip":
+        data = bytearray(data)
+        for where, bit in arg:
+            if data:
+                data[int(where * len(data))] ^= 1 << bit
+        path.write_bytes(bytes(data))
+    elif how == "random":
+        path.write_bytes(arg)
+    elif how == "json":
+        path.write_text(json.dumps(arg))
+    elif how == "link":
+        if arg and path.parent.name != folder.name:
+            import shutil
+
+            shutil.rmtree(path.parent)
+            path.parent.symlink_to(sandbox.outside / "folder")
+        else:
+            path.symlink_to(sandbox.victim)
+    elif how == "manifest":
+        try:
+            manifest = json.loads(data)
+            _set(manifest, arg[0], arg[1], arg[2])
+            data = json.dumps(manifest).encode()
+        except (ValueError, TypeError, AttributeError):
+            pass                                  # already damaged past parsing: left as it is
+        path.write_bytes(data)
+
+
+def fuzz_record(sandbox: Sandbox, changes: list) -> int:
+    import shutil
+
+    from ovgrasp_studio.cli import main
+
+    root, sid = template_session()
+    folder = sandbox.store / sid
+    shutil.copytree(root / sid, folder, copy_function=os.link, ignore=shutil.ignore_patterns(".lock", "*.rrd"))
+    for rel, how, arg in changes:
+        _damage(sandbox, folder, rel, how, arg)
+    return main(["record", sid, "--store", str(sandbox.store)])
+
+
+# --- run: flags and sources up to the end of input validation -------------------------------
+class ValidationPassed(Exception):
+    """`run` got past its input validation: the session exists, its first stage would start."""
+
+
+@st.composite
+def run_argvs(draw):
+    """`run` command lines: a source (library object, mesh with parts, point cloud, scene file,
+    none or two), an instruction (or none), careless flag values; placeholders name the sandbox's
+    files (MESH, PART, CLOUD, SCENE, BADSCENE, MISSING)."""
+    kind = draw(st.sampled_from(("object", "object?", "mesh", "mesh", "points", "scene", "scene?", "none", "two")))
+    src = {"object": ["--object", "mug/003"], "object?": ["--object", draw(flag_value)], "mesh": ["--mesh", "MESH"],
+           "points": ["--points", "CLOUD"], "scene": ["--scene", "SCENE"], "scene?": ["--scene", "BADSCENE"],
+           "none": [], "two": ["--object", "mug/003", "--points", "CLOUD"]}[kind]
+    if kind == "mesh":
+        for _ in range(draw(st.integers(0, 3))):
+            name = draw(st.one_of(st.sampled_from(("handle", "body", "a/b", "", "x y", "\x1b[2J", "..")), flag_value))
+            src += ["--part", draw(st.sampled_from((f"{name}=PART", f"{name}=MISSING", name, f"={name}")))]
+        if draw(st.booleans()):
+            src += ["--scale", draw(flag_value)]
+    instruction = draw(st.one_of(st.just("grasp the mug by its handle"), instructions, st.none()))
+    flags = [] if instruction is None else ["--instruction", instruction]
+    for _ in range(draw(st.sampled_from((0, 0, 1, 2, 4)))):       # often none: more inputs pass validation
+        flags += [draw(st.sampled_from(RUN_FLAGS)), draw(st.one_of(flag_value, st.sampled_from(("8", "3", "0.3"))))]
+    if draw(st.integers(0, 9)) == 0:
+        flags += ["--resume", draw(st.one_of(flag_value, st.just("no-such-session")))]
+    return ["run", *src, *flags, "--store", "STORE"]
+
+
+def _run_inputs(sandbox: Sandbox) -> dict[str, str]:
+    import trimesh
+
+    from ovgrasp_studio.perception.cloud import PointCloud
+    from ovgrasp_studio.perception.io import write_ply
+
+    mesh, part = sandbox.inputs / "box.obj", sandbox.inputs / "part.obj"
+    trimesh.creation.box((0.06, 0.04, 0.1)).export(mesh)
+    trimesh.creation.box((0.02, 0.02, 0.02)).export(part)
+    cloud = sandbox.inputs / "cloud.ply"
+    points = np.random.default_rng(0).random((200, 3)) * 0.1
+    write_ply(cloud, PointCloud(points=points.astype(np.float32), colors=np.full((200, 3), 128, np.uint8)))
+    (sandbox.inputs / "scene.json").write_text(json.dumps({"objects": ["mug/003", "bowl/041"]}))
+    (sandbox.inputs / "bad_scene.json").write_text('{"objects": [1, {}], "x": ')
+    return {"STORE": str(sandbox.store), "MESH": str(mesh), "PART": str(part), "CLOUD": str(cloud),
+            "SCENE": str(sandbox.inputs / "scene.json"), "BADSCENE": str(sandbox.inputs / "bad_scene.json"),
+            "MISSING": str(sandbox.inputs / "missing.stl")}
+
+
+def fuzz_run(sandbox: Sandbox, argv: list[str]) -> int:
+    from unittest import mock
+
+    from ovgrasp_studio.cli import main
+
+    named = _run_inputs(sandbox)
+
+    def execute(*args, **kwargs):
+        raise ValidationPassed()
+
+    real = [named.get(a, a) for a in argv]
+    real = [a.replace("=PART", "=" + named["PART"]).replace("=MISSING", "=" + named["MISSING"]) for a in real]
+    with mock.patch("ovgrasp_studio.pipeline.run._execute", execute), \
+            mock.patch("ovgrasp_studio.pipeline.models.ModelRegistry.prefetch", lambda self, params: None):
+        try:
+            return main(real)
+        except ValidationPassed:
+            return 0
+
+
+def prepare(target: str) -> None:
+    """What a target needs before its inputs are judged (outside their time limit)."""
+    if target == "record":
+        template_session()
+
+
+# target name -> (runner, strategy of its argument tuples); the CI test's examples of each
 TARGETS = {
     "manifest": (fuzz_manifest, manifests()),
     "stage file": (fuzz_stage_file, stage_files()),
@@ -460,4 +703,9 @@ TARGETS = {
     "mesh": (fuzz_mesh, mesh_bytes()),
     "instruction": (fuzz_instruction, instructions.map(lambda t: (t,))),
     "cli flags": (fuzz_cli, argvs().map(lambda a: (a,))),
+    "view args": (fuzz_view, view_argvs().map(lambda a: (a,))),
+    "record": (fuzz_record, session_damage().map(lambda c: (c,))),
+    "run flags": (fuzz_run, run_argvs().map(lambda a: (a,))),
 }
+TEST_EXAMPLES = {"manifest": 150, "stage file": 200, "ply": 300, "npz": 150, "mesh": 200, "instruction": 300,
+                 "cli flags": 150, "view args": 150, "record": 60, "run flags": 150}
