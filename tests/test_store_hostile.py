@@ -168,6 +168,26 @@ def test_opening_for_writing_removes_only_provably_stale_temp_files(store):
     assert live.exists() and not stale.exists()
 
 
+@pytest.mark.parametrize("write", ["write_json", "create_temp+commit", "session file"])
+def test_every_atomic_write_fsyncs_the_file_then_its_folder(tmp_path, monkeypatch, write):
+    """A rename is durable only once the folder is fsynced (a crash could otherwise lose it)."""
+    import stat
+
+    synced, real = [], os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(stat.S_ISDIR(os.fstat(fd).st_mode)), real(fd))[1])
+    target = tmp_path / "a" / "x.json"
+    if write == "write_json":
+        atomic.write_json(target, {"a": 1}, root=tmp_path)
+    elif write == "create_temp+commit":
+        atomic.commit(atomic.create_temp(target, root=tmp_path), target)
+    else:
+        s = SessionStore(tmp_path / "sessions").create("observation", {}, {})
+        synced.clear()
+        s.save_json("observe", "meta", {"a": 1})
+        s.close()
+    assert synced[-2:] == [False, True]                 # the file's data, then the folder holding its name
+
+
 def test_temp_names_carry_host_and_pid():
     tmp = atomic.temp_path("/x/session.json")
     assert tmp.name.startswith(".session.json.tmp-") and f"-{os.getpid()}-" in tmp.name
