@@ -15,20 +15,26 @@ files_outside_store (each fuzz failure listed with its target and input), the co
 
 from __future__ import annotations
 
-import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
-
-import argparse
-import os
-import subprocess
 import sys
-import tempfile
-import time
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-sys.path.insert(0, str(ROOT / "tests"))
+# this checkout's package, not whichever one the interpreter has installed (a worktree's venv
+# may be another checkout's): the cases' pytest child gets the same path
+sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks"), str(ROOT / "tests")]
+
+import ovgrasp_studio  # noqa: E402  (the thread policy, before anything imports torch)
+
+if Path(ovgrasp_studio.__file__).resolve().parents[1] != ROOT:
+    raise SystemExit(f"measuring {ovgrasp_studio.__file__}, not this checkout's package ({ROOT})")
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import xml.etree.ElementTree as ET  # noqa: E402
+
 os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", os.path.join(tempfile.gettempdir(), "ovgrasp-hypothesis"))
 from common import RESULTS, command_line, machine_info  # noqa: E402
 
@@ -44,7 +50,8 @@ CASES = ["tests/test_store_hostile.py", "tests/test_inputs_hostile.py", "tests/t
 def run_cases() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "cases.xml"
-        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE")
+        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE",
+                   PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
         started = time.perf_counter()
         proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={xml}",
                                *CASES], cwd=ROOT, env=env, capture_output=True, text=True)
