@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_reliability.py [--seconds 240] [--scale 20] [--seed 0]
 
-1. The regression cases: every test of tests/test_*_hostile.py, tests/test_escape.py, the
+1. The regression cases: every test of tests/test_*_hostile.py, tests/test_escape*.py, the
    #19 tests of the PLY reader and `view`, and the CI-sized fuzz test (one case per target),
    run by pytest in a child process (junit XML).
 2. The fuzz of tests/support/fuzz.py (the same strategies and judge as the test), driven by
@@ -15,38 +15,43 @@ files_outside_store (each fuzz failure listed with its target and input), the co
 
 from __future__ import annotations
 
-import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
-
-import argparse
-import os
-import subprocess
 import sys
-import tempfile
-import time
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
-sys.path.insert(0, str(ROOT / "tests"))
+# this checkout's package, not whichever one the interpreter has installed (a worktree's venv
+# may be another checkout's): the cases' pytest child gets the same path
+sys.path[:0] = [str(ROOT), str(ROOT / "benchmarks"), str(ROOT / "tests")]
+
+import ovgrasp_studio  # noqa: E402  (the thread policy, before anything imports torch)
+
+if Path(ovgrasp_studio.__file__).resolve().parents[1] != ROOT:
+    raise SystemExit(f"measuring {ovgrasp_studio.__file__}, not this checkout's package ({ROOT})")
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import xml.etree.ElementTree as ET  # noqa: E402
+
 os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", os.path.join(tempfile.gettempdir(), "ovgrasp-hypothesis"))
 from common import RESULTS, command_line, machine_info  # noqa: E402
 
 from ovgrasp_studio.atomic import write_json  # noqa: E402
 
 CASES = ["tests/test_store_hostile.py", "tests/test_inputs_hostile.py", "tests/test_bench_hostile.py",
-         "tests/test_escape.py",
+         "tests/test_writes_hostile.py", "tests/test_escape.py", "tests/test_escape_outputs.py",
          "tests/test_perception_io.py::test_ascii_rows_with_the_wrong_number_of_values_are_refused",
          "tests/test_recording_viewer.py::test_sigterm_and_sighup_stop_the_viewer_too",
          "tests/test_fuzz_reliability.py"]
-TEST_EXAMPLES = {"manifest": 150, "stage file": 200, "ply": 300, "npz": 150, "mesh": 200, "instruction": 300,
-                 "cli flags": 150}
 
 
 def run_cases() -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "cases.xml"
-        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE")
+        env = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE",
+                   PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
         started = time.perf_counter()
         proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={xml}",
                                *CASES], cwd=ROOT, env=env, capture_output=True, text=True)
@@ -68,7 +73,7 @@ def run_cases() -> dict:
 def run_fuzz(seconds: float, scale: float, seed: int) -> dict:
     from hypothesis import HealthCheck, given, settings
     from hypothesis import seed as hypothesis_seed
-    from support.fuzz import TARGETS, Sandbox, Tally, run_case
+    from support.fuzz import TARGETS, TEST_EXAMPLES, Sandbox, Tally, prepare, run_case
 
     tally = Tally()
     started = time.perf_counter()
@@ -86,6 +91,7 @@ def run_fuzz(seconds: float, scale: float, seed: int) -> dict:
         return one
 
     for target, (runner, strategy) in TARGETS.items():
+        prepare(target)                            # outside the target's time (the record target's session)
         fuzzer(target, runner, strategy, time.monotonic() + per_target)()
         counts = tally.by_target[target]
         print(f"{target:<12} {counts['tried']:>6} inputs, {counts['failed']} failed", file=sys.stderr, flush=True)
