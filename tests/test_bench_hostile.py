@@ -281,3 +281,32 @@ def test_the_reaper_ends_every_process_of_this_runs_ray_when_the_bench_dies():
             if p.poll() is None:
                 p.kill()
                 p.wait()
+
+
+@pytest.mark.parametrize("plant", ["trials folder", "trial file", "run file"])
+def test_a_results_folder_is_never_written_through_a_planted_link(tmp_path, plant):
+    """A results folder received from someone else: trials/ -> elsewhere, a trial file or
+    run.json -> a file of the user's; the write is refused and the target is untouched."""
+    out, store, elsewhere = tmp_path / "run", tmp_path / "s", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    victim = elsewhere / "victim.txt"
+    victim.write_text("keep me")
+    folder = ResultsFolder.for_run(out, TINY, store, command="x", machine={"date": "now"})
+    try:
+        if plant == "trials folder":
+            (out / "trials").symlink_to(elsewhere, target_is_directory=True)
+            target = elsewhere / "t1.json"
+        else:
+            link = out / ("trials/t1.json" if plant == "trial file" else "run.json")
+            link.parent.mkdir(exist_ok=True)
+            link.unlink(missing_ok=True)
+            link.symlink_to(victim)
+            target = victim
+        with pytest.raises(OvgraspError):
+            if plant == "run file":
+                folder.save_run()
+            else:
+                folder.save_trial({"trial": "t1", "status": "ok"})
+        assert victim.read_text() == "keep me" and (target == victim or not target.exists())
+    finally:
+        folder.release()

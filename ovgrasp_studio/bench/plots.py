@@ -17,7 +17,7 @@ def _plt():
 def _save(fig, path: Path) -> Path:
     from ovgrasp_studio.atomic import atomic_open
 
-    with atomic_open(path, "wb") as f:
+    with atomic_open(path, "wb", root=path.parent) as f:      # never through a planted link
         fig.savefig(f, format="png", dpi=110, bbox_inches="tight")
     _plt().close(fig)
     return path

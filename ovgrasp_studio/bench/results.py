@@ -180,10 +180,11 @@ class ResultsFolder:
             self._lock_fd = None
 
     def save_trial(self, record: dict) -> None:
-        write_json(_trial_file(self.path, record["trial"]), record)
+        # root: a planted link (trials/ -> elsewhere, a trial file -> ~/.bashrc) is refused, never written through
+        write_json(_trial_file(self.path, record["trial"]), record, root=self.path)
 
     def save_run(self) -> None:
-        write_json(self.path / RUN_FILE, self.run)
+        write_json(self.path / RUN_FILE, self.run, root=self.path)
 
     def finish(self) -> dict:
         """Mark the run complete and list its sessions (what `ovgrasp-studio report RUN` reads)."""

@@ -149,7 +149,7 @@ def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = Fa
     written: dict[str, str] = {}
 
     def save(name, obj):
-        write_json(out / name, stamp | obj)
+        write_json(out / name, stamp | obj, root=out)
         written[name] = str(out / name)
 
     errors = folder.run.get("trials", {}).get("errors", 0)
@@ -184,7 +184,7 @@ def write_outputs(folder: ResultsFolder, *, methods=METHODS, progress: bool = Fa
         timing = time_whatif(load_engine(folder))
         save("whatif.json", {"timing": timing, "whatif_ms_1000": timing["whatif_ms_1000"]})
     sections.append(markdown.extras_md(evaluator, lat, timing))
-    write_text(out / "tables.md", markdown.document(folder.run, sections))
+    write_text(out / "tables.md", markdown.document(folder.run, sections), root=out)
     written["tables.md"] = str(out / "tables.md")
     return written
 

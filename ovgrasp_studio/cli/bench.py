@@ -103,7 +103,7 @@ def cmd_whatif(args) -> None:
         result["whatif_ms_1000"] = result["timing"]["whatif_ms_1000"]
     result["command"] = folder.run["command"]
     out = folder.path / "whatif_last.json"
-    write_json(out, result)
+    write_json(out, result, root=folder.path)
     m, p = result["metrics"], result["params"]
     text = (f"tau_s {p['tau_s']:g}  delta {p['delta']:g}  r_grip {p['r_grip']:g}  w_sem {p['w_sem']:g} over {m['n']} "
             f"trials: GSR {100 * m['gsr']:.1f} %  SAR {100 * m['sar']:.1f} %  H-Mean {100 * m['hmean']:.1f} % "
@@ -124,7 +124,7 @@ def cmd_sweep(args) -> None:
     engine = load_engine(folder, progress=not args.json)
     result = sweep(engine, taus=csv(args.tau_s, float, "number"))
     result["command"] = folder.run["command"]
-    write_json(folder.path / "sweep.json", result)
+    write_json(folder.path / "sweep.json", result, root=folder.path)
     png = plot_sweep(result, folder.path / "sweep.png")
     b = result["best_hmean"]
     text = (f"{len(result['points'])} points over {len(result['taus'])} tau_s x {len(result['w_sems'])} w_sem, "
