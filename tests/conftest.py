@@ -43,4 +43,9 @@ def studio_store(tmp_path_factory):
            "geometric": copy_session(root, base, base + "-geo", fail_best_grasp),
            "semantic": copy_session(root, base, base + "-sem", hold_by_wrong_part)}
     SessionStore(root).rebuild_index()
+    # the copies' outcomes were edited after judging: their index summary is judged from the caches,
+    # as every studio surface judges them
+    from ovgrasp_studio.pipeline.index_summary import refresh
+
+    refresh(list(ids.values()), root)
     return root, ids

@@ -1,76 +1,161 @@
-"""The failure browser: automatic failure types, filters, and each case's figures."""
+"""The session browser: a sample grid over the store's index (filters that combine, sorting,
+paging, thumbnails, multi-select into the mask editor and a report, state kept for a reload)."""
 
 from __future__ import annotations
 
+import base64
+import io
+import json
+
 import ipywidgets as W
+import numpy as np
+import pytest
+from PIL import Image
+
+from support.studio import link_session
+
+from ovgrasp_studio.notebook.browser import ALL, AS_RUN, FAILURES, FailureBrowser
+from ovgrasp_studio.session import SessionStore
 
 
-from ovgrasp_studio.notebook.browser import (ALL, AS_RUN, FAILURES, LEVELS, Entry, FailureBrowser,
-                                             filter_entries)
-
-
-def test_filters_combine_type_and_category():
-    entries = [Entry("a", "mug", "success", 1, 1, ""), Entry("b", "mug", "geometric_miss", 2, 1, ""),
-               Entry("c", "bowl", "semantic_miss", 0, 1, ""), Entry("d", "bowl", "grounding_miss", None, None, "")]
-    assert [e.session for e in filter_entries(entries)] == ["b", "c", "d"]            # all failures
-    assert [e.session for e in filter_entries(entries, ALL, "bowl")] == ["c", "d"]
-    assert [e.session for e in filter_entries(entries, "success", ALL)] == ["a"]
-    assert filter_entries(entries, "geometric_miss", "bowl") == []
-    assert "no g*" in entries[3].label() and "rank 1" in entries[1].label()
-
-
-def test_browser_lists_failures_by_type_and_shows_a_case(studio_store):
+@pytest.fixture
+def store(studio_store, tmp_path):
+    """The three studio sessions, linked into a store of this test's own (the browser writes its
+    thumbnails and state there)."""
     root, ids = studio_store
+    dest = tmp_path / "sessions"
+    dest.mkdir()
+    for sid in ids.values():
+        link_session(root, sid, sid, dest)
+    SessionStore(dest).rebuild_index()
+    return dest, ids
+
+
+def png(b64: str) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(b64))).convert("RGB"))
+
+
+def test_browser_lists_failures_with_thumbnails_and_opens_a_case(store):
+    root, ids = store
     browser = FailureBrowser.open(list(ids.values()), root)
     assert browser.type_filter.value == FAILURES
-    assert sorted(e.failure_type for e in browser.shown) == ["geometric_miss", "semantic_miss"]
+    assert sorted(r["failure_type"] for r in browser.shown) == ["geometric_miss", "semantic_miss"]
+    assert "<b>2</b> of 3 sessions match" in browser.count.value
+    for row in browser.grid.rows:                          # g* close-up and best view, both drawn
+        for kind in ("closeup", "view"):
+            image = png(row[kind])
+            assert image.shape == (112, 112, 3) and image.std() > 10, (row["id"], kind)
+    thumbs = sorted(p.name for p in (root / ids["semantic"] / "thumbnails").iterdir())
+    assert len(thumbs) == 2 and all(t.endswith(".png") for t in thumbs)     # cached in the session's folder
     browser.type_filter.value = "semantic_miss"
-    assert [e.session for e in browser.shown] == [ids["semantic"]]
-    assert "<b>1</b> of 3 sessions match" in browser.count.value
-    browser.select(0)
+    assert [r["id"] for r in browser.shown] == [ids["semantic"]]
+    assert browser.grid.rows[0]["cells"]["words"] == "held, off the asked part (handle)"
+    browser.grid.emit({"type": "open", "id": ids["semantic"]})            # a click on the row
     detail = browser.detail.value
-    assert ids["semantic"] in detail and "semantic_miss" in detail
-    assert detail.count("data:image/png;base64,") >= 2 + 1 + 2     # views, P_target, two 3D renders
-    assert "Views with SAM masks" in detail and "Top grasps" in detail and "Rollouts" in detail
-    browser.category_filter.value = ALL
+    assert ids["semantic"] in detail and "semantic_miss" in detail and browser.grid.active == ids["semantic"]
+    assert detail.count("data:image/png;base64,") >= 2 + 1 + 2            # views, P_target, two 3D renders
+    assert "Every candidate (rank order)" in detail and "discarded" in detail
     browser.type_filter.value = "grounding_miss"
-    assert browser.shown == [] and "no case matches" in browser.detail.value
+    assert browser.shown == [] and "no session matches" in browser.detail.value
 
 
-def test_every_candidate_carries_a_failure_type(studio_store):
-    root, ids = studio_store
-    browser = FailureBrowser.open([ids["success"]], root)
+def test_filters_combine_and_headers_sort(store):
+    root, ids = store
+    browser = FailureBrowser.open(None, root)                             # the whole store
     browser.type_filter.value = ALL
-    browser.level.value = LEVELS[1]
-    k = browser.sessions[ids["success"]].ranking_params()
-    assert len(browser.entries) == len(browser.sessions[ids["success"]].rank(k).score_sem)
-    kinds = {e.failure_type for e in browser.entries}
-    assert "success" in kinds and kinds <= {"success", "semantic_miss", "geometric_miss", "grounding_miss"}
-    discarded = [e for e in browser.entries if e.rank is None]
-    assert discarded and all("discarded" in e.label() for e in discarded)
+    assert browser.total == 3 and browser.category_filter.options == (ALL, "mug")
+    assert browser.part_filter.options == (ALL, "handle")
+    browser.category_filter.value = "mug"
+    browser.part_filter.value = "handle"
+    browser.search.value = "-sem"
+    assert [r["id"] for r in browser.shown] == [ids["semantic"]]
+    browser.search.value = ""
+    browser.type_filter.value = FAILURES
+    assert browser.total == 2
+    browser.type_filter.value = ALL
+    browser.grid.emit({"type": "sort", "key": "failure_type"})            # a header click: ascending
+    assert [r["failure_type"] for r in browser.shown] == ["geometric_miss", "semantic_miss", "success"]
+    browser.grid.emit({"type": "sort", "key": "failure_type"})            # again: the other way
+    assert [r["failure_type"] for r in browser.shown] == ["success", "semantic_miss", "geometric_miss"]
+    assert browser.grid.sort == "failure_type" and browser.grid.descending
+    browser.grid.emit({"type": "sort", "key": "DROP TABLE sessions"})     # not a column: ignored
+    assert browser.grid.sort == "failure_type"
 
 
-def test_parameter_sets_are_the_sessions_variants(studio_store):
-    root, ids = studio_store
+def test_pages_load_only_the_rows_shown(store, monkeypatch):
+    root, ids = store
+    for i in range(13):
+        link_session(root, ids["success"], f"{ids['success']}-copy{i:02d}")
+    SessionStore(root).rebuild_index()
+    opened = []
+    real_open = SessionStore.open
+    monkeypatch.setattr(SessionStore, "open", lambda self, sid, **kw: opened.append(sid) or real_open(self, sid, **kw))
+    browser = FailureBrowser.open(None, root, restore=False)
+    assert set(opened) == {ids["geometric"], ids["semantic"]}      # the first page: the two failures
+    opened.clear()
+    browser.type_filter.value = ALL
+    assert browser.total == 16 and len(browser.shown) == 12 and "page <b>1</b> of 2" in browser.page_label.value
+    first = {r["id"] for r in browser.shown}
+    assert set(opened) == first                             # nothing outside the page was opened
+    opened.clear()
+    browser.next_page()
+    assert len(browser.shown) == 4 and set(opened) == {r["id"] for r in browser.shown}
+    assert not first & {r["id"] for r in browser.shown}
+    browser.next_page()                                     # past the end: stays on the last page
+    assert browser.page == 1 and browser.next_button.disabled
+
+
+def test_selection_goes_to_the_mask_editor_and_a_report_and_survives_a_reopen(store, tmp_path):
+    from ovgrasp_studio.notebook.mask_editor import MaskEditor
+
+    root, ids = store
+    browser = FailureBrowser.open(None, root)
+    browser.type_filter.value = ALL
+    browser.sort_by("id")
+    picked = [ids["geometric"], ids["semantic"]]
+    browser.grid.selected = picked                          # what the checkboxes do
+    editor = browser.edit_selected()
+    assert isinstance(editor, MaskEditor) and editor.live.id == picked[0]
+    chooser = browser.editor_box.children[1]
+    chooser.value = picked[1]
+    assert browser.editor.live.id == picked[1]
+    out = browser.report_selected(tmp_path / "picked.html")
+    html = out.read_text()
+    assert html.count('<h2 id="case-') == 2 and all(s in html for s in picked)
+    browser.select(0)
+    state = json.loads(browser.state_path.read_text())
+    assert state["selected"] == picked and state["sort"] == "id" and state["type"] == ALL
+    again = FailureBrowser.open(None, root)                 # a page reload, then the cell run again
+    assert again.state() == browser.state() and again.grid.active == browser.shown[0]["id"]
+    assert f"1. {browser.shown[0]['id']} " in again.detail.value
+
+
+def test_parameter_sets_are_the_sessions_variants(store):
+    root, ids = store
     browser = FailureBrowser.open(list(ids.values()), root)
     assert browser.param_filter.options == (AS_RUN, "strict")       # build_session stores a "strict" variant
     browser.type_filter.value = ALL
     browser.param_filter.value = "strict"
-    assert len(browser.shown) == 3
-    live = browser.sessions[ids["success"]]
-    assert browser.case(browser.shown[0]).params.w_sem == live.session.manifest["variants"]["strict"]["params"]["w_sem"]
+    assert browser.total == 3 and {r["tau_s"] for r in browser.shown} == {0.3}
+    case = browser.case(ids["success"])
+    assert case.params.w_sem == case.live.session.manifest["variants"]["strict"]["params"]["w_sem"]
 
 
-def test_browser_report_button_writes_the_listed_cases(studio_store, tmp_path):
-    root, ids = studio_store
-    browser = FailureBrowser.open(list(ids.values()), root)
-    out = browser.write_report(tmp_path / "failures.html")
-    text = out.read_text()
-    assert ids["geometric"] in text and ids["semantic"] in text and "<h2 id=\"case-2\"" not in text
-    assert "report of 2 session(s) written" in browser.message.value
+def test_sessions_without_a_summary_are_listed_and_can_be_indexed(store):
+    root, ids = store
+    path = root / ids["success"] / "session.json"
+    manifest = json.loads(path.read_text())
+    del manifest["index_summary"]
+    path.write_text(json.dumps(manifest))
+    SessionStore(root).rebuild_index()
+    browser = FailureBrowser.open(None, root)
+    browser.type_filter.value = ALL
+    assert browser.total == 3 and "1 without a verdict" in browser.count.value
+    assert browser.index_missing() == [ids["success"]]
+    assert "without a verdict" not in browser.count.value
 
 
-def test_browser_on_no_openable_session_is_a_message(studio_store):
-    root, _ = studio_store
+def test_browser_on_nothing_openable_is_a_message(store):
+    root, _ = store
     browser = FailureBrowser.open(["nope"], root)
     assert isinstance(browser, W.HTML) and "none of the sessions could be opened" in browser.value

@@ -126,6 +126,47 @@ def test_index_lists_and_rebuilds_after_loss_or_corruption(store):
     assert len(store.list()) == 3
 
 
+
+def test_index_browses_the_summaries_sessions_give_it(store):
+    """The browser's query: filters that combine, sorts with the unknown last, pages; a summary
+    field of the wrong type is dropped (NULL), never a broken listing."""
+    types = ["success", "geometric_miss", "semantic_miss", "grounding_miss"]
+    ids = []
+    for i in range(10):
+        s = store.create("pipeline", {"object": f"{'mug' if i % 2 else 'pan'}/00{i}"}, {})
+        verdict = {"best": i, "failure_type": types[i % 4], "score_final": i / 10, "words": f"w{i}", "tau_s": 0.25}
+        if i == 3:
+            verdict |= {"score_final": "high", "best": 2**70, "held": "yes"}          # hostile types
+        summary = {"part": "handle" if i < 5 else None,
+                   "verdicts": {"as run": verdict, "strict": verdict | {"failure_type": "success"}}}
+        if i == 9:
+            summary = "not a dict"
+        s.manifest["index_summary"] = summary
+        s.finish()
+        s.close()
+        ids.append(s.id)
+    index = store.index
+    rows, total = index.browse(sort="score_final", limit=4)
+    assert total == 10 and [r["score_final"] for r in rows] == [0.8, 0.7, 0.6, 0.5]
+    rows, _ = index.browse(sort="score_final", limit=4, offset=8)
+    assert [r["id"] for r in rows] == sorted([ids[3], ids[9]])           # the unknown sort last
+    assert rows[0]["best"] is None and rows[0]["held"] is None and rows[0]["words"] == "w3"
+    rows, total = index.browse(where={"category": "mug", "part": "handle"}, exclude={"failure_type": "success"},
+                               sort="id", descending=False)
+    assert total == 2 and [r["id"] for r in rows] == [ids[1], ids[3]]
+    assert index.browse(parameter_set="strict", where={"failure_type": "success"})[1] == 9
+    assert index.browse(lacking=True)[1] == 1 and index.browse(text="PAN/00", limit=0)[1] == 5
+    assert index.browse(ids=[ids[0], ids[5], "nope"], limit=0)[1] == 2
+    assert index.distinct("part") == ["handle"] and index.distinct("parameter_set") == ["as run", "strict"]
+    with pytest.raises(InvalidInputError, match="cannot sort by"):
+        index.browse(sort="id; DROP TABLE sessions")
+    with pytest.raises(InvalidInputError, match="cannot filter by"):
+        index.browse(where={"1=1 OR id": "x"})
+    store.index.path.unlink()                                          # rebuilt from the manifests
+    assert store.index.browse(where={"failure_type": "semantic_miss"}, limit=0)[1] == 0
+    store.list()
+    assert store.index.browse(where={"failure_type": "semantic_miss"}, limit=0)[1] == 2
+
 WRITER = textwrap.dedent("""
     import sys, numpy as np
     from ovgrasp_studio.session import SessionStore

@@ -4,10 +4,11 @@ the report, the terminal, the --json document."""
 
 from __future__ import annotations
 
+import json
 import re
 
 from ovgrasp_studio.cli.result_text import format_result
-from ovgrasp_studio.notebook.browser import ALL, LEVELS, FailureBrowser
+from ovgrasp_studio.notebook.browser import FailureBrowser
 from ovgrasp_studio.notebook.mask_editor import MaskEditor
 from ovgrasp_studio.notebook.tuning import SessionPanel, ranking_rows
 from ovgrasp_studio.pipeline.run import result_record
@@ -41,16 +42,17 @@ def test_a_hold_off_the_part_reads_so_in_the_panel_browser_and_editor(studio_sto
     (row,) = [r for r in ranking_rows(panel.live, panel.live.rank()) if r[1] == panel.verdict["best"]]
     assert row[6] == OFF                                   # the ranking table's "cached outcome" column
 
-    browser = FailureBrowser.open([ids["semantic"]], root)
-    (entry,) = browser.shown
-    assert entry.failure_type == "semantic_miss" and entry.reason == OFF and "success" not in entry.label()
-    browser.type_filter.value = ALL
-    browser.level.value = LEVELS[1]                        # every candidate: each says its own hold
-    for e in browser.entries:
-        if e.failure_type == "semantic_miss":
-            assert e.reason.startswith("held, off the asked part"), e
-        elif e.failure_type == "success":
-            assert e.reason == "held, on the handle", e
+    browser = FailureBrowser.open([ids["semantic"]], root, restore=False)
+    (row,) = browser.grid.rows
+    assert row["cells"]["failure_type"] == "semantic_miss" and row["cells"]["words"] == OFF
+    assert "success" not in json.dumps(row["cells"])
+    browser.select(0)                                      # every candidate: each says its own hold
+    table = browser.detail.value.split("Every candidate (rank order)")[1]
+    for cells in re.findall(r"<tr>(.*?)</tr>", table)[1:]:
+        if "semantic_miss" in cells:
+            assert "held, off the asked part" in cells, cells
+        elif ">success<" in cells:
+            assert "held, on the handle" in cells, cells
 
     editor = MaskEditor.open(ids["semantic"], 0, root)
     assert OFF in text(editor.preview_html.value) and "success" not in text(editor.preview_html.value)

@@ -122,8 +122,20 @@ def _execute(session: Session, params: PipelineParams, source: Source, progress:
         ctx.files.write_index_rows(ctx.memo["index_rows"])
     session.manifest["last_run"] = {"stages": ran, "timings_ms": ctx.timings_ms,
                                     "load_ms": dict(ctx.models.load_ms)}
+    _summarise(session)
     session.finish("complete", candidates=ctx.memo.get("index_rows"))
     return result_record(session, ctx)
+
+
+def _summarise(session: Session) -> None:
+    """The manifest's index_summary (pipeline/index_summary.py); a record it cannot read leaves
+    the summary out (the browser then says the session needs a refresh), never fails the run."""
+    from ovgrasp_studio.pipeline import index_summary
+
+    try:
+        session.manifest[index_summary.KEY] = index_summary.from_files(session)
+    except (OvgraspError, KeyError, TypeError, ValueError):
+        session.manifest.pop(index_summary.KEY, None)
 
 
 def partial_record(session: Session, ctx: RunContext) -> dict:
@@ -267,7 +279,9 @@ def rerank(session_id: str, *, variant: str | None = None, store_root=None, prog
                 ctx.files.write_judgement(judge_stage, columns, verdict)
         session.manifest["variants"][name] = {"params": params.ranking.to_dict(), "rank_stage": rank_stage,
                                               "judge_stage": judge_stage if source.has_ground_truth else None}
+        _summarise(session)
         session.save_manifest()
+        session.store.index.upsert(session.manifest)      # the variant's verdict, for the browser
         record = result_record(session, None, stage=rank_stage, judge_stage=judge_stage)
         record["variant"] = name
         record["timings_ms"] = {"rank": ctx.timings_ms["rank"]}

@@ -5,32 +5,44 @@ from __future__ import annotations
 import numpy as np
 
 from ovgrasp_studio.errors import OvgraspError
+from ovgrasp_studio.report import best_view as best_view_of
 from ovgrasp_studio.report import figures
 
 
+def best_view(case) -> tuple[int, str]:
+    """(view, what it shows most of): the view where the asked part is most visible (best_view.py)."""
+    def find():
+        points, what = best_view_of.asked_points(case.live.files, case.point_scores(), case.params.tau_s)
+        return best_view_of.best_view(case.views(), points), what
+
+    return case._get(("best_view", case.params.tau_s), find)
+
+
 def view_images(case, max_views: int = 6) -> list[tuple[np.ndarray, str]]:
+    """The views with their SAM masks, the one that best shows the asked part first."""
     views, masks, chosen, corr = case.views(), case.masks(), case.chosen(), case.corrections()
+    best, what = best_view(case)
+    order = [best] + [v for v in range(len(views)) if v != best]
     out = []
-    for v, view in enumerate(views[:max_views]):
+    for v in order[:max_views]:
+        view = views[v]
         m = masks[v].masks if v < len(masks) else np.zeros((0, *view.size), bool)
         c = chosen[v] if v < len(chosen) else None
         image = figures.view_with_masks(view.rgb, m, c, corr.get(v))
         out.append((image, f"view {v}: {len(m)} SAM masks, m_v* = {c if c is not None else '—'}"
-                           + (", corrected by hand" if v in corr else "")))
+                           + (", corrected by hand" if v in corr else "")
+                           + (f"; shows {what} best" if v == best and len(views) > 1 else "")))
     return out
 
 
 def target_image(case) -> tuple[np.ndarray, str]:
-    """P_target through the view that sees the most target points."""
+    """P_target through the view where the asked part is most visible."""
     views, points, scores = case.views(), case.points(), case.point_scores()
     target = scores > case.params.tau_s
-    best_view, best_count = 0, -1
-    for v, view in enumerate(views):
-        _, _, ok = view.project(points[target]) if target.any() else (None, None, np.zeros(0, bool))
-        if int(np.count_nonzero(ok)) > best_count:
-            best_view, best_count = v, int(np.count_nonzero(ok))
-    image = figures.target_points_image(views[best_view], points, scores, case.params.tau_s)
-    return image, f"|P_target| = {int(target.sum())} of {len(points)} points (S(p) > tau_s = {case.params.tau_s:g}), seen from view {best_view}"
+    view, what = best_view(case)
+    image = figures.target_points_image(views[view], points, scores, case.params.tau_s)
+    return image, (f"|P_target| = {int(target.sum())} of {len(points)} points (S(p) > tau_s = "
+                   f"{case.params.tau_s:g}), seen from view {view}, the one that shows {what} best")
 
 
 def grasp_images(case) -> list[tuple[np.ndarray, str]]:

@@ -50,14 +50,17 @@ def resolve_targets(target) -> list[str]:
 
 def chosen_masks(ctx) -> list[int | None]:
     """m_v* per view as the fuse stage recorded it (any layout StageFiles reads), else argmax s_{v,k}."""
-    n = ctx.params.n_views
+    return chosen_of(ctx.files, ctx.params.n_views)
+
+
+def chosen_of(files, n_views: int) -> list[int | None]:
     try:
-        best = ctx.files.best_masks()
+        best = files.best_masks()
     except OvgraspError:
         best = None
     if best is not None:
-        return best.chosen(n)
-    return [int(np.argmax(s)) if len(s) else None for s in ctx.files.mask_scores().by_view(n)]
+        return best.chosen(n_views)
+    return [int(np.argmax(s)) if len(s) else None for s in files.mask_scores().by_view(n_views)]
 
 
 @dataclass

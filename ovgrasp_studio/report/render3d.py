@@ -22,6 +22,8 @@ from ovgrasp_studio.perception.camera import rotation_to_quat  # noqa: E402
 from ovgrasp_studio.recording import colors as C  # noqa: E402
 
 HAND_ALPHA = 0.6          # see-through, so the part inside the fingers shows
+MARKER_RADIUS = 0.004    # a contact point's sphere (m): visible at a close-up's scale
+CONTACT_COLORS = ((0, 230, 230), (255, 255, 255))    # left, right finger (recording.colors.CONTACTS first)
 RANK_COLORS = ((46, 160, 67), (9, 105, 218), (191, 135, 0), (130, 80, 223), (207, 34, 46))
 
 
@@ -30,7 +32,8 @@ def _rgba(rgb, alpha: float = 1.0) -> list[float]:
 
 
 def build_model(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: str | None,
-                size: tuple[int, int]) -> mujoco.MjModel:
+                size: tuple[int, int], *, markers=(), hand_alpha: float = HAND_ALPHA) -> mujoco.MjModel:
+    """The picture's scene; ``markers``: (world xyz, rgb) spheres drawn on top (contact points)."""
     spec = mujoco.MjSpec()
     spec.visual.global_.offwidth, spec.visual.global_.offheight = int(size[0]), int(size[1])
     spec.visual.headlight.ambient = [0.45, 0.45, 0.45]
@@ -60,10 +63,13 @@ def build_model(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: st
     boxes = gripper.hand_boxes(gripper.MAX_WIDTH)
     for i, g in enumerate(np.asarray(poses, np.float64).reshape(-1, 4, 4)):
         hand = world.add_body(name=f"hand{i}", pos=g[:3, 3].tolist(), quat=rotation_to_quat(g[:3, :3]).tolist())
-        rgba = _rgba(RANK_COLORS[i % len(RANK_COLORS)], HAND_ALPHA)
+        rgba = _rgba(RANK_COLORS[i % len(RANK_COLORS)], hand_alpha)
         for box in boxes:
             hand.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=box.half_extents.tolist(), pos=box.center.tolist(),
                           rgba=rgba)
+    for j, (xyz, rgb) in enumerate(markers):
+        world.add_geom(name=f"marker{j}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[MARKER_RADIUS, 0, 0],
+                       pos=np.asarray(xyz, np.float64).tolist(), rgba=_rgba(rgb), contype=0, conaffinity=0)
     try:
         return spec.compile()
     except Exception as exc:
@@ -111,3 +117,40 @@ def render_grasps(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: 
     finally:
         renderer.close()
     return images
+
+
+def closeup_angle(pose: np.ndarray) -> tuple[float, float]:
+    """(azimuth, elevation) looking at the hand across its finger plane (along its x axis), from
+    the side above the TCP, so both fingers and the part between them show side by side."""
+    x_axis = np.asarray(pose, np.float64)[:3, 0]
+    d = x_axis if x_axis[2] >= 0 else -x_axis            # the camera sits on the upper side
+    forward = -d                                        # from the camera towards the TCP
+    az = float(np.degrees(np.arctan2(forward[1], forward[0])))
+    el = float(np.degrees(np.arcsin(np.clip(forward[2], -1, 1))))
+    return az, min(el, -15.0)
+
+
+def render_closeup(obj, object_pose: np.ndarray, pose: np.ndarray, contacts=(), target_part: str | None = None,
+                   *, size: tuple[int, int] = (160, 160), distance: float = 0.22) -> np.ndarray:
+    """g* alone, close: the object (asked part orange), the hand see-through and its contact
+    points (``contacts``: world xyz per finger, None where it touched nothing) as spheres."""
+    pose = np.asarray(pose, np.float64).reshape(4, 4)
+    markers = [(c, CONTACT_COLORS[i % 2]) for i, c in enumerate(contacts) if c is not None]
+    model = build_model(obj, object_pose, pose[None], target_part, size, markers=markers, hand_alpha=0.35)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    tcp = pose[:3, :3] @ np.array([0.0, 0.0, gripper.TCP_Z]) + pose[:3, 3]
+    try:
+        gl.preload_llvm_users()
+        renderer = mujoco.Renderer(model, height=int(size[1]), width=int(size[0]))
+    except Exception as exc:
+        raise OvgraspError(f"no OpenGL context for MuJoCo ({exc})", hint=gl.context_hint()) from None
+    try:
+        camera = mujoco.MjvCamera()
+        camera.lookat[:] = tcp
+        camera.distance = distance
+        camera.azimuth, camera.elevation = closeup_angle(pose)
+        renderer.update_scene(data, camera=camera)
+        return renderer.render().copy()
+    finally:
+        renderer.close()

@@ -56,3 +56,21 @@ def hold_by_wrong_part(path: Path) -> None:
     outcomes[best] |= {"success": True, "reason": "success", "finger_parts": ["body", "body"],
                        "finger_points": far.round(4).tolist()}
     outcomes_path.write_text(json.dumps(outcomes))
+
+
+def link_session(store_root, session_id: str, new_id: str, dest_root=None, ignore=("recording.rrd",)) -> str:
+    """A copy of a session whose files are hard links to the original's (cheap: a store of 1000
+    sessions from a few). Safe because the store only ever replaces files (atomic renames),
+    never writes into one; the manifest is written anew under the new id."""
+    import os
+
+    root = Path(store_root)
+    dest = Path(dest_root) if dest_root is not None else root
+    shutil.copytree(root / session_id, dest / new_id, copy_function=os.link,
+                    ignore=shutil.ignore_patterns(".lock", *ignore))
+    manifest_path = dest / new_id / "session.json"
+    manifest = json.loads(manifest_path.read_text())
+    manifest["id"] = new_id
+    manifest_path.unlink()                       # a new file, not the linked original's
+    manifest_path.write_text(json.dumps(manifest))
+    return new_id
