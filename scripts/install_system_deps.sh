@@ -5,8 +5,9 @@
 #   libosmesa6          MUJOCO_GL=osmesa fallback
 #   mesa-vulkan-drivers the headless Rerun viewer (screenshots in tests) renders through lavapipe
 #   chromium            the JupyterLab browser test (Playwright drives Debian's build; never `playwright install`)
+#   poppler-utils       pdftoppm / pdftotext: the report test renders the PDF's pages to PNG and reads their words
 set -euo pipefail
-pkgs=(libusb-1.0-0 libegl1 libgl1-mesa-dri libosmesa6 mesa-vulkan-drivers chromium)
+pkgs=(libusb-1.0-0 libegl1 libgl1-mesa-dri libosmesa6 mesa-vulkan-drivers chromium poppler-utils)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

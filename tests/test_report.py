@@ -102,8 +102,13 @@ def test_grasp_render_shows_the_hands_and_the_target_part(studio_store):
     hands = render_grasps(obj, case.object_pose(), case.poses()[case.top], "handle", size=(200, 150), angles=angles)
     assert len(with_hands) == 2 and with_hands[0].shape == (150, 200, 3)
     assert np.abs(hands[0].astype(int) - bare[0].astype(int)).max(axis=-1).mean() > 3      # the hands show
-    orange = (np.abs(bare[0].astype(int) - np.array(colors.TARGET_PART)).max(axis=-1) < 60).sum()
-    assert orange > 20, "the asked-for part is not tinted"
+    orange = lambda im: int((np.abs(im.astype(int) - np.array(colors.TARGET_PART)).max(axis=-1) < 60).sum())  # noqa: E731
+    assert orange(bare[0]) > 20, "the asked-for part is not tinted"
+    from ovgrasp_studio.report.render3d import side_views
+
+    fixed = render_grasps(obj, case.object_pose(), case.poses()[case.top], "handle", size=(200, 150),
+                          angles=[side_views(case.poses()[case.top])[0]])
+    assert orange(with_hands[0]) >= orange(fixed[0]), "the default angle shows less of the asked part"
 
 
 def test_report_command_writes_html_and_pdf_for_failures(studio_store, tmp_path):
@@ -123,3 +128,95 @@ def test_report_command_writes_html_and_pdf_for_failures(studio_store, tmp_path)
                           str(tmp_path / "x.html"), "--store", str(root)], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "error:" in bad.stderr and "hint:" in bad.stderr
     assert not (tmp_path / "x.html").exists()
+
+
+A4_WIDTH_IN = 8.27
+
+
+def pdf_font_sizes(data: bytes) -> list[float]:
+    """Every text size set in the PDF's content streams (the "/F1 8 Tf" operators matplotlib writes)."""
+    import zlib
+
+    sizes = []
+    for m in re.finditer(rb"stream\r?\n(.*?)\r?\nendstream", data, re.S):
+        try:
+            content = zlib.decompress(m.group(1))
+        except zlib.error:
+            continue                                               # an image or a font, not a page
+        sizes += [float(x) for x in re.findall(rb"/F\d+ ([\d.]+) Tf", content)]
+    return sizes
+
+
+def pdf_words(pdf: Path) -> tuple[list[tuple[float, float]], list[tuple]]:
+    """(page sizes in pt, [(page, x0, y0, x1, y1, word)]) from poppler's pdftotext -bbox."""
+    import html as html_lib
+    import subprocess
+
+    out = subprocess.run(["pdftotext", "-bbox", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
+    sizes, words = [], []
+    for page in re.finditer(r'<page width="([\d.]+)" height="([\d.]+)">(.*?)</page>', out, re.S):
+        sizes.append((float(page[1]), float(page[2])))
+        for w in re.finditer(r'<word xMin="([\d.]+)" yMin="([\d.]+)" xMax="([\d.]+)" yMax="([\d.]+)">(.*?)</word>',
+                             page[3]):
+            words.append((len(sizes) - 1, *map(float, w.groups()[:4]), html_lib.unescape(w[5])))
+    return sizes, words
+
+
+@pytest.mark.skipif(__import__("shutil").which("pdftoppm") is None,
+                    reason="needs poppler's pdftoppm and pdftotext: apt-get install poppler-utils")
+def test_pdf_pages_render_legible_unclipped_and_none_empty(studio_store, tmp_path):
+    """Each page rendered to PNG (pdftoppm) holds ink; every word lies inside the margins, at 7.5 pt
+    or more, on no other word; every caption is there whole; the corrections say before → after."""
+    import subprocess
+
+    from ovgrasp_studio.notebook.mask_editor import MaskEditor
+    from ovgrasp_studio.report.build import case_figures
+
+    root, ids = studio_store
+    sid = copy_session(root, ids["semantic"], "pdf-copy", dest_root=tmp_path)
+    for other in (ids["success"], ids["geometric"]):
+        copy_session(root, other, other, dest_root=tmp_path)
+    editor = MaskEditor.open(sid, 0, tmp_path)
+    editor.toggle_mask(int(np.argmax(editor.edit.sam_masks.sum(axis=(1, 2)))))
+    if editor.edit.needs_confirmation:
+        editor.keep_mask()
+    record = editor.apply("the whole mug, to see what it changes")
+    assert record is not None, editor.message.value
+    targets = [ids["success"], ids["geometric"], sid]
+    out = write_report(targets, tmp_path / "r.html", store_root=tmp_path, pdf=True)
+    html = out.read_text()
+    corrections = html.split("Corrections by hand")[1]
+    assert "the whole mug, to see what it changes" in corrections
+    assert "held, off the asked part (handle)" in corrections and "semantic_miss" in corrections   # before
+    pdf = out.with_suffix(".pdf")
+    subprocess.run(["pdftoppm", "-r", "30", "-png", str(pdf), str(tmp_path / "page")], check=True)
+    pages = sorted(tmp_path.glob("page-*.png"))
+    sizes, words = pdf_words(pdf)
+    assert len(pages) == len(sizes) >= 3
+    for path in pages:
+        ink = (np.asarray(Image.open(path).convert("L")) < 240).mean()
+        assert ink > 0.03, f"{path.name} is (nearly) empty: {ink:.1%} ink"
+    margin = 0.3 * 72                    # the layout keeps 0.6 in; poppler boxes a word by its font's full height
+    for page, x0, y0, x1, y1, word in words:
+        width, height = sizes[int(page)]
+        assert margin <= x0 and x1 <= width - margin and margin <= y0 and y1 <= height - margin, (page, word)
+    for p in range(len(sizes)):                # no word over another: compare the middle band of each box
+        b = np.array([w[1:5] for w in words if w[0] == p])
+        mid, half = (b[:, 1] + b[:, 3]) / 2, (b[:, 3] - b[:, 1]) * 0.12
+        x0, x1, y0, y1 = b[:, 0] + 0.3, b[:, 2] - 0.3, mid - half, mid + half
+        overlap = (x0[:, None] < x1[None]) & (x0[None] < x1[:, None]) & (y0[:, None] < y1[None]) & (y0[None] < y1[:, None])
+        np.fill_diagonal(overlap, False)
+        assert not overlap.any(), f"words overlap on page {p + 1}"
+    sizes_pt = pdf_font_sizes(pdf.read_bytes())
+    assert sizes_pt and min(sizes_pt) >= 8, f"type below 8 pt: {sorted(set(sizes_pt))}"
+    from ovgrasp_studio.report import pdf as layout
+
+    cell_pt = ((A4_WIDTH_IN - 2 * layout.MARGIN - layout.GAP) / layout.PER_ROW["rollouts"]) * 72
+    assert 12 * cell_pt / 360 >= 8, "the rollout plots' 12 px labels print below 8 pt"
+    text = "".join(w[5] for w in words)
+    cases, _ = collect_cases(targets, store_root=tmp_path)
+    for case in cases:
+        for kind, figs in case_figures(case).items():
+            for _image, caption in ([] if kind == "notes" else figs):
+                assert "".join(caption.split()) in text, f"caption cut: {caption!r}"
+    assert "".join("the whole mug, to see what it changes".split()) in text

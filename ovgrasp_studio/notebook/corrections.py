@@ -161,10 +161,27 @@ def _record(session_id: str, view: int, mask: np.ndarray | None, reason: str, de
                                              "'keep this mask' button, or confirm_background=True)")
             if warning:
                 details = details | {"background_confirmed": warning}
-        note, name = files.write_correction(view, mask, details, reason)
+        before = verdict_in_force(session, files)
+        note, name = files.write_correction(view, mask, details | ({"before": before} if before else {}), reason)
     finally:
         session.close()
     return {"annotation": note.name, "mask_file": name}
+
+
+def verdict_in_force(session, files) -> dict | None:
+    """g*'s verdict as the session holds it now (its index summary, else the judge's record), in
+    the studio's words: kept with a correction as its "before" (the report shows before → after)."""
+    from ovgrasp_studio.pipeline.wording import verdict_words
+
+    summary = ((session.manifest.get("index_summary") or {}).get("verdicts") or {}).get("as run")
+    if isinstance(summary, dict) and summary.get("failure_type"):
+        return {k: summary.get(k) for k in ("best", "failure_type", "words")}
+    verdict = files.verdict()
+    if not verdict:
+        return None
+    part = (files.target(required=False) or {}).get("part")
+    return {"best": verdict.get("best"), "failure_type": verdict.get("failure_type"),
+            "words": verdict_words(verdict, part)}
 
 
 def apply_mask(session_id: str, view: int, mask: np.ndarray, *, reason: str = "", details: dict | None = None,

@@ -62,8 +62,7 @@ def rollout_images(case) -> list[tuple[np.ndarray, str]]:
         r = case.rollout(k)
         if r is None:
             continue
-        out.append((figures.rollout_plot(r, f"rank {rank + 1}, candidate {k}: {case.outcome_words(k)}"),
-                    f"rollout of candidate {k}"))
+        out.append((figures.rollout_plot(r), f"rollout of rank {rank + 1}, candidate {k}: {case.outcome_words(k)}"))
     return out
 
 

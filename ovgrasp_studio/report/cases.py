@@ -131,6 +131,32 @@ class Case:
                          "failure_type": self.live.failure_type(k, grounding_ok)})
         return rows
 
+    def correction_history(self) -> list[dict]:
+        """Every mask correction of the session, oldest first: when, which view, what it did, the
+        reason given, and g*'s verdict (as run) before → after it. "before" was kept with the
+        correction; "after" is the next correction's "before", or for the last one the verdict now."""
+        from ovgrasp_studio.pipeline.wording import verdict_words
+
+        notes = self.live.files.correction_notes()
+        if not notes:
+            return []
+        now = self.live.verdict(self.live.rank())
+        current = {"best": now.get("best"), "failure_type": now["failure_type"],
+                   "words": verdict_words(now, self.live.target_part)}
+        out = []
+        for i, note in enumerate(notes):
+            d = note["data"]
+            what = ("not visible in this view" if d.get("not_visible") else "back to m_v*" if d.get("revert")
+                    else f"mask of {d.get('mask_pixels', '?')} px")
+            if d.get("revert_of"):
+                what += f" (reverts {d['revert_of']})"
+            if d.get("background_confirmed"):
+                what += f"; kept despite: {d['background_confirmed']}"
+            after = notes[i + 1]["data"].get("before") if i + 1 < len(notes) else current
+            out.append({"file": note.get("file"), "time": note.get("time"), "view": d.get("view"), "what": what,
+                        "reason": note.get("reason") or "", "before": d.get("before"), "after": after})
+        return out
+
     # --- what the figures read ----------------------------------------------------------
     def _get(self, key, load):
         if key not in self._memo:

@@ -97,15 +97,17 @@ ROLLOUT_SERIES = (("object Δz (cm)", (207, 34, 46)), ("hand Δz (cm)", (9, 105,
 
 def rollout_plot(rollout: dict, title: str = "", size: tuple[int, int] = (360, 216)) -> np.ndarray:
     """Heights of the object and the hand and the finger opening against sim time, drawn with
-    PIL (a matplotlib figure costs ~0.5 s; a report draws three per case)."""
-    from PIL import Image, ImageDraw
+    PIL (a matplotlib figure costs ~0.5 s; a report draws three per case). Text is 12 px (a
+    scalable font), so two plots side by side on an A4 page read at 8 pt."""
+    from PIL import Image, ImageDraw, ImageFont
 
+    font = ImageFont.load_default(size=12)
     t = np.asarray(rollout["times"], np.float64)
     obj_z = np.asarray(rollout["object_poses"], np.float64)[:, 2, 3]
     hand_z = np.asarray(rollout["hand_poses"], np.float64)[:, 2, 3]
     series = [(obj_z - obj_z[0]) * 100, (hand_z - hand_z[0]) * 100, np.asarray(rollout["width"], np.float64) * 100]
     w, h = size
-    left, right, top, bottom = 34, 8, 18 if title else 8, 22
+    left, right, top, bottom = 30, 14, 20 if title else 8, 34
     lo = min(0.0, min(float(s.min()) for s in series))
     hi = max(1.0, max(float(s.max()) for s in series))
     t0, t1 = float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0
@@ -113,18 +115,20 @@ def rollout_plot(rollout: dict, title: str = "", size: tuple[int, int] = (360, 2
     sy = lambda y: h - bottom - (y - lo) / (hi - lo) * (h - top - bottom)    # noqa: E731
     image = Image.new("RGB", size, "white")
     draw = ImageDraw.Draw(image)
+    grey, ink = (87, 96, 106), (31, 35, 40)
     for y in np.linspace(lo, hi, 5):
         draw.line([(left, sy(y)), (w - right, sy(y))], fill=(230, 230, 230))
-        draw.text((2, sy(y) - 5), f"{y:.0f}", fill=(87, 96, 106))
+        draw.text((left - 4, sy(y)), f"{y:.0f}", fill=grey, font=font, anchor="rm")
     for x in np.linspace(t0, t1, 5):
-        draw.text((sx(x) - 8, h - bottom + 4), f"{x:.1f}", fill=(87, 96, 106))
-    draw.text((w // 2 - 30, h - 11), "sim time (s)", fill=(87, 96, 106))
+        draw.text((sx(x), h - bottom + 3), f"{x:.1f}", fill=grey, font=font, anchor="ma")
+    draw.text((w // 2, h - 2), "sim time (s); heights and opening in cm", fill=grey, font=font, anchor="md")
     draw.rectangle([left, top, w - right, h - bottom], outline=(180, 180, 180))
     for (label, color), values in zip(ROLLOUT_SERIES, series):
         draw.line([(sx(a), sy(b)) for a, b in zip(t, values)], fill=color, width=2)
     for i, (label, color) in enumerate(ROLLOUT_SERIES):
-        draw.line([(left + 6, top + 8 + 11 * i), (left + 20, top + 8 + 11 * i)], fill=color, width=2)
-        draw.text((left + 24, top + 3 + 11 * i), label.replace("Δ", "d"), fill=(31, 35, 40))
+        y = top + 9 + 14 * i
+        draw.line([(left + 6, y), (left + 20, y)], fill=color, width=2)
+        draw.text((left + 24, y), label, fill=ink, font=font, anchor="lm")
     if title:
-        draw.text((left, 3), title, fill=(31, 35, 40))
+        draw.text((left, 3), title, fill=ink, font=font)
     return np.asarray(image)

@@ -100,10 +100,31 @@ def case_section(i: int, case, figs: dict) -> str:
                        ("Rollouts", "rollouts")):
         if figs.get(key):
             parts.append(f"<h3>{esc(title)}</h3><div class='figs'>{''.join(figs[key])}</div>")
+    history = case.correction_history()
+    if history:
+        parts.append("<h3>Corrections by hand (g*'s verdict as run, before → after)</h3>" + table(
+            ["annotation", "time", "view", "what", "reason", "before", "after"],
+            [[h["file"], h["time"], h["view"], h["what"], h["reason"] or "(none given)",
+              verdict_cell(h["before"]), verdict_cell(h["after"])] for h in history], raw_columns=(5, 6)))
     for note in figs.get("notes", []):
         parts.append(f"<p class='muted'>{esc(note)}</p>")
     parts.append(f"<h3>Top candidates</h3>{cand}")
     return "\n".join(parts)
+
+
+def verdict_cell(v: dict | None) -> str:
+    """"g* 4: held, on the handle" with its failure-type badge; "—" for a verdict not recorded."""
+    if not v:
+        return "<span class='muted'>not recorded</span>"
+    best = "no g*" if v.get("best") is None else f"g* {esc(v['best'])}"
+    return f"{best}: {esc(v.get('words') or '')} {badge(v.get('failure_type') or 'unjudged')}"
+
+
+def verdict_line(v: dict | None) -> str:
+    """The same as plain text (the PDF)."""
+    if not v:
+        return "not recorded"
+    return ("no g*" if v.get("best") is None else f"g* {v['best']}") + f": {v.get('words')} ({v.get('failure_type')})"
 
 
 def _grounding_text(g: dict) -> str:

@@ -59,7 +59,8 @@ def build_model(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: st
         mesh.userface = np.asarray(sub.faces, np.int64).ravel().tolist()
         mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
         color = C.TARGET_PART if name == target_part else C.OTHER_PART
-        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name, rgba=_rgba(color))
+        body.add_geom(name="part_target" if name == target_part else f"part{p}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                      meshname=mesh.name, rgba=_rgba(color))
     boxes = gripper.hand_boxes(gripper.MAX_WIDTH)
     for i, g in enumerate(np.asarray(poses, np.float64).reshape(-1, 4, 4)):
         hand = world.add_body(name=f"hand{i}", pos=g[:3, 3].tolist(), quat=rotation_to_quat(g[:3, :3]).tolist())
@@ -87,9 +88,11 @@ def side_views(poses: np.ndarray) -> tuple[tuple[float, float], ...]:
 
 def render_grasps(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: str | None = None, *,
                   size: tuple[int, int] = (420, 320), angles=None) -> list[np.ndarray]:
-    """One RGB image per (azimuth, elevation) in degrees (default side_views) of the object
-    with the given grasps (best first)."""
+    """One RGB image per (azimuth, elevation) in degrees of the object with the given grasps
+    (best first). By default two angles: where the asked part shows most (``part_angles``),
+    starting from side_views."""
     poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+    search = angles is None and target_part is not None and target_part in obj.part_names
     angles = angles or (side_views(poses) if len(poses) else ((-60.0, -30.0), (30.0, -30.0)))
     model = build_model(obj, object_pose, poses, target_part, size)
     data = mujoco.MjData(model)
@@ -110,6 +113,8 @@ def render_grasps(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: 
         camera = mujoco.MjvCamera()
         camera.lookat[:] = centre
         camera.distance = 1.7 * extent + 0.1
+        if search:
+            angles = part_angles(renderer, model, data, camera, angles)
         for az, el in angles:
             camera.azimuth, camera.elevation = az, el
             renderer.update_scene(data, camera=camera)
@@ -154,3 +159,32 @@ def render_closeup(obj, object_pose: np.ndarray, pose: np.ndarray, contacts=(), 
         return renderer.render().copy()
     finally:
         renderer.close()
+
+
+def part_angles(renderer, model, data, camera, start, n: int = 2) -> list[tuple[float, float]]:
+    """The ``n`` angles, at least 90 degrees of azimuth apart, from which the asked part (its
+    geoms are named part_target) shows the most pixels past the hands, among 8 around ``start``'s
+    first azimuth at two heights (a segmentation render each; ``start``'s angles win ties)."""
+    target = {i for i in range(model.ngeom) if model.geom(i).name == "part_target"}
+    base = start[0][0]
+    candidates = list(start) + [(base + da, el) for el in (-20.0, -50.0) for da in (0.0, 90.0, 180.0, 270.0)]
+    counts = []
+    renderer.enable_segmentation_rendering()
+    try:
+        for az, el in candidates:
+            camera.azimuth, camera.elevation = az, el
+            renderer.update_scene(data, camera=camera)
+            seg = renderer.render()
+            hit = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], list(target))
+            counts.append(int(hit.sum()))
+    finally:
+        renderer.disable_segmentation_rendering()
+    order = sorted(range(len(candidates)), key=lambda i: -counts[i])            # stable: start first on ties
+    chosen = []
+    for i in order:
+        az = candidates[i][0]
+        if all(abs((az - candidates[j][0] + 180) % 360 - 180) >= 90 for j in chosen):
+            chosen.append(i)
+        if len(chosen) == n:
+            break
+    return [candidates[i] for i in chosen]
