@@ -91,7 +91,7 @@ def test_03_tune_and_inspect_failures(notebook_env):
     assert_clean(text)
     assert "3 sessions: GSR 66.7%, SAR 50.0%, H-Mean 57.1%" in text
     assert "r_grip = 0.03: GSR" in text and "w_sem 1.00:" in text
-    assert "'geometric_miss': 1" in text and "'semantic_miss': 1" in text and "showing geometric_miss" in text
+    assert "'geometric_miss': 1" in text and "'semantic_miss': 1" in text and "showing geometric_miss: " in text
 
 
 @pytest.mark.slow
