@@ -1,8 +1,9 @@
-"""Studio speed: a tuning-panel update over one session and over 100, a 20-case report, and a
-mask correction applied in the mask editor.
+"""Studio speed: a tuning-panel update over one session and over 100, a 20-case report, a
+mask correction applied in the mask editor, and the session browser's first page over 1000.
 
     .venv/bin/python benchmarks/bench_studio.py [--store DIR --sessions ID,ID,...] [--moves 200]
     .venv/bin/python benchmarks/bench_studio.py --mask-only     # only mask_apply_ms, merged into studio.json
+    .venv/bin/python benchmarks/bench_studio.py --browser-only  # only browser_page_ms_1000_sessions, merged
 
 Without --sessions, demo-size sessions (K = 100 candidates, T = 25 steps, 6 views of 256²,
 4096 points, as ``ovgrasp-studio demo`` makes) are built through the pipeline's stage graph
@@ -19,6 +20,12 @@ the same observers a drag does; what the browser then draws is not timed):
   mask_apply_ms            MaskEditor.apply on a copy of the first session: record the correction,
                            re-run fuse → rank → judge (run.resume), reload the editor (median of 3)
   mask_preview_ms          one edit's preview in the editor (Eq. 3–9 with the edited mask, nothing written)
+  browser_page_ms_1000_sessions  FailureBrowser.open over a store of 1000 sessions: the index brought up
+                           to the folders, the first page's SQL query, its 12 rows' thumbnails read from
+                           their cache, the grid drawn (median of 3 opens; the thumbnails were made by a
+                           first, cold open, timed apart as browser_page_cold_ms). The 1000 sessions are
+                           hard-linked copies of the first 4 (support/studio.link_session: real folders,
+                           real index rows, no pipeline run), so any page opens real sessions.
 Moves cycle through the four sliders with random values; medians and p90 are reported, and
 r_grip moves (which rebuild the contact indicator of every session) apart.
 Writes benchmarks/results/studio.json and studio.md.
@@ -48,6 +55,7 @@ from ovgrasp_studio.atomic import write_json, write_text  # noqa: E402
 
 SCREENSHOT = RESULTS / "studio_jupyterlab.png"      # written by tests/test_browser_studio.py
 TARGET_MS = 100.0
+BROWSER_TARGET_MS = 1000.0
 
 
 def build_store(root: Path, distinct: int, total: int) -> list[str]:
@@ -131,6 +139,102 @@ def time_mask_apply(root: Path, sid: str, repeats: int = 3) -> dict:
             "median_preview_ms": round(statistics.median(preview_ms), 1)}
 
 
+def time_browser(source: Path, bases: list[str], total: int = 1000, repeats: int = 3) -> dict:
+    """The browser's first page over a store of ``total`` sessions (hard-linked copies of
+    ``bases``, in a store of its own): cold (thumbnails made for the rows shown), then warm (read
+    from each session's cache); then a page turn, cold and warm."""
+    from support.studio import link_session
+
+    from ovgrasp_studio.notebook.browser import FailureBrowser
+    from ovgrasp_studio.pipeline.index_summary import refresh
+    from ovgrasp_studio.session import SessionStore
+
+    import ovgrasp_studio.report.render3d  # noqa: F401  (MuJoCo and the report: a notebook imported them already)
+    import ovgrasp_studio.report.thumbnails  # noqa: F401
+
+    refresh(bases, source)                       # the synthetic builds skip run's finish: give them a summary
+    root = Path(tempfile.mkdtemp(prefix="bench-studio-browser-"))
+    try:
+        return _time_browser(root, source, bases, total, repeats)
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def _time_browser(root: Path, source: Path, bases: list[str], total: int, repeats: int) -> dict:
+    from support.studio import link_session
+
+    from ovgrasp_studio.notebook.browser import FailureBrowser
+    from ovgrasp_studio.session import SessionStore
+
+    started = time.perf_counter()
+    for i in range(total):
+        base = bases[i % len(bases)]
+        link_session(source, base, base if i < len(bases) else f"{base}-link{i:04d}", dest_root=root,
+                     ignore=("recording.rrd", "thumbnails"))
+    store = SessionStore(root)
+    store.rebuild_index()
+    built_s = time.perf_counter() - started
+    n = store.index.browse(limit=0)[1]
+
+    def page(**kw) -> tuple[float, FailureBrowser]:
+        t0 = time.perf_counter()
+        browser = FailureBrowser.open(None, root, restore=False, **kw)
+        return (time.perf_counter() - t0) * 1e3, browser
+
+    cold_ms, browser = page()
+    warm = [page()[0] for _ in range(repeats)]
+    t0 = time.perf_counter()
+    browser.next_page()
+    turn_cold = (time.perf_counter() - t0) * 1e3
+    browser.previous_page()
+    t0 = time.perf_counter()
+    browser.next_page()
+    turn_warm = (time.perf_counter() - t0) * 1e3
+    t0 = time.perf_counter()
+    store.index.browse(sort="score_final", limit=12, exclude={"failure_type": "success"})
+    query_ms = (time.perf_counter() - t0) * 1e3
+    return {"sessions": n, "rows_per_page": len(browser.shown), "matching": browser.total,
+            "first_page_warm_ms": [round(x, 1) for x in warm], "median_first_page_warm_ms": round(statistics.median(warm), 1),
+            "first_page_cold_ms": round(cold_ms, 1), "page_turn_cold_ms": round(turn_cold, 1),
+            "page_turn_warm_ms": round(turn_warm, 1), "index_query_ms": round(query_ms, 2),
+            "store_built_seconds": round(built_s, 1)}
+
+
+def main_browser_only(args) -> dict:
+    """Only the browser's timing, merged into the studio.json already there."""
+    tmp = Path(tempfile.mkdtemp(prefix="bench-studio-browser-"))
+    try:
+        bases = build_store(tmp, args.distinct, args.distinct)
+        browse = time_browser(tmp, bases)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return merge({"browser": browse | {"machine": machine_info(), "command": command_line()}})
+
+
+def merge(part: dict) -> dict:
+    """``part`` (a "browser" or "mask_apply" record) and its headline keys into studio.json."""
+    path = RESULTS / "studio.json"
+    result = json.loads(path.read_text()) if path.exists() else {}
+    result |= part | headline(part)
+    write_json(path, result)
+    if "panel_update_ms_single" in result:
+        write_text(RESULTS / "studio.md", markdown(result))
+    print(json.dumps(part, indent=1))
+    return result
+
+
+def headline(part: dict) -> dict:
+    out = {}
+    if "browser" in part:
+        b = part["browser"]
+        out |= {"browser_page_ms_1000_sessions": b["median_first_page_warm_ms"],
+                "browser_page_cold_ms": b["first_page_cold_ms"], "browser_target_ms": BROWSER_TARGET_MS}
+    if "mask_apply" in part:
+        m = part["mask_apply"]
+        out |= {"mask_apply_ms": m["median_apply_ms"], "mask_preview_ms": m["median_preview_ms"]}
+    return out
+
+
 def main_mask_only(args) -> dict:
     """Only the mask editor's timing, merged into the studio.json already there."""
     tmp = Path(tempfile.mkdtemp(prefix="bench-studio-mask-"))
@@ -141,15 +245,7 @@ def main_mask_only(args) -> dict:
         mask = time_mask_apply(root, ids[0])
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    path = RESULTS / "studio.json"
-    result = json.loads(path.read_text()) if path.exists() else {}
-    result |= {"mask_apply_ms": mask["median_apply_ms"], "mask_preview_ms": mask["median_preview_ms"],
-               "mask_apply": mask | {"machine": machine_info(), "command": command_line()}}
-    write_json(path, result)
-    if "panel_update_ms_single" in result:
-        write_text(RESULTS / "studio.md", markdown(result))
-    print(json.dumps(mask, indent=1))
-    return result
+    return merge({"mask_apply": mask | {"machine": machine_info(), "command": command_line()}})
 
 
 def main(argv=None) -> dict:
@@ -163,9 +259,13 @@ def main(argv=None) -> dict:
     ap.add_argument("--keep", action="store_true", help="keep the synthetic store")
     ap.add_argument("--mask-only", action="store_true", help="time only the mask editor's apply (merged into "
                                                              "the studio.json already there)")
+    ap.add_argument("--browser-only", action="store_true", help="time only the browser's first page over 1000 "
+                                                                "sessions (merged into the studio.json already there)")
     args = ap.parse_args(argv)
     if args.mask_only:
         return main_mask_only(args)
+    if args.browser_only:
+        return main_browser_only(args)
 
     from ovgrasp_studio.notebook import BatchPanel, SessionPanel
     from ovgrasp_studio.report import write_report
@@ -196,6 +296,7 @@ def main(argv=None) -> dict:
         write_report(ids[:args.report_cases], root / "bench-report-html-only.html", store_root=root)
         report_html_s = time.perf_counter() - started
         mask = time_mask_apply(root, ids[0])
+        browse = time_browser(root, ids[:args.distinct]) if tmp is not None else None
         result = {
             "panel_update_ms_single": single_stats["median_ms"],
             "panel_update_ms_single_p90": single_stats["p90_ms"],
@@ -210,6 +311,7 @@ def main(argv=None) -> dict:
             "report_pdf_mb": round(out.with_suffix(".pdf").stat().st_size / 1e6, 2),
             "mask_apply_ms": mask["median_apply_ms"], "mask_preview_ms": mask["median_preview_ms"],
             "mask_apply": mask,
+            **({"browser": browse} | headline({"browser": browse}) if browse else {}),
             "browser_screenshot": str(SCREENSHOT.relative_to(ROOT)), "browser_screenshot_exists": SCREENSHOT.exists(),
             "sessions": source, "command": command_line(), "machine": machine_info(),
         }
@@ -220,6 +322,19 @@ def main(argv=None) -> dict:
     write_text(RESULTS / "studio.md", markdown(result))
     print(json.dumps({k: v for k, v in result.items() if not isinstance(v, dict)}, indent=1))
     return result
+
+
+def _browser_rows(r: dict) -> list[str]:
+    if "browser_page_ms_1000_sessions" not in r:
+        return []
+    b = r["browser"]
+    load = (b.get("machine") or r["machine"]).get("load_average_1m")
+    return [f"| session browser: first page over {b['sessions']} sessions, thumbnails cached (load {load}) "
+            f"| {r['browser_page_ms_1000_sessions']:.0f} ms | | ≤ {r['browser_target_ms']:.0f} ms |",
+            f"| session browser: the same, its {b['rows_per_page']} rows' thumbnails made (first look) "
+            f"| {b['first_page_cold_ms']:.0f} ms | | |",
+            f"| session browser: next page, thumbnails made / cached | {b['page_turn_cold_ms']:.0f} / "
+            f"{b['page_turn_warm_ms']:.0f} ms | | |"]
 
 
 def _mask_rows(r: dict) -> list[str]:
@@ -245,7 +360,7 @@ def markdown(r: dict) -> str:
         f"| {r['panel_update_ms_batch100']:.1f} ms | {r['panel_update_ms_batch100_p90']:.1f} ms | ≤ {r['target_ms']:.0f} ms |",
         f"| report, {r['report_cases']} cases, HTML + PDF | {r['report_seconds']:.1f} s | | |",
         f"| report, {r['report_cases']} cases, HTML only | {r['report_seconds_html_only']:.1f} s | | |"]
-        + _mask_rows(r) + ["",
+        + _mask_rows(r) + _browser_rows(r) + ["",
         "Batch update by slider (median / p90 ms): " + ", ".join(
             f"{k} {v:.1f} / {r['batch']['by_slider_p90_ms'][k]:.1f}" for k, v in r["batch"]["by_slider_median_ms"].items())
         + ". An r_grip move rebuilds every session's contact indicator (Eq. 5); tau_s, delta and r_grip moves "

@@ -19,10 +19,11 @@ import mujoco  # noqa: E402
 from ovgrasp_studio import gripper  # noqa: E402
 from ovgrasp_studio.errors import OvgraspError  # noqa: E402
 from ovgrasp_studio.perception.camera import rotation_to_quat  # noqa: E402
+from ovgrasp_studio.report.offscreen import Picture  # noqa: E402
 from ovgrasp_studio.recording import colors as C  # noqa: E402
 
 HAND_ALPHA = 0.6          # see-through, so the part inside the fingers shows
-MARKER_RADIUS = 0.004    # a contact point's sphere (m): visible at a close-up's scale
+MARKER_RADIUS = 0.005    # a contact point's sphere (m): visible at a close-up's scale
 CONTACT_COLORS = ((0, 230, 230), (255, 255, 255))    # left, right finger (recording.colors.CONTACTS first)
 RANK_COLORS = ((46, 160, 67), (9, 105, 218), (191, 135, 0), (130, 80, 223), (207, 34, 46))
 
@@ -39,6 +40,7 @@ def build_model(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: st
     spec.visual.headlight.ambient = [0.45, 0.45, 0.45]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     spec.visual.quality.offsamples = 4
+    spec.visual.quality.shadowsize = 0        # no light casts one; a 4096² shadow map cost ~0.3 s per picture
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                      rgb1=[0.97, 0.97, 0.98], rgb2=[0.80, 0.84, 0.90], width=64, height=64)
     world = spec.worldbody
@@ -103,24 +105,16 @@ def render_grasps(obj, object_pose: np.ndarray, poses: np.ndarray, target_part: 
     if len(poses):    # frame the object and the best hand (its origin is ~10 cm behind the TCP)
         centre = 0.7 * centre + 0.3 * poses[0, :3, 3]
         extent = max(extent, float(np.linalg.norm(poses[0, :3, 3] - centre)) * 1.6)
-    try:
-        gl.preload_llvm_users()
-        renderer = mujoco.Renderer(model, height=int(size[1]), width=int(size[0]))
-    except Exception as exc:
-        raise OvgraspError(f"no OpenGL context for MuJoCo ({exc})", hint=gl.context_hint()) from None
     images = []
-    try:
+    with Picture(model, size[0], size[1]) as picture:
         camera = mujoco.MjvCamera()
         camera.lookat[:] = centre
         camera.distance = 1.7 * extent + 0.1
         if search:
-            angles = part_angles(renderer, model, data, camera, angles)
+            angles = part_angles(picture, model, data, camera, angles)
         for az, el in angles:
             camera.azimuth, camera.elevation = az, el
-            renderer.update_scene(data, camera=camera)
-            images.append(renderer.render().copy())
-    finally:
-        renderer.close()
+            images.append(picture.rgb(data, camera))
     return images
 
 
@@ -136,7 +130,7 @@ def closeup_angle(pose: np.ndarray) -> tuple[float, float]:
 
 
 def render_closeup(obj, object_pose: np.ndarray, pose: np.ndarray, contacts=(), target_part: str | None = None,
-                   *, size: tuple[int, int] = (160, 160), distance: float = 0.22) -> np.ndarray:
+                   *, size: tuple[int, int] = (160, 160), distance: float = 0.17) -> np.ndarray:
     """g* alone, close: the object (asked part orange), the hand see-through and its contact
     points (``contacts``: world xyz per finger, None where it touched nothing) as spheres."""
     pose = np.asarray(pose, np.float64).reshape(4, 4)
@@ -145,23 +139,15 @@ def render_closeup(obj, object_pose: np.ndarray, pose: np.ndarray, contacts=(), 
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     tcp = pose[:3, :3] @ np.array([0.0, 0.0, gripper.TCP_Z]) + pose[:3, 3]
-    try:
-        gl.preload_llvm_users()
-        renderer = mujoco.Renderer(model, height=int(size[1]), width=int(size[0]))
-    except Exception as exc:
-        raise OvgraspError(f"no OpenGL context for MuJoCo ({exc})", hint=gl.context_hint()) from None
-    try:
+    with Picture(model, size[0], size[1]) as picture:
         camera = mujoco.MjvCamera()
         camera.lookat[:] = tcp
         camera.distance = distance
         camera.azimuth, camera.elevation = closeup_angle(pose)
-        renderer.update_scene(data, camera=camera)
-        return renderer.render().copy()
-    finally:
-        renderer.close()
+        return picture.rgb(data, camera)
 
 
-def part_angles(renderer, model, data, camera, start, n: int = 2) -> list[tuple[float, float]]:
+def part_angles(picture, model, data, camera, start, n: int = 2) -> list[tuple[float, float]]:
     """The ``n`` angles, at least 90 degrees of azimuth apart, from which the asked part (its
     geoms are named part_target) shows the most pixels past the hands, among 8 around ``start``'s
     first azimuth at two heights (a segmentation render each; ``start``'s angles win ties)."""
@@ -169,16 +155,9 @@ def part_angles(renderer, model, data, camera, start, n: int = 2) -> list[tuple[
     base = start[0][0]
     candidates = list(start) + [(base + da, el) for el in (-20.0, -50.0) for da in (0.0, 90.0, 180.0, 270.0)]
     counts = []
-    renderer.enable_segmentation_rendering()
-    try:
-        for az, el in candidates:
-            camera.azimuth, camera.elevation = az, el
-            renderer.update_scene(data, camera=camera)
-            seg = renderer.render()
-            hit = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], list(target))
-            counts.append(int(hit.sum()))
-    finally:
-        renderer.disable_segmentation_rendering()
+    for az, el in candidates:
+        camera.azimuth, camera.elevation = az, el
+        counts.append(int(np.isin(picture.geoms(data, camera), list(target)).sum()))
     order = sorted(range(len(candidates)), key=lambda i: -counts[i])            # stable: start first on ties
     chosen = []
     for i in order:
