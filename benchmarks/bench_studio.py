@@ -20,8 +20,9 @@ the same observers a drag does; what the browser then draws is not timed):
   mask_apply_ms            MaskEditor.apply on a copy of the first session: record the correction,
                            re-run fuse → rank → judge (run.resume), reload the editor (median of 3)
   mask_preview_ms          one edit's preview in the editor (Eq. 3–9 with the edited mask, nothing written)
-  browser_page_ms_1000_sessions  FailureBrowser.open over a store of 1000 sessions: the index brought up
-                           to the folders, the first page's SQL query, its 12 rows' thumbnails read from
+  browser_page_ms_1000_sessions  FailureBrowser.open over a store of 1000 sessions, every failure type
+                           listed: the index brought up to the folders, the first page's SQL query (newest
+                           first), its 12 rows' thumbnails read from
                            their cache, the grid drawn (median of 3 opens; the thumbnails were made by a
                            first, cold open, timed apart as browser_page_cold_ms). The 1000 sessions are
                            hard-linked copies of the first 4 (support/studio.link_session: real folders,
@@ -176,9 +177,13 @@ def _time_browser(root: Path, source: Path, bases: list[str], total: int, repeat
     built_s = time.perf_counter() - started
     n = store.index.browse(limit=0)[1]
 
-    def page(**kw) -> tuple[float, FailureBrowser]:
+    state = root / "studio" / "browser.json"
+
+    def page() -> tuple[float, FailureBrowser]:
+        """The browser reopened as it was left: every failure type, newest first (a full page)."""
+        write_json(state, {"type": "all", "sort": "created", "descending": True, "page": 0, "page_size": 12})
         t0 = time.perf_counter()
-        browser = FailureBrowser.open(None, root, restore=False, **kw)
+        browser = FailureBrowser.open(None, root)
         return (time.perf_counter() - t0) * 1e3, browser
 
     cold_ms, browser = page()
@@ -194,7 +199,8 @@ def _time_browser(root: Path, source: Path, bases: list[str], total: int, repeat
     store.index.browse(sort="score_final", limit=12, exclude={"failure_type": "success"})
     query_ms = (time.perf_counter() - t0) * 1e3
     return {"sessions": n, "rows_per_page": len(browser.shown), "matching": browser.total,
-            "first_page_warm_ms": [round(x, 1) for x in warm], "median_first_page_warm_ms": round(statistics.median(warm), 1),
+            "first_page_warm_ms": [round(x, 1) for x in warm],
+            "median_first_page_warm_ms": round(statistics.median(warm), 1),
             "first_page_cold_ms": round(cold_ms, 1), "page_turn_cold_ms": round(turn_cold, 1),
             "page_turn_warm_ms": round(turn_warm, 1), "index_query_ms": round(query_ms, 2),
             "store_built_seconds": round(built_s, 1)}

@@ -191,3 +191,201 @@ def test_jupyterlab_runs_notebook_03_and_a_slider_drag_reranks(studio_store, tmp
         stop(proc)
     log = (tmp_path / "jupyterlab.log").read_text(errors="replace")
     assert "Traceback" not in log, log[-3000:]
+
+
+# --- the studio in a real browser: a slider move and a mask correction, seen in screenshots ----
+IMG = REPO / "docs" / "img"
+EDITOR_SCALE = 2                   # MaskEditor's default: canvas pixels per image pixel
+STUDIO_NOTEBOOK = "studio_seen.ipynb"
+STUDIO_CELLS = [
+    "import os\nSTORE = os.environ['OVGRASP_SESSIONS']\n"
+    "PANEL_SESSION, EDIT_SESSION = os.environ['OVGRASP_STUDIO_SESSIONS'].split(',')[:2]\n"
+    "VIEW = int(os.environ['OVGRASP_TEST_VIEW'])",
+    "from ovgrasp_studio.notebook import SessionPanel\n"
+    "panel = SessionPanel.open(PANEL_SESSION, STORE, viewer=False)\npanel",
+    "from ovgrasp_studio.notebook.mask_editor import MaskEditor\n"
+    "editor = MaskEditor.open(EDIT_SESSION, VIEW, STORE)\neditor",
+    "from ovgrasp_studio.notebook.browser import FailureBrowser\nbrowser = FailureBrowser.open(None, STORE)\n"
+    "browser.type_filter.value = 'all'\nbrowser",
+]
+
+
+def element_png(locator) -> np.ndarray:
+    from PIL import Image
+
+    locator.scroll_into_view_if_needed()
+    return np.asarray(Image.open(io.BytesIO(locator.screenshot())).convert("RGB")).astype(int)
+
+
+def changed_fraction(before: np.ndarray, after: np.ndarray) -> float:
+    """The share of pixels (over the area both images cover) that differ by more than 40 levels."""
+    h, w = min(before.shape[0], after.shape[0]), min(before.shape[1], after.shape[1])
+    return float((np.abs(before[:h, :w] - after[:h, :w]).max(axis=-1) > 40).mean())
+
+
+def save_small(images: list[np.ndarray], path: Path, gap: int = 12) -> None:
+    """Images side by side on white, as a 256-colour PNG (a small file to commit)."""
+    from PIL import Image
+
+    h = max(i.shape[0] for i in images)
+    canvas = Image.new("RGB", (sum(i.shape[1] for i in images) + gap * (len(images) - 1), h), "white")
+    x = 0
+    for image in images:
+        canvas.paste(Image.fromarray(image.astype(np.uint8)), (x, 0))
+        x += image.shape[1] + gap
+    path.parent.mkdir(parents=True, exist_ok=True)
+    canvas.quantize(256, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+
+
+def click_target(store: Path, session_id: str) -> tuple[int, int, int]:
+    """(view, x, y): the view that best shows the asked part, and a pixel of a SAM mask outside the
+    mask in force there, far from its edges, so one click in 'select' mode changes the mask."""
+    from scipy.ndimage import distance_transform_edt
+
+    from ovgrasp_studio.notebook.mask_editor import MaskEditor
+    from ovgrasp_studio.pipeline.sessions import open_live
+    from ovgrasp_studio.report.build import best_view
+    from ovgrasp_studio.report.cases import Case
+
+    view = best_view(Case.load(open_live(session_id, store)))[0]
+    editor = MaskEditor.open(session_id, view, store)
+    outside = editor.edit.sam_masks & ~editor.edit.mask[None]
+    depth = np.stack([distance_transform_edt(m) for m in outside]).max(axis=0)
+    y, x = np.unravel_index(int(np.argmax(depth)), depth.shape)
+    assert depth[y, x] >= 2, "no SAM mask lies outside the mask in force"
+    return view, int(x), int(y)
+
+
+def test_jupyterlab_studio_a_slider_and_a_mask_correction_show_in_screenshots(studio_store, tmp_path):
+    """The studio seen, not only read: JupyterLab opens a session panel, the mask editor and the
+    session browser; a w_sem drag changes the panel's pixels, one click in the editor changes the
+    mask on its canvas, apply records it and the verdict panel changes; after a page reload the
+    note says how to get the widgets back and re-running the cell brings the browser back as it
+    was. The screenshots go to docs/img/ with OVGRASP_UPDATE_SCREENSHOTS=1
+    (OVGRASP_SCREENSHOT_STORE: take the sessions from that store instead, e.g. a real run's)."""
+    import nbformat
+    from playwright.sync_api import sync_playwright
+
+    shared, ids = studio_store
+    store = tmp_path / "sessions"
+    source = Path(os.environ.get("OVGRASP_SCREENSHOT_STORE", shared))
+    if "OVGRASP_SCREENSHOT_STORE" in os.environ:
+        from ovgrasp_studio.session import SessionStore
+
+        picked = [s.id for s in SessionStore(source).list() if s.status == "complete"][:1]
+        order = [picked[0], picked[0] + "-edit"]
+        copy_session(source, picked[0], order[0], dest_root=store)
+        copy_session(source, picked[0], order[1], dest_root=store)
+    else:
+        order = [ids["semantic"], ids["success"] + "-edit"]
+        copy_session(shared, ids["semantic"], order[0], dest_root=store)
+        copy_session(shared, ids["success"], order[1], dest_root=store)
+        copy_session(shared, ids["geometric"], ids["geometric"], dest_root=store)
+    from ovgrasp_studio.pipeline.index_summary import refresh
+    from ovgrasp_studio.session import SessionStore
+
+    SessionStore(store).rebuild_index()
+    refresh(order, store)
+    view, x, y = click_target(store, order[1])
+    (tmp_path / "nb").mkdir()
+    book = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in STUDIO_CELLS])
+    book.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(book, tmp_path / "nb" / STUDIO_NOTEBOOK)
+    env = dict(os.environ) | {"OVGRASP_SESSIONS": str(store), "OVGRASP_STUDIO_SESSIONS": ",".join(order),
+                              "OVGRASP_TEST_VIEW": str(view), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
+                              "PYTHONPATH": os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")]))}
+    proc, url = start_lab(tmp_path, env)
+    url = url.replace(NOTEBOOK, STUDIO_NOTEBOOK)
+    shots = {}
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, headless=True)
+            try:
+                page = browser.new_page(viewport={"width": 1500, "height": 1100})
+                page.goto(url)
+                page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
+                page.wait_for_function("window.jupyterapp && window.jupyterapp.commands.isEnabled("
+                                       "'notebook:run-all-cells')", timeout=90_000)
+                page.wait_for_timeout(3000)                     # the kernel connects
+                page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
+                page.wait_for_selector(".ovgrasp-browser .ovgrasp-grid table", timeout=240_000)
+
+                # 1. a slider: w_sem dragged to its left end re-ranks by Q_geo alone
+                panel = page.locator(".ovgrasp-session-panel").first
+                first = ranking_text(page)
+                shots["panel_before"] = element_png(panel)
+                drag_slider(page, "w_sem", 0.0)
+                page.wait_for_function("(t) => document.querySelector('table.ovgrasp-table').innerText !== t",
+                                       arg=first, timeout=30_000)
+                page.wait_for_timeout(800)
+                shots["panel_after"] = element_png(panel)
+                moved = changed_fraction(shots["panel_before"], shots["panel_after"])
+                assert moved > 0.005, f"the panel looks the same after the w_sem drag ({moved:.2%} changed)"
+
+                # 2. one mask correction: a click toggles a SAM mask, apply records it
+                editor = page.locator(".ovgrasp-mask-editor").first
+                canvas = editor.locator("canvas.ovgrasp-canvas").first
+                canvas.scroll_into_view_if_needed()
+                page.wait_for_timeout(500)
+                shots["canvas_before"], shots["editor_before"] = element_png(canvas), element_png(editor)
+                box = canvas.bounding_box()
+                image_w, image_h = canvas.evaluate("c => [c.width, c.height]")
+                scale = image_w / box["width"]
+                page.mouse.click(box["x"] + (x + 0.5) * EDITOR_SCALE / scale,
+                                 box["y"] + (y + 0.5) * EDITOR_SCALE / scale)
+                page.wait_for_function("() => document.querySelector('.ovgrasp-mask-editor').innerText"
+                                       ".includes('with this mask')", timeout=30_000)
+                page.wait_for_timeout(800)
+                shots["canvas_after"] = element_png(canvas)
+                edited = changed_fraction(shots["canvas_before"], shots["canvas_after"])
+                assert edited > 0.003, f"the canvas looks the same after the click ({edited:.2%} changed)"
+                editor.locator("input[placeholder^='why this correction']").fill("seen in the browser test")
+                editor.locator("button", has_text="apply").first.click()
+                page.wait_for_function("() => document.querySelector('.ovgrasp-mask-editor').innerText"
+                                       ".includes('recorded 0001-mask_correction.json')", timeout=120_000)
+                page.wait_for_timeout(800)
+                shots["editor_after"] = element_png(editor)
+                applied = changed_fraction(shots["editor_before"], shots["editor_after"])
+                assert applied > 0.003, f"the editor looks the same after apply ({applied:.2%} changed)"
+                notes = list((store / order[1] / "annotations").glob("*mask_correction.json"))
+                assert len(notes) == 1 and "seen in the browser test" in notes[0].read_text()
+
+                # 3. the browser's grid: a header click sorts; it outlives a reload
+                grid = page.locator(".ovgrasp-browser").first
+                grid.locator("th", has_text="Score_final").first.click()
+                page.wait_for_function("() => [...document.querySelectorAll('.ovgrasp-grid th')]"
+                                       ".some(th => th.innerText.includes('Score_final ▼'))", timeout=30_000)
+                page.wait_for_timeout(500)
+                shots["browser"] = element_png(grid.locator(".ovgrasp-grid").first)
+                assert shots["browser"].std() > 20
+                page.evaluate("window.jupyterapp.commands.execute('docmanager:save')")
+                page.wait_for_timeout(2000)
+                page.reload()
+                page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
+                page.wait_for_selector(".ovgrasp-reload-note", timeout=60_000)
+                try:
+                    page.wait_for_selector(".ovgrasp-grid table", timeout=20_000)
+                    restored = "by JupyterLab from the kernel"
+                except Exception:               # playwright's TimeoutError: run the cell again, as the note says
+                    page.wait_for_function("window.jupyterapp && window.jupyterapp.commands.isEnabled("
+                                           "'notebook:run-all-cells')", timeout=90_000)
+                    page.evaluate("""() => { const nb = window.jupyterapp.shell.currentWidget.content;
+                        nb.activeCellIndex = nb.widgets.findIndex(c => c.model.sharedModel.source
+                            .includes('FailureBrowser.open'));
+                        return window.jupyterapp.commands.execute('notebook:run-cell'); }""")
+                    page.wait_for_selector(".ovgrasp-grid table", timeout=120_000)
+                    restored = "by running the cell again"
+                page.wait_for_function("() => [...document.querySelectorAll('.ovgrasp-grid th')]"
+                                       ".some(th => th.innerText.includes('Score_final ▼'))", timeout=30_000)
+                print(f"after a reload the browser came back {restored}, sorted as before")
+            finally:
+                browser.close()
+    finally:
+        stop(proc)
+    out = IMG if os.environ.get("OVGRASP_UPDATE_SCREENSHOTS") == "1" else tmp_path / "img"
+    save_small([shots["panel_before"], shots["panel_after"]], out / "studio_slider.png")
+    save_small([shots["canvas_before"], shots["canvas_after"]], out / "studio_mask_click.png")
+    save_small([shots["editor_after"]], out / "studio_mask_applied.png")
+    save_small([shots["browser"]], out / "studio_browser.png")
+    log = (tmp_path / "jupyterlab.log").read_text(errors="replace")
+    assert "Traceback" not in log, log[-3000:]

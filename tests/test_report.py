@@ -102,7 +102,10 @@ def test_grasp_render_shows_the_hands_and_the_target_part(studio_store):
     hands = render_grasps(obj, case.object_pose(), case.poses()[case.top], "handle", size=(200, 150), angles=angles)
     assert len(with_hands) == 2 and with_hands[0].shape == (150, 200, 3)
     assert np.abs(hands[0].astype(int) - bare[0].astype(int)).max(axis=-1).mean() > 3      # the hands show
-    orange = lambda im: int((np.abs(im.astype(int) - np.array(colors.TARGET_PART)).max(axis=-1) < 60).sum())  # noqa: E731
+
+    def orange(im):
+        return int((np.abs(im.astype(int) - np.array(colors.TARGET_PART)).max(axis=-1) < 60).sum())
+
     assert orange(bare[0]) > 20, "the asked-for part is not tinted"
     from ovgrasp_studio.report.render3d import side_views
 
@@ -204,7 +207,8 @@ def test_pdf_pages_render_legible_unclipped_and_none_empty(studio_store, tmp_pat
         b = np.array([w[1:5] for w in words if w[0] == p])
         mid, half = (b[:, 1] + b[:, 3]) / 2, (b[:, 3] - b[:, 1]) * 0.12
         x0, x1, y0, y1 = b[:, 0] + 0.3, b[:, 2] - 0.3, mid - half, mid + half
-        overlap = (x0[:, None] < x1[None]) & (x0[None] < x1[:, None]) & (y0[:, None] < y1[None]) & (y0[None] < y1[:, None])
+        overlap = ((x0[:, None] < x1[None]) & (x0[None] < x1[:, None])
+                   & (y0[:, None] < y1[None]) & (y0[None] < y1[:, None]))
         np.fill_diagonal(overlap, False)
         assert not overlap.any(), f"words overlap on page {p + 1}"
     sizes_pt = pdf_font_sizes(pdf.read_bytes())

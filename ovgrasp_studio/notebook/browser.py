@@ -117,11 +117,13 @@ class FailureBrowser:
             W.HBox([self.sort_menu, self.descending, self.page_size]),
             W.HBox([self.prev_button, self.page_label, self.next_button, self.count]),
             self.grid, W.HBox(list(self.buttons.values())), self.message, self.detail, self.editor_box])
+        self.widget.add_class("ovgrasp-browser")
         if self.ids is not None:
             known = set(index.distinct("id", ids=self.ids))
             missing = [i for i in self.ids if i not in known]
             if missing:
-                self.message.value = H.message("warning", f"left out (not in the store's index): {', '.join(missing[:10])}"
+                self.message.value = H.message("warning", "left out (not in the store's index): "
+                                               + ", ".join(missing[:10])
                                                + (f" and {len(missing) - 10} more" if len(missing) > 10 else ""),
                                                "`ovgrasp-studio sessions list` shows the sessions")
         if restore:
@@ -139,7 +141,8 @@ class FailureBrowser:
         try:
             store.listing()                  # brings the index up to the folders (rebuilt if stale)
             if session_ids is not None and not list(session_ids):
-                raise OvgraspError("no session ids given", hint="pass finished session ids, or none for the whole store")
+                raise OvgraspError("no session ids given",
+                                   hint="pass finished session ids, or none for the whole store")
             browser = cls(store, session_ids, **kwargs)
             if browser.total == 0 and browser._all_count() == 0:
                 raise OvgraspError("none of the sessions could be opened" if session_ids is not None
@@ -188,7 +191,8 @@ class FailureBrowser:
                             f"{len(self.grid.selected)} selected"
                             + (f" · <span style='color:#9a6700'>{lacking} without a verdict at "
                                f"{H.esc(self.param_filter.value)} (finished before the index kept one, or lacking "
-                               "the variant): <code>browser.index_missing()</code> fills them</span>" if lacking else ""))
+                               "the variant): <code>browser.index_missing()</code> fills them</span>"
+                               if lacking else ""))
         if not rows:
             self.detail.value = H.message("info", "no session matches these filters")
         self._save()
@@ -425,15 +429,9 @@ class FailureBrowser:
     def _ipython_display_(self):
         from IPython.display import HTML, display
 
-        display(HTML(restore_note(self.state_path)))
+        display(HTML(H.reload_note(f"filters, sort, page, selection and the open row come back (kept in "
+                                   f"{self.state_path})")))
         display(self.widget)
-
-
-def restore_note(state_path) -> str:
-    """A plain HTML output above the widget (kept in the saved notebook, so it outlives the widget)."""
-    return ("<div style='color:#57606a;font-size:12px'>After a page reload, if the browser below says "
-            "<i>model not found</i>, run this cell again (Shift+Enter): filters, sort, page, selection and the "
-            f"open row come back (kept in <code>{H.esc(state_path)}</code>).</div>")
 
 
 def every_candidate_table(case) -> str:

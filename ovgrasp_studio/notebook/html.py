@@ -94,3 +94,10 @@ def curve_svg(points: list[tuple[float, float]], labels: list[str], marker: tupl
 def image_tag(png_base64: str, alt: str = "", width: int | None = None) -> str:
     size = f' width="{int(width)}"' if width else ""
     return f'<img alt="{esc(alt)}" src="data:image/png;base64,{png_base64}"{size}/>'
+
+
+def reload_note(what: str = "everything recorded (corrections, variants) is read back from the session store") -> str:
+    """A plain HTML output shown above a widget: it is saved with the notebook, so after a page
+    reload it is still there when the widget is not ("model not found"), and says the one step back."""
+    return ("<div class='ovgrasp-reload-note' style='color:#57606a;font-size:12px'>After a page reload, if the "
+            "widget below says <i>model not found</i>, run this cell again (Shift+Enter): " + esc(what) + ".</div>")

@@ -83,6 +83,7 @@ class MaskEditor:
             W.HBox([self.canvas, W.VBox([self.preview_html, self.target_html])]),
             self.candidates_html, self.candidate_pick, self.guard_html,
             self.reason, W.HBox(list(self.buttons.values())), self.message, self.viewer_box])
+        self.widget.add_class("ovgrasp-mask-editor")
         self.load_view(int(view))
         self._open_viewer()
 
@@ -309,6 +310,8 @@ class MaskEditor:
         return out
 
     def _ipython_display_(self):
-        from IPython.display import display
+        from IPython.display import HTML, display
 
+        display(HTML(H.reload_note("the editor reopens on the mask in force; applied corrections are in the "
+                                   "session's annotations")))
         display(self.widget)

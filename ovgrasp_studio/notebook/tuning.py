@@ -130,6 +130,7 @@ class SessionPanel:
         if self.viewer is not None:
             parts.append(self.viewer.widget)
         self.widget = W.VBox(parts)
+        self.widget.add_class("ovgrasp-session-panel")
         self.update(self.sliders.params)
 
     @classmethod
@@ -189,8 +190,9 @@ class SessionPanel:
         return out
 
     def _ipython_display_(self):
-        from IPython.display import display
+        from IPython.display import HTML, display
 
+        display(HTML(H.reload_note()))
         display(self.widget)
 
 
@@ -308,8 +310,9 @@ class BatchPanel:
         return out
 
     def _ipython_display_(self):
-        from IPython.display import display
+        from IPython.display import HTML, display
 
+        display(HTML(H.reload_note()))
         display(self.widget)
 
 

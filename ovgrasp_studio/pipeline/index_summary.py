@@ -49,7 +49,8 @@ def from_files(session: Session) -> dict:
         if session.stage_status(rank_stage) != "complete":
             continue
         best = files.best(rank_stage)
-        verdict = files.verdict(judge_stage) if judge_stage and session.stage_status(judge_stage) == "complete" else None
+        judged = judge_stage and session.stage_status(judge_stage) == "complete"
+        verdict = files.verdict(judge_stage) if judged else None
         if verdict is None:        # a sensor cloud: nothing to judge against
             verdict = {"best": best.get("best"), "failure_type": "unjudged", "success": None,
                        "reason": best.get("failure") if best.get("best") is None else "not simulated"}

@@ -140,7 +140,8 @@ def write_case(flow: Flow, i: int, case, figs: dict) -> None:
         flow.text("Corrections by hand (g*'s verdict as run, before → after)", TEXT_PT, weight="bold", keep=0.5)
         for h in history:
             flow.text(f"{h['file']} ({h['time']}), view {h['view']}: {h['what']}; reason: "
-                      f"{h['reason'] or '(none given)'}\n    {verdict_line(h['before'])}  →  {verdict_line(h['after'])}")
+                      f"{h['reason'] or '(none given)'}\n"
+                      f"    {verdict_line(h['before'])}  →  {verdict_line(h['after'])}")
     for note in figs.get("notes", []):
         flow.text(note, CAPTION_PT, color="#57606a")
 
