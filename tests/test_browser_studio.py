@@ -239,7 +239,8 @@ def save_small(images: list[np.ndarray], path: Path, gap: int = 12) -> None:
 
 def click_target(store: Path, session_id: str) -> tuple[int, int, int]:
     """(view, x, y): the view that best shows the asked part, and a pixel of a SAM mask outside the
-    mask in force there, far from its edges, so one click in 'select' mode changes the mask."""
+    mask in force there (on the asked part where the session knows it), far from its edges, whose
+    click in 'select' mode changes the mask without tripping the background guard."""
     from scipy.ndimage import distance_transform_edt
 
     from ovgrasp_studio.notebook.mask_editor import MaskEditor
@@ -247,13 +248,28 @@ def click_target(store: Path, session_id: str) -> tuple[int, int, int]:
     from ovgrasp_studio.report.build import best_view
     from ovgrasp_studio.report.cases import Case
 
-    view = best_view(Case.load(open_live(session_id, store)))[0]
+    from ovgrasp_studio.report.best_view import asked_points
+
+    case = Case.load(open_live(session_id, store))
+    view = best_view(case)[0]
     editor = MaskEditor.open(session_id, view, store)
     outside = editor.edit.sam_masks & ~editor.edit.mask[None]
     depth = np.stack([distance_transform_edt(m) for m in outside]).max(axis=0)
-    y, x = np.unravel_index(int(np.argmax(depth)), depth.shape)
-    assert depth[y, x] >= 2, "no SAM mask lies outside the mask in force"
-    return view, int(x), int(y)
+    on_part, _what = asked_points(case.live.files, case.point_scores(), case.params.tau_s)
+    index = case.views()[view].index
+    seen = np.where(index >= 0, on_part[np.clip(index, 0, len(on_part) - 1)], False)
+    if (seen & (depth >= 2)).any():
+        depth = np.where(seen, depth, 0)          # a click on the asked part, where the session knows it
+    for i in np.argsort(-depth, axis=None)[:2000:50]:       # deep inside first; one the guard lets through
+        y, x = np.unravel_index(int(i), depth.shape)
+        if depth[y, x] < 2:
+            break
+        editor.click(x + 0.5, y + 0.5)                    # what the browser's click will do, tried here
+        usable = editor.edit.changed and not editor.edit.needs_confirmation
+        editor.reset()
+        if usable:
+            return view, int(x), int(y)
+    raise AssertionError("no pixel of a SAM mask outside the mask in force makes a usable edit")
 
 
 def test_jupyterlab_studio_a_slider_and_a_mask_correction_show_in_screenshots(studio_store, tmp_path):
@@ -272,15 +288,17 @@ def test_jupyterlab_studio_a_slider_and_a_mask_correction_show_in_screenshots(st
     if "OVGRASP_SCREENSHOT_STORE" in os.environ:
         from ovgrasp_studio.session import SessionStore
 
-        picked = [s.id for s in SessionStore(source).list() if s.status == "complete"][:1]
-        order = [picked[0], picked[0] + "-edit"]
-        copy_session(source, picked[0], order[0], dest_root=store)
+        picked = [s.id for s in SessionStore(source).list() if s.status == "complete"]
+        order = [picked[0], picked[0] + "-edit"]            # the panel on the first, the editor on a copy
+        for sid in picked:
+            copy_session(source, sid, sid, dest_root=store)
         copy_session(source, picked[0], order[1], dest_root=store)
-    else:
-        order = [ids["semantic"], ids["success"] + "-edit"]
+    else:                        # the panel and the editor each on a copy of the semantic miss
+        order = [ids["semantic"], ids["semantic"] + "-edit"]
         copy_session(shared, ids["semantic"], order[0], dest_root=store)
-        copy_session(shared, ids["success"], order[1], dest_root=store)
-        copy_session(shared, ids["geometric"], ids["geometric"], dest_root=store)
+        copy_session(shared, ids["semantic"], order[1], dest_root=store)
+        for kind in ("success", "geometric"):
+            copy_session(shared, ids[kind], ids[kind], dest_root=store)
     from ovgrasp_studio.pipeline.index_summary import refresh
     from ovgrasp_studio.session import SessionStore
 
@@ -301,12 +319,14 @@ def test_jupyterlab_studio_a_slider_and_a_mask_correction_show_in_screenshots(st
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, headless=True)
             try:
-                page = browser.new_page(viewport={"width": 1500, "height": 1100})
+                page = browser.new_page(viewport={"width": 1700, "height": 1100})
                 page.goto(url)
                 page.wait_for_selector(".jp-Notebook .jp-Cell", timeout=90_000)
                 page.wait_for_function("window.jupyterapp && window.jupyterapp.commands.isEnabled("
                                        "'notebook:run-all-cells')", timeout=90_000)
                 page.wait_for_timeout(3000)                     # the kernel connects
+                page.evaluate("() => { const shell = window.jupyterapp.shell; shell.collapseLeft(); "
+                              "shell.collapseRight(); }")                # the whole width for the studio
                 page.evaluate("window.jupyterapp.commands.execute('notebook:run-all-cells')")
                 page.wait_for_selector(".ovgrasp-browser .ovgrasp-grid table", timeout=240_000)
 

@@ -45,7 +45,7 @@ COLUMNS = (("id", "session", True), ("category", "category", True), ("part", "pa
            ("failure_type", "failure type", True), ("words", "g* verdict", False), ("best", "g*", True),
            ("score_final", "Score_final", True), ("score_sem", "Score_sem", True), ("score_geo", "Score_geo", True),
            ("target_size", "|P_target|", True), ("tau_s", "tau_s", True), ("w_sem", "w_sem", True),
-           ("delta", "delta (m)", True), ("r_grip", "r_grip (m)", True))
+           ("delta", "delta", True), ("r_grip", "r_grip", True))
 DESCENDING_FIRST = {"created", "score_final", "score_sem", "score_geo", "target_size"}
 
 
@@ -138,9 +138,10 @@ class FailureBrowser:
         """The browser over ``session_ids`` (default: every session in the store's index), or an
         HTML message when the store has nothing to show."""
         store = SessionStore(store_root)
+        session_ids = None if session_ids is None else list(session_ids)
         try:
             store.listing()                  # brings the index up to the folders (rebuilt if stale)
-            if session_ids is not None and not list(session_ids):
+            if session_ids is not None and not session_ids:
                 raise OvgraspError("no session ids given",
                                    hint="pass finished session ids, or none for the whole store")
             browser = cls(store, session_ids, **kwargs)

@@ -21,11 +21,16 @@ function render({ model, el }) {
   el.appendChild(root);
   const css = document.createElement("style");
   css.textContent = `
+    .ovgrasp-grid { overflow-x: auto; }
     .ovgrasp-grid table { border-collapse: collapse; font: 12px/1.35 sans-serif; color: #1f2328; }
-    .ovgrasp-grid th { background: #f6f8fa; text-align: left; padding: 4px 6px; border-bottom: 1px solid #d0d7de;
+    .ovgrasp-grid th { background: #f6f8fa; text-align: left; padding: 4px 5px; border-bottom: 1px solid #d0d7de;
                        white-space: nowrap; user-select: none; }
     .ovgrasp-grid th.sortable { cursor: pointer; color: #0969da; }
-    .ovgrasp-grid td { padding: 3px 6px; border-bottom: 1px solid #eaeef2; vertical-align: middle; }
+    .ovgrasp-grid td { padding: 3px 5px; border-bottom: 1px solid #eaeef2; vertical-align: middle; }
+    .ovgrasp-grid td.id { font: 11px monospace; max-width: 230px; overflow: hidden; text-overflow: ellipsis;
+                          white-space: nowrap; }
+    .ovgrasp-grid td.id .sub { font-family: sans-serif; white-space: normal; }
+    .ovgrasp-grid td.words { max-width: 150px; }
     .ovgrasp-grid tr.row { cursor: pointer; }
     .ovgrasp-grid tr.row:hover { background: #f6f8fa; }
     .ovgrasp-grid tr.selected { background: #ddf4ff; }
@@ -88,11 +93,13 @@ function render({ model, el }) {
       tr.insertCell().appendChild(thumb(r.view, "no view"));
       for (const c of columns) {
         const td = tr.insertCell();
+        td.className = c.key;
         const value = r.cells[c.key];
         if (c.key === "failure_type" && value) {
           const b = document.createElement("span"); b.className = "badge";
           b.style.background = colors[value] || "#57606a"; b.textContent = value; td.appendChild(b);
         } else { td.textContent = value === null || value === undefined ? "—" : String(value); }
+        if (c.key === "id") td.title = String(value);
         if (c.key === "id" && r.sub) {
           const s = document.createElement("div"); s.className = "sub"; s.textContent = r.sub; td.appendChild(s);
         }
