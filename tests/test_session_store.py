@@ -150,10 +150,11 @@ def test_index_browses_the_summaries_sessions_give_it(store):
     assert total == 10 and [r["score_final"] for r in rows] == [0.8, 0.7, 0.6, 0.5]
     rows, _ = index.browse(sort="score_final", limit=4, offset=8)
     assert [r["id"] for r in rows] == sorted([ids[3], ids[9]])           # the unknown sort last
-    assert rows[0]["best"] is None and rows[0]["held"] is None and rows[0]["words"] == "w3"
+    (hostile,) = [r for r in rows if r["id"] == ids[3]]
+    assert hostile["best"] is None and hostile["held"] is None and hostile["words"] == "w3"
     rows, total = index.browse(where={"category": "mug", "part": "handle"}, exclude={"failure_type": "success"},
                                sort="id", descending=False)
-    assert total == 2 and [r["id"] for r in rows] == [ids[1], ids[3]]
+    assert total == 2 and [r["id"] for r in rows] == sorted([ids[1], ids[3]])
     assert index.browse(parameter_set="strict", where={"failure_type": "success"})[1] == 9
     assert index.browse(lacking=True)[1] == 1 and index.browse(text="PAN/00", limit=0)[1] == 5
     assert index.browse(ids=[ids[0], ids[5], "nope"], limit=0)[1] == 2

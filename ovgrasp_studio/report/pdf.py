@@ -92,7 +92,7 @@ class Flow:
             for j, ((image, _), h, lines) in enumerate(zip(row, heights, captions)):
                 x = MARGIN + j * (cell + GAP)
                 ax = self.fig.add_axes([x / A4[0], 1 - (self.y + h) / A4[1], cell / A4[0], h / A4[1]])
-                ax.imshow(image, interpolation="antialiased")
+                ax.imshow(image, interpolation="none")        # embedded as drawn: the reader scales it
                 ax.set_axis_off()
                 self.fig.text(x / A4[0], 1 - (self.y + h + 0.04) / A4[1], "\n".join(lines), parse_math=False,
                               va="top", fontsize=CAPTION_PT, color="#57606a", linespacing=LINE)
