@@ -35,7 +35,7 @@ PDF (report/pdf.py: every Text artist of the summary and case pages, image capti
 Notebook widgets (notebook/html.esc = escape.for_html)
   - tuning.header_html, verdict_html, ranking_rows (H.table), message()
   - mask_preview.now_html and before_after_html (raw columns for the badges: every other cell escaped)
-  - browser: Entry.label (a Select's plain-text option) and the filters' option labels
+  - browser: the grid's cells (notebook/browser._cell) and the filters' option labels (shown)
 """
 
 import contextlib
@@ -266,7 +266,10 @@ def test_every_text_of_the_pdf_is_escaped(hostile, monkeypatch):
     store, sid = hostile
     case = Case.load(open_live(sid, store), None)
     figs = build.case_figures(case)
-    pages = [pdf.summary_page(f"report of {HOSTILE}", [case], [f"{HOSTILE}: corrupt"]), pdf.case_page(0, case, figs)]
+    pages = []                                                    # every page the flow saves
+    save = pdf.PdfPages.savefig
+    monkeypatch.setattr(pdf.PdfPages, "savefig", lambda self, fig=None, **k: (pages.append(fig), save(self, fig, **k))[1])
+    pdf.pdf_bytes(f"report of {HOSTILE}", [case, case], [figs, figs], [f"{HOSTILE}: corrupt"])   # two: the summary too
     texts = [t.get_text() for fig in pages for t in fig.texts]
     texts += [ax.title.get_text() for fig in pages for ax in fig.axes] + drawn
     assert any(any(s in t for s in SHOWN) for t in texts)
@@ -279,7 +282,7 @@ def test_every_text_of_the_pdf_is_escaped(hostile, monkeypatch):
 def test_the_notebook_fragments_are_escaped(hostile):
     from ovgrasp_studio.notebook import html as H
     from ovgrasp_studio.notebook import mask_preview, tuning
-    from ovgrasp_studio.notebook.browser import Entry
+    from ovgrasp_studio.notebook.browser import _cell, shown
     from ovgrasp_studio.pipeline.sessions import open_live
 
     store, sid = hostile
@@ -301,20 +304,25 @@ def test_the_notebook_fragments_are_escaped(hostile):
         assert "<script" not in fragment.lower() and "\u202e" not in fragment and "\x1b" not in fragment, name
         assert "\nforged line" not in fragment, name
     assert "&lt;script&gt;" in fragments["header"] and "\\u202e" in fragments["before/after"]
-    label = Entry(sid, HOSTILE, "success", 1, 1, HOSTILE).label()
+    label = _cell(HOSTILE)                                       # a grid cell of the session browser
     assert label.isprintable() and "\\u202e" in label
+    (option, value), = shown([HOSTILE])                          # a filter's option: escaped label, own value
+    assert option.isprintable() and "\\u202e" in option and value == HOSTILE
 
 
-def test_the_browser_shows_a_hostile_category_escaped(hostile):
+def test_the_browser_grid_shows_a_hostile_category_escaped(hostile):
     pytest.importorskip("ipywidgets")
     from ovgrasp_studio.notebook.browser import FailureBrowser
-    from ovgrasp_studio.pipeline.sessions import open_live
+    from ovgrasp_studio.session import SessionStore
 
     store, sid = hostile
-    live = open_live(sid, store)
-    live.session.manifest["inputs"]["category"] = HOSTILE        # as a received session's manifest may say
-    browser = FailureBrowser([live], [])
-    labels = [label for label, _ in browser.category_filter.options]
-    assert all(label.isprintable() for label in labels) and any("\\u202e" in label for label in labels)
-    browser.category_filter.value = HOSTILE                      # the value is the session's own text
-    assert all(option_label.isprintable() for option_label, _ in browser.listing.options)
+    from ovgrasp_studio.notebook.browser import ALL
+
+    browser = FailureBrowser(SessionStore(store), [sid], restore=False)
+    browser.type_filter.value = ALL
+    for widget in (browser.category_filter, browser.part_filter, browser.param_filter):
+        assert all(label.isprintable() for label, _ in widget.options)
+    assert browser.grid.rows, browser.count.value
+    texts = [row["sub"] for row in browser.grid.rows] + [v for row in browser.grid.rows for v in row["cells"].values()
+                                                          if isinstance(v, str)]
+    assert any("\\u202e" in t for t in texts) and all(t.isprintable() for t in texts)
