@@ -63,8 +63,8 @@ def test_filters_combine_and_headers_sort(store):
     root, ids = store
     browser = FailureBrowser.open(None, root)                             # the whole store
     browser.type_filter.value = ALL
-    assert browser.total == 3 and browser.category_filter.options == (ALL, "mug")
-    assert browser.part_filter.options == (ALL, "handle")
+    assert browser.total == 3 and [v for _, v in browser.category_filter.options] == [ALL, "mug"]
+    assert [v for _, v in browser.part_filter.options] == [ALL, "handle"]
     browser.category_filter.value = "mug"
     browser.part_filter.value = "handle"
     browser.search.value = "-sem"
