@@ -110,7 +110,7 @@ def plot_sweep(sweep: dict, path: Path) -> Path:
     d = sweep["default"]
     ax.plot([100 * d["gsr"]], [100 * d["sar"]], "k*", ms=12, label="run's parameters")
     ax.set_xlabel("GSR %")
-    ax.set_ylabel("SAR %")
+    ax.set_ylabel("SAR % (strict, the asked part)")
     ax.set_title(f"GSR-SAR over w_sem x tau_s ({sweep['n']} trials)")
     ax.legend(fontsize=7)
     return _save(fig, path)
