@@ -117,3 +117,14 @@ def test_an_instruction_naming_another_object_is_refused_before_a_session_exists
         run_pipeline(mug, "grasp the bottle by its neck", store_root=tmp_path / "s", progress=False)
     assert "name the mug" in info.value.hint
     assert not (tmp_path / "s").exists() or [p for p in (tmp_path / "s").iterdir() if p.is_dir()] == []
+
+
+def test_an_object_word_the_vocabulary_does_not_know_may_name_the_object_in_view():
+    """Open vocabulary: "the mallet" or "the teacup" (held-out words) may be the object in front of
+    the camera, so they pass; a phrase that is no noun phrase ("dance with me") is still refused."""
+    from ovgrasp_studio.grounding.instruction import parse_instruction
+
+    Source.library("hammer/040").check_instruction(parse_instruction("seize the mallet near its shaft"))
+    Source.library("mug/003").check_instruction(parse_instruction("please hand me the teacup"))
+    with pytest.raises(InvalidInputError, match="asks for a dance with, but the scene holds mug/003"):
+        Source.library("mug/003").check_instruction(parse_instruction("dance with me"))

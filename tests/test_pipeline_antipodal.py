@@ -38,7 +38,7 @@ def test_the_run_is_ranked_and_judged_from_antipodal_candidates(run, store):
     assert run["timings_ms"]["encode"] is not None and run["timings_ms"]["generate"] is not None
     with SessionStore(store).open(run["session"]) as s:
         assert s.status == "complete" and all(r["status"] == "complete" for r in s.manifest["stages"].values())
-        assert s.manifest["params"]["generator"] == "antipodal" and s.manifest["params_version"] == 5
+        assert s.manifest["params"]["generator"] == "antipodal" and s.manifest["params_version"] == PipelineParams.SCHEMA_VERSION
         summary = s.manifest["stages"]["generate"]["summary"]
         assert summary["generator"] == "antipodal" and summary["unused"] == ["steps", "sampler", "temperature"]
         files = StageFiles(s)

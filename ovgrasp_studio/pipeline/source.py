@@ -102,8 +102,8 @@ class Source:
         names = self.object_names
         categories = [load_object(n).category for n in names]
         known = [c for c in categories if c in VOCABULARY]
-        named_known = getattr(target, "object_known", True)
-        if named_known and known and len(known) == len(categories) and target.object not in categories:
+        if known and len(known) == len(categories) and target.object not in categories \
+                and not _reads_as_a_noun(target):
             if len(names) == 1:
                 raise InvalidInputError(
                     f"the instruction asks for a {target.object}, but the scene holds {names[0]} "
@@ -225,3 +225,14 @@ class Source:
         if kind not in ("object", "mesh", "points"):
             raise InvalidInputError(f"session inputs have no valid source ({kind!r})")
         return cls(kind, dict(inputs))
+
+
+def _reads_as_a_noun(target) -> bool:
+    """An object word the vocabulary does not know but that may name the object in front of the
+    camera ("the mallet", "the egg flip"); words with a preposition in them are no noun phrase
+    ("dance with me" reads "dance with") and are refused as before."""
+    from ovgrasp_studio.grounding.vocabulary import PART_PREPOSITIONS, REFERENCE_WORDS
+
+    words = str(target.object).split()
+    return not getattr(target, "object_known", True) and bool(words) and \
+        not any(w in PART_PREPOSITIONS or w in REFERENCE_WORDS for w in words)
