@@ -83,15 +83,10 @@ class AskJudge:
 
 
 def _grounding_precision(live, part: str | None) -> float | None:
-    """The share of P_target (at the session's tau_s) on the asked part of the judged object."""
-    files = live.files
-    pc = files.cloud()
-    if part is None or pc.part_id is None or part not in files.part_names():
+    """The share of P_target (at the session's tau_s) on the asked part of the judged object
+    (pipeline.evaluation.grounding_check against that part); None for a whole-object ask."""
+    from ovgrasp_studio.pipeline.evaluation import grounding_check
+
+    if part is None:
         return None
-    in_target = files.point_scores(stored=True) > live.ranking_params().tau_s
-    if not in_target.any():
-        return 0.0
-    on_part = pc.part_id == files.part_names().index(part)
-    if pc.object_id is not None:
-        on_part &= pc.object_id == files.judged_object()
-    return float(np.count_nonzero(in_target & on_part) / np.count_nonzero(in_target))
+    return grounding_check(live.ctx, live.ranking_params().tau_s, part=part)["precision"]

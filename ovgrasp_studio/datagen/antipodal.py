@@ -21,11 +21,10 @@ friction of the objects (0.8-0.9): pairs near the edge of the real cone slip und
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from ovgrasp_studio import gripper
 from ovgrasp_studio.datagen import feasibility
 from ovgrasp_studio.errors import InvalidInputError
 from ovgrasp_studio.generation import antipodal_geometry
@@ -37,7 +36,7 @@ RAY_START_OFFSET = 1e-4   # start rays just inside the surface so they do not hi
 
 
 @dataclass(frozen=True)
-class AntipodalConfig:
+class AntipodalConfig(antipodal_geometry.ContactSettings):
     mu: float = 0.5                          # friction coefficient of the cone test
     width_margin: float = 0.008              # contact widths up to MAX_WIDTH - margin (7.2 cm)
     min_width: float = 0.001                 # m: shorter rays are numerical noise
@@ -49,28 +48,9 @@ class AntipodalConfig:
     collision_margin: float = 0.0            # m added to the hand boxes in that test
 
     def __post_init__(self):
-        if not (0 < self.mu < 10):
-            raise InvalidInputError(f"friction coefficient mu must be in (0, 10), got {self.mu}")
-        if not (0 <= self.width_margin < gripper.MAX_WIDTH and 0 < self.min_width < gripper.MAX_WIDTH - self.width_margin):
-            raise InvalidInputError("width_margin/min_width leave no admissible grasp width",
-                                    hint=f"keep min_width < {gripper.MAX_WIDTH} - width_margin")
-        lo, hi = self.depth_range
-        if not (lo <= hi and max(abs(lo), abs(hi)) < PAD_HALF_LENGTH and 0 <= self.max_retract < PAD_HALF_LENGTH):
-            raise InvalidInputError(f"depth offsets must stay within the pad (|d| < {PAD_HALF_LENGTH:.4f} m)",
-                                    hint="so the contact still lies on the fingertip pad")
+        self.check_contact_settings()
         if self.approaches_per_pair < 1 or self.collision_samples < 100:
             raise InvalidInputError("approaches_per_pair must be >= 1 and collision_samples >= 100")
-
-    @property
-    def cone_half_angle(self) -> float:
-        return math.atan(self.mu)
-
-    @property
-    def max_contact_width(self) -> float:
-        return gripper.MAX_WIDTH - self.width_margin
-
-    def to_dict(self) -> dict:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
 @dataclass(frozen=True, eq=False)

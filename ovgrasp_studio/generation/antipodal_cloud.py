@@ -38,14 +38,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ovgrasp_studio import gripper
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
-from ovgrasp_studio.generation.antipodal_geometry import (PAD_HALF_LENGTH, hand_poses_on_pairs, perpendicular_basis,
-                                                          retract_to_clear_table, sample_in_cone)
+from ovgrasp_studio.generation.antipodal_geometry import (ContactSettings, hand_poses_on_pairs,
+                                                          perpendicular_basis, retract_to_clear_table, sample_in_cone)
 from ovgrasp_studio.generation.clouds import validate_cloud
 
 MAX_CANDIDATES = 10_000
@@ -58,7 +58,7 @@ class NoAntipodalPairError(OvgraspError):
 
 
 @dataclass(frozen=True)
-class AntipodalCloudConfig:
+class AntipodalCloudConfig(ContactSettings):
     mu: float = 0.5                          # friction coefficient of the cone test (datagen's)
     width_margin: float = 0.008              # contact widths up to MAX_WIDTH - margin (7.2 cm)
     min_width: float = 0.005                 # m: nearer hits are the same surface under ~1 mm sensor noise
@@ -75,33 +75,13 @@ class AntipodalCloudConfig:
     pool_factor: int = 4                     # hand poses checked per candidate asked for
 
     def __post_init__(self):
-        if not (0 < self.mu < 10):
-            raise InvalidInputError(f"friction coefficient mu must be in (0, 10), got {self.mu}")
-        if not (0 <= self.width_margin < gripper.MAX_WIDTH
-                and 0 < self.min_width < gripper.MAX_WIDTH - self.width_margin):
-            raise InvalidInputError("width_margin/min_width leave no admissible grasp width",
-                                    hint=f"keep min_width < {gripper.MAX_WIDTH} - width_margin")
-        lo, hi = self.depth_range
-        if not (lo <= hi and max(abs(lo), abs(hi)) < PAD_HALF_LENGTH and 0 <= self.max_retract < PAD_HALF_LENGTH):
-            raise InvalidInputError(f"depth offsets must stay within the pad (|d| < {PAD_HALF_LENGTH:.4f} m)",
-                                    hint="so the contact still lies on the fingertip pad")
+        self.check_contact_settings()
         if self.ray_radius is not None and not (0 < self.ray_radius < self.min_width):
             raise InvalidInputError(f"ray_radius {self.ray_radius} m must be positive and below min_width",
                                     hint="leave it None to follow the cloud's point spacing")
         for name, lo_ in (("normal_neighbours", 5), ("rays", 1), ("approaches_per_pair", 1), ("pool_factor", 1)):
             if getattr(self, name) < lo_:
                 raise InvalidInputError(f"{name} must be at least {lo_}, got {getattr(self, name)}")
-
-    @property
-    def cone_half_angle(self) -> float:
-        return math.atan(self.mu)
-
-    @property
-    def max_contact_width(self) -> float:
-        return gripper.MAX_WIDTH - self.width_margin
-
-    def to_dict(self) -> dict:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
 @dataclass(frozen=True, eq=False)

@@ -10,12 +10,43 @@ the table retreat are the same, so they live here, below both in the layer order
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 
 import numpy as np
 
 from ovgrasp_studio import gripper
+from ovgrasp_studio.errors import InvalidInputError
 
 PAD_HALF_LENGTH = 0.5 * (gripper.PAD_Z_MAX - gripper.PAD_Z_MIN)   # 8.8 mm along the approach
+
+
+class ContactSettings:
+    """What both samplers' configs share: fields ``mu``, ``width_margin``, ``min_width``,
+    ``depth_range``, ``max_retract`` (each config declares them with its own defaults), their
+    checks, and what follows from them."""
+
+    def check_contact_settings(self) -> None:
+        if not (0 < self.mu < 10):
+            raise InvalidInputError(f"friction coefficient mu must be in (0, 10), got {self.mu}")
+        if not (0 <= self.width_margin < gripper.MAX_WIDTH
+                and 0 < self.min_width < gripper.MAX_WIDTH - self.width_margin):
+            raise InvalidInputError("width_margin/min_width leave no admissible grasp width",
+                                    hint=f"keep min_width < {gripper.MAX_WIDTH} - width_margin")
+        lo, hi = self.depth_range
+        if not (lo <= hi and max(abs(lo), abs(hi)) < PAD_HALF_LENGTH and 0 <= self.max_retract < PAD_HALF_LENGTH):
+            raise InvalidInputError(f"depth offsets must stay within the pad (|d| < {PAD_HALF_LENGTH:.4f} m)",
+                                    hint="so the contact still lies on the fingertip pad")
+
+    @property
+    def cone_half_angle(self) -> float:
+        return math.atan(self.mu)
+
+    @property
+    def max_contact_width(self) -> float:
+        return gripper.MAX_WIDTH - self.width_margin
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
 def perpendicular_basis(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

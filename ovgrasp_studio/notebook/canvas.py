@@ -7,8 +7,9 @@ Tests call ``emit`` with the same dicts."""
 
 from __future__ import annotations
 
-import anywidget
 import traitlets
+
+from ovgrasp_studio.notebook.events import EventWidget
 
 ESM = r"""
 function render({ model, el }) {
@@ -69,21 +70,9 @@ export default { render };
 """
 
 
-class ImageCanvas(anywidget.AnyWidget):
+class ImageCanvas(EventWidget):
     _esm = ESM
     image = traitlets.Unicode("").tag(sync=True)          # base64 PNG
     scale = traitlets.Int(2).tag(sync=True)               # screen pixels per image pixel
     mode = traitlets.Unicode("click").tag(sync=True)      # "click" | "brush" | "box"
     brush_radius = traitlets.Float(4.0).tag(sync=True)    # image pixels
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self._handlers = []
-        self.on_msg(lambda _widget, content, _buffers: self.emit(content))
-
-    def on_event(self, handler) -> None:
-        self._handlers.append(handler)
-
-    def emit(self, event: dict) -> None:
-        for handler in self._handlers:
-            handler(event)

@@ -9,9 +9,9 @@ are Python's (notebook/browser.py), which tests drive without a browser through 
 
 from __future__ import annotations
 
-import anywidget
 import traitlets
 
+from ovgrasp_studio.notebook.events import EventWidget
 from ovgrasp_studio.notebook.html import FAILURE_COLORS
 
 ESM = r"""
@@ -115,7 +115,7 @@ export default { render };
 """
 
 
-class SampleGrid(anywidget.AnyWidget):
+class SampleGrid(EventWidget):
     _esm = ESM
     columns = traitlets.List([]).tag(sync=True)        # [{"key", "label", "sortable"}]
     rows = traitlets.List([]).tag(sync=True)           # [{"id", "cells": {key: text}, "sub", "closeup", "view"}]
@@ -124,15 +124,3 @@ class SampleGrid(anywidget.AnyWidget):
     sort = traitlets.Unicode("").tag(sync=True)
     descending = traitlets.Bool(True).tag(sync=True)
     colors = traitlets.Dict(FAILURE_COLORS).tag(sync=True)
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self._handlers = []
-        self.on_msg(lambda _widget, content, _buffers: self.emit(content))
-
-    def on_event(self, handler) -> None:
-        self._handlers.append(handler)
-
-    def emit(self, event: dict) -> None:
-        for handler in self._handlers:
-            handler(event)

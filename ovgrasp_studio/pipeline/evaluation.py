@@ -184,10 +184,14 @@ def candidate_failure_type(ctx: RunContext, k: int | None, grounding_ok: bool) -
     return failure_type(outcomes[k], bool(alignment(ctx)["semantic_ok"][k]), grounding_ok)
 
 
-def grounding_check(ctx: RunContext, tau_s: float) -> dict:
-    """Is P_target on the ground-truth part? (evaluation only: reads the GT labels)."""
+PARSED = object()      # grounding_check's default part: the one the parser read
+
+
+def grounding_check(ctx: RunContext, tau_s: float, part=PARSED) -> dict:
+    """Is P_target on the ground-truth part? (evaluation only: reads the GT labels). ``part``: the
+    part to check against (the benchmark's asked part); by default the one the parser read."""
     pc = ctx.files.cloud()
-    target = ctx.files.target()
+    target = {"part": ctx.files.target()["part"] if part is PARSED else part}
     in_target = ctx.files.point_scores(stored=True) > tau_s     # float32, as the judge always compared
     if not in_target.any():
         return {"ok": False, "reason": "P_target is empty", "precision": 0.0, "recall": 0.0, "iou": 0.0}

@@ -234,5 +234,5 @@ def _reads_as_a_noun(target) -> bool:
     from ovgrasp_studio.grounding.vocabulary import PART_PREPOSITIONS, REFERENCE_WORDS
 
     words = str(target.object).split()
-    return not getattr(target, "object_known", True) and bool(words) and \
+    return not target.object_known and bool(words) and \
         not any(w in PART_PREPOSITIONS or w in REFERENCE_WORDS for w in words)
