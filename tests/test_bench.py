@@ -11,7 +11,7 @@ from ovgrasp_studio.bench import BenchConfig, ResultsFolder, build_trials, run_b
 from ovgrasp_studio.bench.executor import SerialExecutor, make_executor
 from ovgrasp_studio.bench.methods import METHODS, method_ranking, resolve_methods
 from ovgrasp_studio.bench.results import RunIncompleteError
-from ovgrasp_studio.bench.suite import INSTRUCTIONS
+from ovgrasp_studio.bench.suite import GRID_KINDS, INSTRUCTIONS
 from ovgrasp_studio.bench.sweep import pareto
 from ovgrasp_studio.bench.tables import table2, table3
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
@@ -171,8 +171,17 @@ def test_a_tiny_run_writes_every_table_and_each_trial_is_a_session(tiny_run):
     run = json.loads((out / "run.json").read_text())
     ids = resolve_targets(out)                                  # `ovgrasp-studio report RUN` reads it
     with_session = [r for r in ResultsFolder.open(out).ok_records() if r["session"]]
-    assert len(ids) == len(with_session) >= 5 and set(ids) <= set(_sessions(store))
+    grid = [r for r in with_session if r["kind"] in GRID_KINDS]
+    assert len(ids) == len(with_session) - len(grid) >= 2 and set(ids) <= set(_sessions(store))
     assert all(SessionStore(store).open(i).status == "complete" for i in ids)
+    # a grid trial ran the method alone and simulated g* by itself: its verdict is in the session
+    assert len(grid) == 4 and [e["session"] for e in run["grid_sessions"]] == [r["session"] for r in grid]
+    for r in grid:
+        session = SessionStore(store).open(r["session"])
+        assert session.status == "partial" and session.stage_status("simulate") != "complete"
+        if r["best"] is not None:
+            (note,) = session.annotations("bench_g_star")
+            assert note["data"]["candidate"] == r["best"] and note["data"]["verdict"] == r["asked"]
     assert run["status"] == "complete" and run["command"] == "pytest tiny" and run["machine"]["cpu_count"]
     t2 = json.loads((out / "table2.json").read_text())
     seen = t2["suites"]["seen"]                                   # hammer and box are training categories
@@ -277,7 +286,8 @@ def test_resuming_skips_finished_trials_and_never_double_counts(tiny_run, tmp_pa
     assert calls == ["main-box-0000"] and again["skipped"] == 8
     t2 = json.loads((copy / "table2.json").read_text())
     assert t2["suites"]["seen"]["methods"]["ours"]["n"] == 2
-    assert len(json.loads((copy / "run.json").read_text())["sessions"]) == len(
+    run = json.loads((copy / "run.json").read_text())
+    assert len(run["sessions"]) + len(run["grid_sessions"]) == len(
         [r for r in ResultsFolder.open(copy).ok_records() if r["session"]])
 
 

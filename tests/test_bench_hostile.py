@@ -161,7 +161,8 @@ def test_a_port_that_speaks_http2_but_is_not_ray_ends_in_bounded_time(tmp_path):
                               env=dict(os.environ, OMP_NUM_THREADS="1"))
         seconds = time.monotonic() - started
     assert proc.returncode == 2, proc.stderr[-2000:]
-    assert f"error: Ray did not connect to {server.address} within 3 s" in proc.stderr
+    # within the timeout, or at once when Ray's client refuses first (a token it does not have)
+    assert f"error: Ray did not connect to {server.address}" in proc.stderr
     assert "Traceback" not in proc.stderr and seconds < 90
 
 

@@ -37,20 +37,25 @@ class AskJudge:
 
     @classmethod
     def of(cls, live, part: str | None) -> "AskJudge":
+        """Every candidate of a finished session (``live``: pipeline.live.LiveSession)."""
+        return cls.of_outcomes(live.ctx, live.outcomes or [], part, live.ranking_params().tau_s)
+
+    @classmethod
+    def of_outcomes(cls, ctx, outcomes: list[dict], part: str | None, tau_s: float) -> "AskJudge":
+        """The given outcomes (all K candidates, or g*'s alone) of the session behind ``ctx``."""
         from ovgrasp_studio.pipeline.alignment import PartAlignment
         from ovgrasp_studio.pipeline.evaluation import _object
 
-        outcomes = live.outcomes or []
         held = np.array([bool(o["success"]) for o in outcomes], bool)
         if part is None:
             aligned = {rule: held.copy() for rule in RULES}
         else:
-            dist = PartAlignment(_object(live.ctx), part).distances(outcomes)
+            dist = PartAlignment(_object(ctx), part).distances(outcomes)
             finite = np.all(np.isfinite(dist), axis=1)          # both fingers touched, positions stored
             aligned = {rule: finite & np.all(np.nan_to_num(dist, nan=np.inf) <= m, axis=1)
                        for rule, m in RULES.items()}
         return cls(part=part, held=held, aligned=aligned,
-                   grounding_precision=_grounding_precision(live, part))
+                   grounding_precision=_grounding_precision(ctx, part, tau_s))
 
     @staticmethod
     def no_grasp(mode: str | None = None) -> dict:
@@ -82,11 +87,46 @@ class AskJudge:
         return {"held": int(self.held.sum())} | {rule: int((self.held & a).sum()) for rule, a in self.aligned.items()}
 
 
-def _grounding_precision(live, part: str | None) -> float | None:
-    """The share of P_target (at the session's tau_s) on the asked part of the judged object
+def _grounding_precision(ctx, part: str | None, tau_s: float) -> float | None:
+    """The share of P_target (at ``tau_s``) on the asked part of the judged object
     (pipeline.evaluation.grounding_check against that part); None for a whole-object ask."""
     from ovgrasp_studio.pipeline.evaluation import grounding_check
 
     if part is None:
         return None
-    return grounding_check(live.ctx, live.ranking_params().tau_s, part=part)["precision"]
+    return grounding_check(ctx, tau_s, part=part)["precision"]
+
+
+def judge_g_star(session_id: str, store_root, part: str | None) -> dict:
+    """A grid trial's verdict (Table IV, Fig. 2): the session ran the method alone (observe …
+    rank), and g* is the one candidate simulated, by the same trial and seed the simulate stage
+    gives every candidate (an outcome does not depend on which others are simulated), so it is
+    the verdict a full session would give at a hundredth of the MuJoCo time. The outcome is
+    kept in the session as a ``bench_g_star`` annotation."""
+    from ovgrasp_studio.pipeline.evaluation import _object
+    from ovgrasp_studio.pipeline.graph import RunContext
+    from ovgrasp_studio.pipeline.models import default_models
+    from ovgrasp_studio.pipeline.params import PipelineParams
+    from ovgrasp_studio.pipeline.source import Source
+    from ovgrasp_studio.session import SessionStore
+    from ovgrasp_studio.simulation.table import run_trials_on_table
+
+    session = SessionStore(store_root).open(session_id, write=True)
+    try:
+        params = PipelineParams.of_session(session.manifest)
+        ctx = RunContext(session=session, params=params, inputs=session.manifest["inputs"], models=default_models(),
+                         source=Source.from_inputs(session.manifest["inputs"]), progress=False)
+        best = ctx.files.best("rank")
+        k, mode = best["best"], best.get("mode")
+        if k is None:
+            return AskJudge.no_grasp(mode)
+        outcome = run_trials_on_table(_object(ctx), ctx.files.poses()[[k]], object_pose=ctx.files.object_pose(),
+                                      seed=params.seed, progress=False)[0].to_dict()
+        verdict = AskJudge.of_outcomes(ctx, [outcome], part, params.ranking.tau_s).verdict(0, mode)
+        verdict["best"] = int(k)
+        session.add_annotation("bench_g_star", {"candidate": int(k), "outcome": outcome, "verdict": verdict},
+                               reason="bench grid trial: g* alone simulated")
+        session.save_manifest()
+        return verdict
+    finally:
+        session.close()

@@ -187,7 +187,14 @@ def connect(ray, plan: RayPlan, **kwargs) -> None:
     finally:
         worker_log.removeFilter(quiet)
     if "error" in outcome:
-        raise outcome["error"]
+        exc = outcome["error"]
+        if isinstance(exc, (OvgraspError, KeyboardInterrupt, SystemExit)):
+            raise exc
+        # e.g. Ray's AuthenticationError: its client asks for a token before it ever waits
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise OvgraspError(f"Ray did not connect to {kwargs.get('address')}: {type(exc).__name__}: {reason}",
+                           hint="check the address with `ray status --address ...` on a machine of the cluster "
+                                "(and its token, if it uses token authentication), or use --executor local") from exc
 
 
 _REAPER = r"""

@@ -19,7 +19,7 @@ from pathlib import Path
 from ovgrasp_studio import locks
 from ovgrasp_studio.atomic import write_json
 from ovgrasp_studio.bench.schema import RUN_FILE, SCHEMA, TRIALS_DIR, read_json
-from ovgrasp_studio.bench.suite import BenchConfig, Trial, build_trials
+from ovgrasp_studio.bench.suite import GRID_KINDS, BenchConfig, Trial, build_trials
 from ovgrasp_studio.errors import InvalidInputError, NotFoundError, OvgraspError
 
 LOCK_FILE = ".lock"
@@ -192,9 +192,12 @@ class ResultsFolder:
         trials = self.trials()
         ok = [records[t.id] for t in trials if records.get(t.id, {}).get("status") == "ok"]
         errors = [records[t.id] for t in trials if records.get(t.id, {}).get("status") == "error"]
-        self.run["sessions"] = [{"session": r["session"], "trial": r["trial"], "kind": r["kind"],
-                                 "category": r["category"], "failure_type": r.get("failure_type")} for r in ok
-                               if r["session"] is not None]    # an antipodal trial without a contact pair has none
+        entries = [{"session": r["session"], "trial": r["trial"], "kind": r["kind"], "category": r["category"],
+                    "failure_type": r.get("failure_type")} for r in ok
+                   if r["session"] is not None]    # an antipodal trial without a contact pair has none
+        # complete sessions, which the report reads; grid trials' sessions stop at rank (bench/trial.py)
+        self.run["sessions"] = [e for e in entries if e["kind"] not in GRID_KINDS]
+        self.run["grid_sessions"] = [e for e in entries if e["kind"] in GRID_KINDS]
         self.run["trials"] = {"total": len(trials), "ok": len(ok), "errors": len(errors)}
         self.run["errors"] = [{"trial": r["trial"], "error": r.get("error")} for r in errors][:50]
         self.run["status"] = "complete"

@@ -50,6 +50,7 @@ VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the obse
 DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
 NOISE_LEVELS = (0.5, 1.0, 2.0, 4.0)              # Fig. 2c: times the sensor model's axial noise and jitter
 KINDS = ("main", "antipodal", "steps", "visible", "density", "noise")
+GRID_KINDS = KINDS[2:]       # Table IV and Fig. 2: only g* is reported, so only g* is simulated (bench/trial.py)
 
 
 def _choose(kind: str, name: str, known) -> str:

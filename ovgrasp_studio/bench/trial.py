@@ -6,6 +6,11 @@ runs the observe stage alone, keeps the part of the observed cloud on one side o
 plane (``visible_ratio`` of its points, ground-truth labels with them), notes that in the
 session (``stages/observe/occlusion.json`` and an annotation), then resumes the session, so
 every later stage sees the occluded cloud. The ratio is of the surface the camera saw.
+
+Table IV and Fig. 2 trials (GRID_KINDS) report g* alone, so their sessions run the method
+(observe … rank) and simulate g* only (bench/judging.judge_g_star): the same verdict at a
+hundredth of the MuJoCo time, which is what makes 50 trials a cell affordable on 2 cores.
+Their sessions have no simulate/judge stages (status "partial") and no recording.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ import time
 import traceback
 
 import numpy as np
+
+from ovgrasp_studio.bench.suite import GRID_KINDS
 
 _MODELS = None          # one ModelRegistry per process, built on its first trial
 
@@ -46,6 +53,8 @@ def run_trial(spec: dict, store_root: str) -> dict:
     record = base_record(spec)
     try:
         result = _run(spec, store_root)
+        if spec["kind"] in GRID_KINDS:
+            return _grid_record(record, result, spec, store_root, started)
         best = result.get("best") or {}
         outcome = best.get("outcome") or {}
         record |= {"status": "ok", "session": result["session"], "failure_type": result["failure_type"],
@@ -73,6 +82,19 @@ def run_trial(spec: dict, store_root: str) -> dict:
     return record
 
 
+def _grid_record(record: dict, result: dict, spec: dict, store_root: str, started: float) -> dict:
+    from ovgrasp_studio.bench.judging import judge_g_star
+
+    verdict = judge_g_star(result["session"], store_root, spec["part"])
+    record |= {"status": "ok", "session": result["session"], "failure_type": verdict["failure_type"],
+               "best": verdict["best"], "success": verdict["success"], "timings_ms": result["timings_ms"],
+               "asked": verdict, "judged": "g* alone", "error": None}
+    if "occlusion" in result:
+        record["occlusion"] = result["occlusion"]
+    record["wall_s"] = round(time.perf_counter() - started, 3)
+    return record
+
+
 def judge_asked(session_id: str, store_root: str, part: str | None) -> dict | None:
     """g* judged against the part the trial asked (bench/judging.py); None when nothing was simulated."""
     from ovgrasp_studio.bench.judging import AskJudge
@@ -93,17 +115,19 @@ def _run(spec: dict, store_root: str) -> dict:
 
     params = PipelineParams.from_dict(spec["params"])
     source = Source.library(spec["object"])
+    grid = spec["kind"] in GRID_KINDS
+    stop = "rank" if grid else None              # a grid trial simulates g* alone (judging.judge_g_star)
+    options = dict(store_root=store_root, progress=False, models=models(), keep_sam_embeddings=False)
+
+    def finish(result: dict) -> dict:
+        return result if grid else record_result(result, store_root=store_root, progress=False)
+
     ratio = spec.get("level", {}).get("visible_ratio")
     if ratio is None or ratio >= 1.0:
-        return record_result(run_pipeline(source, spec["instruction"], params, store_root=store_root,
-                                          progress=False, models=models(), keep_sam_embeddings=False),
-                             store_root=store_root, progress=False)
-    partial = run_pipeline(source, spec["instruction"], params, store_root=store_root, progress=False,
-                           models=models(), stop_after="parse", keep_sam_embeddings=False)
+        return finish(run_pipeline(source, spec["instruction"], params, stop_after=stop, **options))
+    partial = run_pipeline(source, spec["instruction"], params, stop_after="parse", **options)
     occlusion = occlude_session(partial["session"], store_root, ratio, seed=params.seed)
-    result = record_result(resume(partial["session"], store_root=store_root, progress=False, models=models(),
-                                  keep_sam_embeddings=False), store_root=store_root, progress=False)
-    return result | {"occlusion": occlusion}
+    return finish(resume(partial["session"], stop_after=stop, **options)) | {"occlusion": occlusion}
 
 
 def occlude_session(session_id: str, store_root, ratio: float, seed: int) -> dict:

@@ -11,7 +11,9 @@ cloud is what every later stage reads; pipeline/segment_scene.py); it reads the 
 relation itself, so parse keeps no upstream stage.
 
 tau_s, delta, r_grip and w_sem enter at rank: changing them re-runs rank, judge and
-rollouts (which reuses every rollout it already has), nothing upstream.
+rollouts (which reuses every rollout it already has), nothing upstream. simulate runs after rank
+in the list (it needs only generate), so ``stop_after="rank"`` is the method alone: a benchmark
+grid trial judges g* by one trial of its own instead of simulating all K (bench/trial.py).
 """
 
 from __future__ import annotations
@@ -57,8 +59,8 @@ STAGES: list[Stage] = [
           extra_inputs=_generator),
     Stage("assess", geometric.run_assess, deps=("generate",)),
     Stage("contacts", geometric.run_contacts, deps=("generate",)),
-    Stage("simulate", evaluation.run_simulate, deps=("generate",), needs_ground_truth=True),
     Stage("rank", evaluation.run_rank, deps=("fuse", "assess", "contacts"), params=RANKING),
+    Stage("simulate", evaluation.run_simulate, deps=("generate",), needs_ground_truth=True),
     Stage("judge", evaluation.run_judge, deps=("rank", "simulate"), needs_ground_truth=True),
     Stage("rollouts", evaluation.run_rollouts, deps=("rank", "simulate"), params=("record_rollouts",),
           needs_ground_truth=True),
