@@ -62,6 +62,33 @@ def test_three_objects_are_three_clusters_and_a_relation_picks_one(scene_three):
     assert not seg.warnings or "names no relation" in seg.warnings[0]
 
 
+def test_the_instruction_names_its_object_among_three(scene_three):
+    """grounding/naming.py with the shipped offline scorer: each object of the scene is picked by
+    its category word, and the record keeps every cluster's name score."""
+    from ovgrasp_studio.grounding.naming import name_scores
+    from ovgrasp_studio.grounding.scorer import make_scorer
+
+    scorer = make_scorer("offline")
+    cloud, camera = scene_three.cloud, scene_three.camera
+    for k, word in enumerate(("mug", "bowl", "box")):
+        seg = segment_scene(cloud.points, camera_pose=camera.pose, seed=3, colors=cloud.colors,
+                            namer=lambda clusters, w=word: name_scores(scorer, w, clusters))
+        assert evaluate(seg, cloud.object_id)["object_index"] == k, (word, seg.rule)
+        assert seg.rule.startswith("by name") and all("name_score" in c for c in seg.clusters)
+
+
+def test_a_relation_chooses_among_the_named_clusters_only():
+    from ovgrasp_studio.perception.segment_scene import pick
+
+    clusters = [{"centroid": [x, 0.0, 0.0], "points": n} for x, n in ((-0.3, 500), (0.0, 900), (0.3, 400))]
+    # the leftmost cluster is not the named object: "the mug on the left" is the left of the two mugs
+    i, rule, _ = pick(clusters, "left", names=np.array([0.1, 0.8, 0.78]))
+    assert i == 1 and rule.startswith("by name: 2 of 3") and "relation left" in rule
+    assert pick(clusters, "smallest", names=np.array([0.1, 0.8, 0.78]))[0] == 2
+    assert pick(clusters, None, names=np.array([0.9, 0.1, 0.2]))[0] == 0       # by name alone
+    assert pick(clusters, "smallest")[0] == 2 and pick(clusters, "largest")[0] == 1
+
+
 def test_a_cloud_without_a_table_or_with_nothing_on_it_is_said_so(scene_one):
     obj = scene_one.cloud.points[scene_one.cloud.object_id == 0]
     with pytest.raises(InvalidInputError, match="no support plane"):

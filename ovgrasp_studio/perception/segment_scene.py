@@ -30,16 +30,17 @@ benchmarks only) compares a result with the simulator's labels.
 4. **The target instance** (``pick``): with a relation from the instruction, the cluster it
    names: left / right (smallest / largest camera x of the centroid; the cloud's own x without
    a camera), front / nearest (closest centroid to the camera; without one, to the origin),
-   back (farthest), largest (most points). Without a relation: the largest cluster; when
-   several clusters hold at least half its points, the most central of those (closest to the
+   back (farthest), largest / smallest (most / fewest points). Without a relation: the largest
+   cluster; when several clusters hold at least half its points, the most central of those (closest to the
    camera's optical axis, else to the cloud's centroid), and the record says several objects
    stood there and the instruction named none.
-
-The instruction's object name does not pick among clusters: scoring each cluster's projected
-mask in the camera image against "a <category>" with the shipped offline scorer picked the named
-object in 10 of 35 asks on validation scenes of 2-4 distinct categories (chance ~0.41), so it is
-not used; a scene whose objects the instruction tells apart only by name gets the default rule
-and, when that is the wrong object, the judge says so (pipeline.evaluation.instance_check).
+5. **By name** (``namer``, the pipeline's grounding/naming.py): where several objects may stand
+   there, each cluster is scored against the instruction's object word, and the relation or the
+   default rule chooses among the clusters within NAME_MARGIN of the best score ("the mug on the
+   left" among two mugs and a bowl: the two mugs, then the left one). Rendering each cluster as
+   the views stage renders an instance and scoring its silhouettes named the right object in
+   117 of 120 validation asks (scenes of 2-4 distinct categories; benchmarks/bench_naming.py);
+   projecting a cluster onto the camera image and scoring that crop, tried before, got 10 of 35.
 
 ``table_z`` is the plane's height under the chosen instance's centroid (the world z at which
 the generator's table filter cuts), ``table_normal`` its unit normal.
@@ -55,7 +56,8 @@ from ovgrasp_studio.errors import InvalidInputError
 
 PLANE_LABEL = -2      # per-point label of the support plane (and what lies below it)
 NOISE_LABEL = -1      # above the plane, in no cluster
-RELATIONS = ("left", "right", "front", "back", "nearest", "largest")
+RELATIONS = ("left", "right", "front", "back", "nearest", "largest", "smallest")
+NAME_MARGIN = 0.05    # name scores this close to the best count as the named object (validation, docs/objects.md)
 
 
 @dataclass(frozen=True)
@@ -294,8 +296,19 @@ def _describe(points: np.ndarray, plane: np.ndarray | None) -> dict:
     return record
 
 
-def pick(clusters: list[dict], relation: str | None, camera_pose=None) -> tuple[int | None, str, list[str]]:
-    """(index, rule, warnings) of the target instance among ``clusters`` (module docstring, 4.)."""
+def pick(clusters: list[dict], relation: str | None, camera_pose=None,
+         names: np.ndarray | None = None) -> tuple[int | None, str, list[str]]:
+    """(index, rule, warnings) of the target instance among ``clusters`` (module docstring, 4.).
+    ``names``: each cluster's score against the instruction's object word (grounding.naming);
+    the relation, or the default rule, then chooses among the clusters within NAME_MARGIN of
+    the best of them."""
+    if names is not None and len(clusters) > 1:
+        names = np.asarray(names, np.float64)
+        named = [int(i) for i in np.flatnonzero(names >= names.max() - NAME_MARGIN)]
+        i, rule, warnings = pick([clusters[k] for k in named], relation, camera_pose)
+        listed = ", ".join(f"{s:.3f}" for s in names)
+        return named[i], (f"by name: {len(named)} of {len(clusters)} clusters within {NAME_MARGIN} of the best "
+                          f"name score ({listed}); then {rule}"), warnings
     if not clusters:
         return None, "none", []
     c = np.array([cl["centroid"] for cl in clusters], np.float64)
@@ -317,6 +330,8 @@ def pick(clusters: list[dict], relation: str | None, camera_pose=None) -> tuple[
         return int(np.argmax(dist)), "relation back: the cluster farthest from the camera", warnings
     if relation == "largest":
         return int(np.argmax(n)), "relation largest: the cluster with the most points", warnings
+    if relation == "smallest":
+        return int(np.argmin(n)), "relation smallest: the cluster with the fewest points", warnings
     if relation is not None:
         warnings.append(f"relation {relation!r} is not one the scene segmentation knows; the default rule applies")
     big = np.flatnonzero(n >= 0.5 * n.max())
@@ -342,11 +357,14 @@ def _whole(pts: np.ndarray, reason: str) -> SceneSegmentation:
 
 def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pose=None, seed: int = 0,
                   params: SegmentationParams = SegmentationParams(), require_plane: bool = True,
-                  colors: np.ndarray | None = None) -> SceneSegmentation:
+                  colors: np.ndarray | None = None, namer=None) -> SceneSegmentation:
     """Plane, clusters and the chosen instance of a scene cloud (module docstring).
 
     Without a support plane: ``require_plane`` raises with a hint; otherwise the whole cloud is
     one cluster (a cloud of the object alone), table_z is None and a warning says so.
+    ``namer``: a callable scoring a list of (points, colors) clusters against the instruction's
+    object word ((C,) scores; grounding.naming.name_scores bound to a scorer and a word), used
+    when several clusters stand on the table and colours are known.
     """
     pts = np.asarray(points, np.float64)
     camera_position = None if camera_pose is None else np.asarray(camera_pose, np.float64)[:3, 3]
@@ -381,7 +399,13 @@ def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pos
             return _whole(pts, reason)
     n_clusters = int(labels.max()) + 1 if (labels >= 0).any() else 0
     clusters = [_describe(pts[labels == k], plane) for k in range(n_clusters)]
-    chosen, rule, warnings = pick(clusters, relation, camera_pose)
+    names = None
+    if namer is not None and colors is not None and n_clusters > 1:
+        cols = np.asarray(colors)
+        names = np.asarray(namer([(pts[labels == k], cols[labels == k]) for k in range(n_clusters)]), np.float64)
+        for cluster, score in zip(clusters, names):
+            cluster["name_score"] = round(float(score), 4)
+    chosen, rule, warnings = pick(clusters, relation, camera_pose, names)
     table_z = None
     if chosen is None:
         warnings.append("the table holds nothing: no cluster of at least "

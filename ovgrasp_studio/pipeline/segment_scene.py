@@ -11,7 +11,8 @@ Files (``stages/segment_scene/``, through pipeline/files):
                       for the judge only)
 
 The rule is perception/segment_scene.py's (plane fit, removal, DBSCAN, pick); nothing of it reads
-ground truth. table_z and the table normal come from the fit, so the generator's table filter
+ground truth. Where several objects may stand there, pick first keeps the clusters the scorer
+finds to be the instruction's object (grounding/naming.py), then applies the relation. table_z and the table normal come from the fit, so the generator's table filter
 uses the fitted table for library objects, user meshes and sensor clouds alike. A session made
 before this stage (its observe stage holds the object's cloud alone) gets a record saying so and
 keeps that cloud; its table_z is then unknown (None).
@@ -26,11 +27,42 @@ from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 STAGE = "segment_scene"
 
 
-def _relation(ctx) -> str | None:
+def _target(ctx):
     instruction = ctx.inputs.get("instruction")
-    if not instruction:
+    return ctx.models.parser().parse(instruction) if instruction else None
+
+
+def _relation(ctx) -> str | None:
+    target = _target(ctx)
+    return None if target is None else target.relation
+
+
+def names_matter(ctx) -> bool:
+    """Several objects may stand there: a scene of library objects, or a sensor cloud. (A single
+    object's fragments are never told apart by name: merge_fragments joins them.)"""
+    inputs = ctx.inputs or {}
+    return inputs.get("source") == "points" or len(inputs.get("objects") or []) > 1
+
+
+def naming_inputs(ctx) -> dict | None:
+    """The scorer enters segment_scene's hash only where it may pick the instance by name, so every
+    single-object session keeps the hash it had before naming existed."""
+    if not names_matter(ctx):
         return None
-    return ctx.models.parser().parse(instruction).relation
+    return {"naming_scorer": ctx.params.scorer, "naming_checkpoint": ctx.params.scorer_checkpoint}
+
+
+def _namer(ctx):
+    """name_scores bound to the session's scorer and the instruction's object word, or None (one
+    object, or an instruction that names no object: "grasp the handle")."""
+    from ovgrasp_studio.grounding.instruction import GENERIC_OBJECT
+    from ovgrasp_studio.grounding.naming import name_scores
+
+    target = _target(ctx)
+    if not names_matter(ctx) or target is None or target.object == GENERIC_OBJECT:
+        return None
+    scorer = ctx.models.scorer(ctx.params)
+    return lambda clusters: name_scores(scorer, target.object, clusters)
 
 
 BORDER_PX = 2
@@ -60,7 +92,7 @@ def cut_instance(scene, seg, *, seed: int, n_points: int):
 
 
 def segment_into(files, *, seed: int, n_points: int, relation: str | None = None, camera_pose=None,
-                 sensor: bool = False, camera: dict | None = None) -> dict:
+                 sensor: bool = False, camera: dict | None = None, namer=None) -> dict:
     """Segment ``files``' scene cloud and write the stage's files; returns the stage summary.
     ``camera``: observation.json's camera record (for the image-border check), when rendered."""
     from ovgrasp_studio.perception.segment_scene import segment_scene
@@ -75,7 +107,7 @@ def segment_into(files, *, seed: int, n_points: int, relation: str | None = None
         return {"legacy": True}
     try:
         seg = segment_scene(scene.points, relation=relation, camera_pose=camera_pose, seed=seed,
-                            require_plane=not sensor, colors=scene.colors)
+                            require_plane=not sensor, colors=scene.colors, namer=namer)
     except InvalidInputError as exc:          # the session records what was (not) found
         files.write_segmentation({"plane": None, "table_z": None, "table_normal": None, "clusters": [],
                                   "chosen": None, "rule": "none", "warnings": [exc.message],
@@ -105,4 +137,4 @@ def run_segment_scene(ctx) -> dict:
     camera = observation.get("camera")
     return segment_into(ctx.files, seed=ctx.params.seed, n_points=ctx.params.n_points, relation=_relation(ctx),
                         camera_pose=None if camera is None else np.asarray(camera["pose"], np.float64),
-                        sensor=ctx.source.kind == "points", camera=camera)
+                        sensor=ctx.source.kind == "points", camera=camera, namer=_namer(ctx))

@@ -21,7 +21,7 @@ from __future__ import annotations
 from ovgrasp_studio.pipeline import evaluation, geometric, semantic
 from ovgrasp_studio.pipeline.graph import Stage
 from ovgrasp_studio.pipeline.observe import run_observe
-from ovgrasp_studio.pipeline.segment_scene import run_segment_scene
+from ovgrasp_studio.pipeline.segment_scene import naming_inputs, run_segment_scene
 
 RANKING = ("tau_s", "delta", "r_grip", "w_sem", "unknown_target")
 
@@ -47,7 +47,8 @@ def _generator(ctx):
 STAGES: list[Stage] = [
     Stage("observe", run_observe, params=("seed", "n_points", "appearance", "clean_depth"),
           extra_inputs=_noise_level),
-    Stage("segment_scene", run_segment_scene, deps=("observe",), params=("seed", "n_points")),
+    Stage("segment_scene", run_segment_scene, deps=("observe",), params=("seed", "n_points"),
+          extra_inputs=naming_inputs),
     Stage("parse", semantic.run_parse),
     Stage("views", semantic.run_views, deps=("segment_scene",), params=("n_views", "view_size")),
     Stage("segment", semantic.run_segment, deps=("views",), params=("sam_model", "sam_checkpoint", "sam_mode",
