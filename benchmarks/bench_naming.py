@@ -5,16 +5,16 @@
 Each scene: 2-4 objects of distinct seen categories, from the split's instances (validation,
 020-039, for the choices), placed and rendered as the pipeline's default observation (label-
 free materials, the depth sensor model), then segmented by the pipeline's rule; in half the
-scenes a second instance of one of the categories stands there too (the relation's case).
+scenes a second instance of one of the categories stands there too (the relation's case, in every second scene).
 Every category in the scene is asked by name. Ground truth is used for the evaluation only
 (each cluster's majority object).
 
 Figures, per n_views (NAMING_VIEWS is chosen here):
-  top1               a category standing there once: the best-scoring cluster is it
-  chance             the mean of 1 / clusters over those asks
-  group@margin       a category standing there twice: the clusters within the margin of the
-                     best are exactly its two instances (what a relation then chooses among);
-                     also the share of once-asks whose group is the one right cluster
+  by_name            a category standing there once: the pipeline's pick (the best name score)
+                     is it; chance: the mean of 1 / clusters over those asks
+  relation@margin    a category standing there twice, each relation asked: the pipeline's pick
+                     (the relation among the two best name scores and any within the margin)
+                     is the object the same relation names among the ground-truth objects
 Writes benchmarks/results/naming.json and naming.md.
 """
 
@@ -39,62 +39,69 @@ from ovgrasp_studio.objects.library import list_objects  # noqa: E402
 from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES  # noqa: E402
 from ovgrasp_studio.perception.depth_noise import SENSOR  # noqa: E402
 from ovgrasp_studio.perception.observe import observe  # noqa: E402
-from ovgrasp_studio.perception.segment_scene import NAME_MARGIN, segment_scene  # noqa: E402
+from ovgrasp_studio.perception.segment_scene import NAME_MARGIN, pick, segment_scene  # noqa: E402
 
 VIEWS = (1, 2, 4)
-MARGINS = (0.02, 0.05, 0.1)
+MARGINS = (0.0, 0.05, 0.1, 0.2)
+RELATIONS = ("left", "right", "nearest", "largest", "smallest")
 
 
 def scene_names(rng, pool: dict[str, list[str]], twin: bool) -> list[str]:
     cats = sorted(pool)
-    m = int(rng.integers(2, 5))
+    m = int(rng.integers(2, 4 if twin else 5))        # 2-4 objects in all
     chosen = [str(c) for c in rng.choice(cats, size=m, replace=False)]
     names = [str(rng.choice(pool[c])) for c in chosen]
     if twin:
         c = chosen[0]
         names.append(str(rng.choice([n for n in pool[c] if n not in names])))
-    return names[:4]
+    return names
 
 
 def measure(names: list[str], seed: int, scorer, text: dict) -> dict:
     obs = observe(names, seed=seed, n_points=None, depth_noise=SENSOR, scene_cloud=True)
-    cloud = obs.cloud
-    seg = segment_scene(cloud.points, seed=seed, colors=cloud.colors)
+    cloud, pose = obs.cloud, obs.camera.pose
+    seg = segment_scene(cloud.points, camera_pose=pose, seed=seed, colors=cloud.colors)
     truth = []
     for k in range(len(seg.clusters)):
         ids = cloud.object_id[seg.labels == k]
         truth.append(int(np.bincount(ids[ids >= 0]).argmax()) if (ids >= 0).any() else -1)
     cats = [n.split("/")[0] for n in names]
     row = {"objects": names, "seed": seed, "clusters": len(seg.clusters), "asks": []}
-    scores = {}
-    for nv in VIEWS:
-        emb = np.stack([cluster_embedding(scorer, cloud.points[seg.labels == k], cloud.colors[seg.labels == k],
-                                          n_views=nv) for k in range(len(seg.clusters))])
-        scores[nv] = {c: (text[c] @ emb.T).round(4).tolist() for c in dict.fromkeys(cats)}
+    embeddings = {nv: np.stack([cluster_embedding(scorer, cloud.points[seg.labels == k], cloud.colors[seg.labels == k],
+                                                  n_views=nv) for k in range(len(seg.clusters))]) for nv in VIEWS}
     for c in dict.fromkeys(cats):
-        right = [k for k, t in enumerate(truth) if t >= 0 and cats[t] == c]
-        row["asks"].append({"category": c, "count": cats.count(c), "right_clusters": right,
-                            "scores": {str(nv): scores[nv][c] for nv in VIEWS}})
+        mine = [i for i, x in enumerate(cats) if x == c]
+        ask = {"category": c, "count": len(mine), "picks": {}}
+        for nv in VIEWS:
+            scores = text[c] @ embeddings[nv].T
+            if len(mine) == 1:          # by name alone: the best score is the target
+                chosen, _, _ = pick(seg.clusters, None, pose, names=scores)
+                ask["picks"][str(nv)] = {"none": truth[chosen] == mine[0]}
+                continue
+            gt = [{"points": int((cloud.object_id == i).sum()),
+                   "centroid": cloud.points[cloud.object_id == i].mean(axis=0).tolist()} for i in mine]
+            ask["picks"][str(nv)] = {}
+            for relation in RELATIONS:
+                meant = mine[pick(gt, relation, pose)[0]]
+                for m in MARGINS:
+                    chosen, _, _ = pick(seg.clusters, relation, pose, names=scores, margin=m)
+                    ask["picks"][str(nv)][f"{relation}@{m}"] = truth[chosen] == meant
+        row["asks"].append(ask)
     return row
 
 
 def summarise(rows: list[dict]) -> dict:
     out = {}
+    asks = [a for r in rows for a in r["asks"]]
+    once = [a for a in asks if a["count"] == 1]
+    twice = [a for a in asks if a["count"] > 1]
     for nv in VIEWS:
-        once = [(a, r) for r in rows for a in r["asks"] if a["count"] == 1 and a["right_clusters"]]
-        twice = [(a, r) for r in rows for a in r["asks"] if a["count"] == 2 and len(a["right_clusters"]) == 2]
-        top1 = [int(np.argmax(a["scores"][str(nv)])) in a["right_clusters"] for a, _ in once]
-        entry = {"top1": round(float(np.mean(top1)), 4) if top1 else None, "n_once": len(once),
-                 "chance": round(float(np.mean([1 / r["clusters"] for _, r in once])), 4) if once else None,
-                 "n_twice": len(twice)}
+        entry = {"by_name": round(float(np.mean([a["picks"][str(nv)]["none"] for a in once])), 4), "n_once": len(once),
+                 "chance": round(float(np.mean([1 / r["clusters"] for r in rows for a in r["asks"]
+                                                if a["count"] == 1])), 4), "n_twice": len(twice)}
         for m in MARGINS:
-            def group(a):
-                s = np.asarray(a["scores"][str(nv)])
-                return set(np.flatnonzero(s >= s.max() - m).tolist())
-            entry[f"twice_group_exact@{m}"] = round(float(np.mean([group(a) == set(a["right_clusters"])
-                                                                    for a, _ in twice])), 4) if twice else None
-            entry[f"once_group_exact@{m}"] = round(float(np.mean([group(a) == set(a["right_clusters"])
-                                                                   for a, _ in once])), 4) if once else None
+            hits = [a["picks"][str(nv)][f"{rel}@{m}"] for a in twice for rel in RELATIONS]
+            entry[f"relation@{m}"] = round(float(np.mean(hits)), 4) if hits else None
         out[str(nv)] = entry
     return out
 
@@ -104,13 +111,15 @@ def markdown(result: dict) -> str:
              f"`{result['command']}` on {result['machine'].get('cpu', '?')}; {result['scenes']} scenes of the "
              f"{result['split']} split, {result['minutes']} min. Scorer: {result['scorer']}; shipped "
              f"NAMING_VIEWS / NAME_MARGIN at this commit: {result['naming_views']} / {result['name_margin']}.", "",
-             "| views | top-1 (once) | chance | n | " + " | ".join(f"group exact, twice @{m}" for m in MARGINS)
-             + " | " + " | ".join(f"group exact, once @{m}" for m in MARGINS) + " | n twice |",
-             "|---" * (4 + 2 * len(MARGINS) + 1) + "|"]
+             "by name: the asked category stands there once, the instruction names it (the pipeline's pick: "
+             "the best name score); relation@m: it stands there twice and each of "
+             f"{', '.join(RELATIONS)} is asked (the relation chooses among the two best name scores and any "
+             "within m of the best), against the object the same relation names among the ground-truth objects.", "",
+             "| views | by name | chance | n | " + " | ".join(f"relation @{m}" for m in MARGINS) + " | n twice (x5 relations) |",
+             "|---" * (4 + len(MARGINS) + 1) + "|"]
     for nv, e in result["summary"].items():
-        lines.append(f"| {nv} | {e['top1']} | {e['chance']} | {e['n_once']} | "
-                     + " | ".join(str(e[f'twice_group_exact@{m}']) for m in MARGINS) + " | "
-                     + " | ".join(str(e[f'once_group_exact@{m}']) for m in MARGINS) + f" | {e['n_twice']} |")
+        lines.append(f"| {nv} | {e['by_name']} | {e['chance']} | {e['n_once']} | "
+                     + " | ".join(str(e[f'relation@{m}']) for m in MARGINS) + f" | {e['n_twice']} |")
     return "\n".join(lines) + "\n"
 
 

@@ -16,7 +16,7 @@ from ovgrasp_studio.bench.sweep import pareto
 from ovgrasp_studio.bench.tables import table2, table3
 from ovgrasp_studio.errors import InvalidInputError, OvgraspError
 
-TINY = BenchConfig(categories=("hammer", "box"), trials_per_category=1, antipodal=True,
+TINY = BenchConfig(categories=("hammer", "box"), suites=("seen", "unseen"), trials_per_category=1, antipodal=True,
                    pipeline=BenchConfig().pipeline_params(candidates=8, steps=3, n_views=2),
                    steps_trials=1, steps_grid=(3,), robustness_trials=1, visible_ratios=(0.5,), densities=(),
                    noise_levels=(2.0,))
@@ -40,8 +40,10 @@ def test_the_bank_asks_every_labelled_part_and_the_whole_object_in_split_phrasin
     from ovgrasp_studio.objects.library import categories
     from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES
 
-    test = build_trials(BenchConfig(trials_per_category=10))
-    assert {t.category for t in test} == set(categories())           # both suites by default
+    everything = build_trials(BenchConfig(trials_per_category=10))
+    assert {t.suite for t in everything} == {"seen", "unseen", "real", "clutter"}      # every suite by default
+    test = [t for t in everything if t.suite in ("seen", "unseen")]
+    assert {t.category for t in test} == set(categories())
     for category, parts in categories().items():
         asked = [t for t in test if t.category == category]
         assert {t.part for t in asked} == {*parts, None}               # every part, and the whole object
@@ -57,10 +59,62 @@ def test_the_bank_asks_every_labelled_part_and_the_whole_object_in_split_phrasin
     assert set(unseen.chosen_categories) == set(HELDOUT_CATEGORIES)
     fixed = BenchConfig.from_dict({"categories": ["mug"], "trials_per_category": 2}, version=2)   # a v1 run
     assert fixed.instructions == "fixed" and {t.instruction for t in build_trials(fixed)} == {INSTRUCTIONS["mug"][1]}
+    v2 = BenchConfig.from_dict({"trials_per_category": 2}, version=3)        # a run before the scene suites
+    assert v2.suites == ("seen", "unseen") and {t.suite for t in build_trials(v2)} == {"seen", "unseen"}
+
+
+def test_clutter_scenes_put_the_asked_object_among_others_and_a_namesake_needs_a_relation():
+    from ovgrasp_studio.grounding.instruction import make_parser
+    from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES
+
+    trials = build_trials(BenchConfig(suites=("clutter",), trials_per_category=12, antipodal=True))
+    main = [t for t in trials if t.kind == "main"]
+    assert {t.suite for t in main} == {"clutter"} and not {t.category for t in main} & set(HELDOUT_CATEGORIES)
+    parser = make_parser()
+    sizes = set()
+    for t in main:
+        cats = [n.split("/")[0] for n in t.scene]
+        assert t.scene[0] == t.object and cats[0] == t.category and len(set(t.scene)) == len(t.scene)
+        assert all(n.endswith(tuple(f"/{i:03d}" for i in range(40, 60))) for n in t.scene)    # test instances
+        relation = t.meant["relation"]
+        assert (cats.count(t.category) > 1) == (relation is not None)      # a namesake: told apart by a relation
+        assert parser.parse(t.instruction).relation == relation
+        sizes.add(len(t.scene))
+    assert sizes == {2, 3, 4} and sum(t.meant["relation"] is not None for t in main) >= len(main) // 3
+    pairs = {t.id: t for t in trials}
+    for t in main:
+        twin = pairs[t.id.replace("main-", "antipodal-", 1)]
+        assert (twin.scene, twin.instruction, twin.seed, twin.meant) == (t.scene, t.instruction, t.seed, t.meant)
+
+
+def test_the_real_suite_asks_every_part_of_each_packaged_mesh_and_a_mesh_folder(tmp_path):
+    import trimesh
+
+    from ovgrasp_studio.objects.packaged import available
+
+    folder = tmp_path / "meshes" / "kettle_01"
+    (folder / "parts").mkdir(parents=True)
+    handle = trimesh.creation.box(extents=(0.03, 0.02, 0.08)).apply_translation((0.07, 0, 0))
+    trimesh.util.concatenate([trimesh.creation.cylinder(radius=0.06, height=0.15), handle]).export(folder / "mesh.stl")
+    handle.export(folder / "parts" / "handle.stl")
+    config = BenchConfig(suites=("real",), trials_per_category=4, mesh_dir=str(tmp_path / "meshes"))
+    trials = build_trials(config)
+    names = {t.object for t in trials}
+    assert names == {s.name for s in available()} | {"user/kettle_01"}
+    user = [t for t in trials if t.object == "user/kettle_01"]
+    assert {t.category for t in user} == {"kettle"} and user[0].mesh["parts"] == {"handle": str(folder / "parts" / "handle.stl")}
+    assert {t.part for t in user} == {"handle", "body", None}                    # the catch-all part too
+    mug = [t for t in trials if t.object == "packaged/pybullet_mug"]
+    assert {t.part for t in mug} == {"handle", "body", "rim", None}
+    with pytest.raises(InvalidInputError, match="real"):
+        BenchConfig(suites=("seen",), mesh_dir=str(tmp_path))
+    (tmp_path / "meshes" / "broken").mkdir()
+    with pytest.raises(InvalidInputError, match="broken.*mesh"):
+        build_trials(config)
 
 
 def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
-    config = BenchConfig(categories=("mug", "pan"), trials_per_category=25, steps_trials=3, steps_grid=(5, 10),
+    config = BenchConfig(categories=("mug", "pan"), suites=("seen",), trials_per_category=25, steps_trials=3, steps_grid=(5, 10),
                          robustness_trials=2, visible_ratios=(1.0, 0.6), densities=(512, 128), noise_levels=(1.0, 3.0))
     trials = build_trials(config)
     ids = [t.id for t in trials]
@@ -86,7 +140,7 @@ def test_trials_cycle_over_instances_and_seeds_and_pair_the_grid_levels():
 @pytest.mark.parametrize("bad, text", [(dict(categories=("mugg",)), "did you mean mug"),
                                        (dict(suite="paper"), "unknown suite"),
                                        (dict(instructions="free"), "unknown instruction set"),
-                                       (dict(suites=("zoo",)), "unknown category suite"),
+                                       (dict(suites=("zoo",)), "unknown suite 'zoo'"),
                                        (dict(instructions="fixed", categories=("kettle",)), "unknown category"),
                                        (dict(trials_per_category=-1), "trials_per_category"),
                                        (dict(pipeline={"candidates": 0}), "candidates"),
@@ -377,3 +431,43 @@ def test_cli_bench_commands(tiny_run, tmp_path, capsys):
     assert "unknown method 'magic'" in capsys.readouterr().err
     assert main(["bench", "tables", str(tmp_path / "missing")]) == 2
     assert "not a benchmark results folder" in capsys.readouterr().err
+
+
+# --- the scene suites, end to end ----------------------------------------------------------
+SCENES = BenchConfig(suites=("real", "clutter"), categories=("mug",), trials_per_category=4,
+                     pipeline=BenchConfig().pipeline_params(candidates=8, steps=3, n_views=2))
+
+
+@pytest.mark.slow
+def test_real_and_clutter_trials_are_reported_apart_and_a_grasp_on_another_object_fails(tmp_path):
+    from ovgrasp_studio.bench.judging import AskJudge
+    from ovgrasp_studio.pipeline.live import LiveSession
+
+    out, store = tmp_path / "results", tmp_path / "sessions"
+    result = run_bench(SCENES, out, store_root=store, executor=SerialExecutor(), command="pytest scenes",
+                       progress=False, whatif_timing=False)
+    assert result["trials"] == {"total": 8, "ok": 8, "errors": 0}, json.dumps(result)
+    records = ResultsFolder.open(out).ok_records("main")
+    assert {r["suite"] for r in records} == {"real", "clutter"}
+    t2 = json.loads((out / "table2.json").read_text())
+    assert set(t2["suites"]) == {"real", "clutter"} and t2["suites"]["clutter"]["methods"]["ours"]["n"] >= 3
+    t3 = json.loads((out / "table3.json").read_text())
+    assert {r["suite"] for r in t3["rows"]} == {"real", "clutter"}
+    clutter = [r for r in records if r["suite"] == "clutter"]
+    assert any(r["meant"]["relation"] for r in clutter)                 # trial 3 tells two mugs apart
+    for r in clutter:
+        live = LiveSession.load(r["session"], store)
+        assert live.files.observation()["object_names"] == r["scene"]
+        picked = r["scene"][live.files.judged_object()]
+        asked = r["asked"]
+        assert asked["wrong_object"] == (picked != asked["meant_object"])
+        if r["meant"]["relation"] is None:
+            assert asked["meant_object"] == r["scene"][0]               # the only mug on the table
+        # asked for another object of the scene, the same grasps are aligned by no rule
+        other = next(n for n in r["scene"] if n != picked).split("/")[0]
+        if other != "mug":
+            judge = AskJudge.of(live, None, {"category": other, "relation": None})
+            assert judge.wrong_object and not any(a.any() for a in judge.aligned.values())
+            best = live.rank().best
+            if best is not None:
+                assert judge.verdict(best)["failure_type"] == "wrong_object"

@@ -84,6 +84,7 @@ def test_a_relation_chooses_among_the_named_clusters_only():
     # the leftmost cluster is not the named object: "the mug on the left" is the left of the two mugs
     i, rule, _ = pick(clusters, "left", names=np.array([0.1, 0.8, 0.78]))
     assert i == 1 and rule.startswith("by name: 2 of 3") and "relation left" in rule
+    assert pick(clusters, "left", names=np.array([0.75, 0.8, 0.78]))[0] == 0      # all three within the margin
     assert pick(clusters, "smallest", names=np.array([0.1, 0.8, 0.78]))[0] == 2
     assert pick(clusters, None, names=np.array([0.9, 0.1, 0.2]))[0] == 0       # by name alone
     assert pick(clusters, "smallest")[0] == 2 and pick(clusters, "largest")[0] == 1

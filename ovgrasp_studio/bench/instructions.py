@@ -44,9 +44,11 @@ def _words(category: str, part: str | None, phrasing: str) -> list[tuple[str, st
     from ovgrasp_studio.grounding.vocabulary import VOCABULARY
     from ovgrasp_studio.objects.splits import HELDOUT_SYNONYMS
 
-    entry = VOCABULARY[category]
+    # a category or part the vocabulary has no words for (a real or user mesh's): its own name
+    entry = VOCABULARY.get(category) or {"display": category.replace("_", " "), "aliases": [], "parts": {}}
     objects = [a for a in dict.fromkeys([entry["display"], *entry["aliases"]]) if "'" not in a]
-    parts = [None] if part is None else list(dict.fromkeys([entry["parts"][part][0], *entry["parts"][part][1]]))
+    words = entry["parts"].get(part) or (str(part).replace("_", " "), [])
+    parts = [None] if part is None else list(dict.fromkeys([words[0], *words[1]]))
     pairs = [(o, p, False) for o in objects for p in parts]
     if phrasing == "test":
         held = HELDOUT_SYNONYMS.get(category, {})
@@ -56,21 +58,23 @@ def _words(category: str, part: str | None, phrasing: str) -> list[tuple[str, st
     return pairs
 
 
-def asks(category: str, part: str | None, phrasing: str = "dev") -> list[Ask]:
-    """Every instruction of ``phrasing`` ("dev" or "test") for (category, part), in a fixed order."""
+def asks(category: str, part: str | None, phrasing: str = "dev", relation_word: str | None = None) -> list[Ask]:
+    """Every instruction of ``phrasing`` ("dev" or "test") for (category, part), in a fixed order;
+    ``relation_word`` ("leftmost", "biggest") goes before every object word."""
     if phrasing not in PHRASING_SETS:
         raise InvalidInputError(f"unknown phrasing set {phrasing!r}", hint=f"use one of {', '.join(PHRASING_SETS)}")
     if part is None:
         templates = DEV_WHOLE if phrasing == "dev" else TEST_WHOLE
     else:
         templates = DEV_TEMPLATES if phrasing == "dev" else TEST_TEMPLATES
-    return [Ask(t.format(o=o, p=p or ""), category, part, t, held)
+    before = f"{relation_word} " if relation_word else ""
+    return [Ask(t.format(o=before + o, p=p or ""), category, part, t, held)
             for o, p, held in _words(category, part, phrasing) for t in templates]
 
 
-def draw(category: str, part: str | None, seed: int, phrasing: str = "dev") -> Ask:
+def draw(category: str, part: str | None, seed: int, phrasing: str = "dev", relation_word: str | None = None) -> Ask:
     """The instruction of one trial: a seeded draw, held-out words in a third of test draws."""
-    pool = asks(category, part, phrasing)
+    pool = asks(category, part, phrasing, relation_word)
     rng = np.random.default_rng([seed, len(category), sum(map(ord, category + (part or "")))])
     held = [a for a in pool if a.heldout_words]
     if held and rng.random() < 1 / 3:

@@ -34,28 +34,41 @@ class AskJudge:
     held: np.ndarray                       # (K,) bool
     aligned: dict[str, np.ndarray]         # rule -> (K,) bool (held or not)
     grounding_precision: float | None      # share of P_target on the asked part (None: nothing to measure)
+    meant_object: str | None = None        # a scene's asked object (clutter trials), by the ground truth
+    wrong_object: bool = False             # the method picked another object of the scene
 
     @classmethod
-    def of(cls, live, part: str | None) -> "AskJudge":
+    def of(cls, live, part: str | None, meant: dict | None = None) -> "AskJudge":
         """Every candidate of a finished session (``live``: pipeline.live.LiveSession)."""
-        return cls.of_outcomes(live.ctx, live.outcomes or [], part, live.ranking_params().tau_s)
+        return cls.of_outcomes(live.ctx, live.outcomes or [], part, live.ranking_params().tau_s, meant)
 
     @classmethod
-    def of_outcomes(cls, ctx, outcomes: list[dict], part: str | None, tau_s: float) -> "AskJudge":
-        """The given outcomes (all K candidates, or g*'s alone) of the session behind ``ctx``."""
+    def of_outcomes(cls, ctx, outcomes: list[dict], part: str | None, tau_s: float,
+                    meant: dict | None = None) -> "AskJudge":
+        """The given outcomes (all K candidates, or g*'s alone) of the session behind ``ctx``.
+        ``meant``: a scene trial's ask, {"category", "relation"} (Trial.meant): a grasp on any
+        other object than the one it means is aligned by no rule."""
         from ovgrasp_studio.pipeline.alignment import PartAlignment
-        from ovgrasp_studio.pipeline.evaluation import _object
+        from ovgrasp_studio.pipeline.evaluation import _object, meant_index
 
         held = np.array([bool(o["success"]) for o in outcomes], bool)
-        if part is None:
+        meant_name, wrong = None, False
+        if meant is not None:
+            index = meant_index(ctx, meant["category"], meant.get("relation"))
+            names = ctx.files.observation().get("object_names") or []
+            meant_name = names[index] if index is not None else None
+            wrong = index is None or index != ctx.files.judged_object()
+        if wrong:
+            aligned = {rule: np.zeros(len(held), bool) for rule in RULES}
+        elif part is None:
             aligned = {rule: held.copy() for rule in RULES}
         else:
             dist = PartAlignment(_object(ctx), part).distances(outcomes)
             finite = np.all(np.isfinite(dist), axis=1)          # both fingers touched, positions stored
             aligned = {rule: finite & np.all(np.nan_to_num(dist, nan=np.inf) <= m, axis=1)
                        for rule, m in RULES.items()}
-        return cls(part=part, held=held, aligned=aligned,
-                   grounding_precision=_grounding_precision(ctx, part, tau_s))
+        return cls(part=part, held=held, aligned=aligned, grounding_precision=None if wrong else
+                   _grounding_precision(ctx, part, tau_s), meant_object=meant_name, wrong_object=wrong)
 
     @staticmethod
     def no_grasp(mode: str | None = None) -> dict:
@@ -69,12 +82,18 @@ class AskJudge:
         held = bool(self.held[best]) if len(self.held) else False
         strict = held and bool(self.aligned["strict"][best])
         paper = held and bool(self.aligned["paper"][best])
-        return {"best": int(best), "success": held, "strict": strict, "paper": paper, "mode": mode,
-                "failure_type": self.failure_type(held, strict)}
+        out = {"best": int(best), "success": held, "strict": strict, "paper": paper, "mode": mode,
+               "failure_type": self.failure_type(held, strict)}
+        if self.meant_object is not None or self.wrong_object:
+            out |= {"meant_object": self.meant_object, "wrong_object": self.wrong_object}
+        return out
 
     def failure_type(self, held: bool, strict: bool) -> str:
-        """success | geometric_miss (not held) | grounding_miss (held off the part, P_target mostly off
-        it too) | semantic_miss (held off the part although P_target was on it: the ranking's choice)."""
+        """success | wrong_object (a scene trial: the grasp is on another object than the asked one,
+        held or not) | geometric_miss (not held) | grounding_miss (held off the part, P_target mostly
+        off it too) | semantic_miss (held off the part although P_target was on it: the ranking's choice)."""
+        if self.wrong_object:
+            return "wrong_object"
         if not held:
             return "geometric_miss"
         if strict:
@@ -97,7 +116,7 @@ def _grounding_precision(ctx, part: str | None, tau_s: float) -> float | None:
     return grounding_check(ctx, tau_s, part=part)["precision"]
 
 
-def judge_g_star(session_id: str, store_root, part: str | None) -> dict:
+def judge_g_star(session_id: str, store_root, part: str | None, meant: dict | None = None) -> dict:
     """A grid trial's verdict (Table IV, Fig. 2): the session ran the method alone (observe …
     rank), and g* is the one candidate simulated, by the same trial and seed the simulate stage
     gives every candidate (an outcome does not depend on which others are simulated), so it is
@@ -122,7 +141,7 @@ def judge_g_star(session_id: str, store_root, part: str | None) -> dict:
             return AskJudge.no_grasp(mode)
         outcome = run_trials_on_table(_object(ctx), ctx.files.poses()[[k]], object_pose=ctx.files.object_pose(),
                                       seed=params.seed, progress=False)[0].to_dict()
-        verdict = AskJudge.of_outcomes(ctx, [outcome], part, params.ranking.tau_s).verdict(0, mode)
+        verdict = AskJudge.of_outcomes(ctx, [outcome], part, params.ranking.tau_s, meant).verdict(0, mode)
         verdict["best"] = int(k)
         session.add_annotation("bench_g_star", {"candidate": int(k), "outcome": outcome, "verdict": verdict},
                                reason="bench grid trial: g* alone simulated")

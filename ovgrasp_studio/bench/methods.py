@@ -105,17 +105,18 @@ def method_ranking(live, method: str, params=None):
 
 
 def method_verdicts(live, part: str | None, methods=METHODS, ranking_changes: dict | None = None,
-                    antipodal=None, judge=None) -> dict[str, dict]:
+                    antipodal=None, judge=None, meant: dict | None = None) -> dict[str, dict]:
     """{method: verdict} for one trial, judged against the ASKED part (bench.judging);
     ``antipodal``: the LiveSession of the paired antipodal trial (None: its rows are skipped;
     NO_CANDIDATES: the antipodal sampler found no contact pair, so its rows give no grasp);
     ``ranking_changes`` (tau_s, delta, r_grip, w_sem) replace the sessions' own ranking parameters;
-    ``judge``: ``live``'s AskJudge when the caller has it already."""
+    ``judge``: ``live``'s AskJudge when the caller has it already; ``meant``: a scene trial's ask
+    (Trial.meant)."""
     from ovgrasp_studio.bench.judging import AskJudge
 
-    judges = {id(live): judge or AskJudge.of(live, part)}
+    judges = {id(live): judge or AskJudge.of(live, part, meant)}
     if antipodal is not None and antipodal is not NO_CANDIDATES:
-        judges[id(antipodal)] = AskJudge.of(antipodal, part)
+        judges[id(antipodal)] = AskJudge.of(antipodal, part, meant)
     out = {}
     for m in methods:
         session = antipodal if m in ANTIPODAL_METHODS else live

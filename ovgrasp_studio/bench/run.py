@@ -115,12 +115,14 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
         live = load(r)
         pair = antipodal.get(r["trial"])
         paired = None if pair is None else (NO_CANDIDATES if pair.get("no_candidates") else load(pair))
-        judge = AskJudge.of(live, r["part"])             # once: the methods' verdicts and the chance counts
-        rows.append({"trial": r["trial"], "category": r["category"], "suite": category_suite(r["category"]),
+        meant = r.get("meant")
+        judge = AskJudge.of(live, r["part"], meant)      # once: the methods' verdicts and the chance counts
+        rows.append({"trial": r["trial"], "category": r["category"],
+                     "suite": r.get("suite") or category_suite(r["category"]),
                      "object": r["object"], "part": r["part"], "instruction": r["instruction"],
                      "session": r["session"], "antipodal_session": pair and pair["session"],
                      "methods": method_verdicts(live, r["part"], methods, ranking_changes, antipodal=paired,
-                                                judge=judge),
+                                                judge=judge, meant=meant),
                      "chance": judge.chance()})
         if live.outcomes is not None:
             outcome_lists.append(live.outcomes)

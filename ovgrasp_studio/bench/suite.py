@@ -11,6 +11,18 @@ Two instruction sets (``instructions``):
   ones, never trained or tuned on).
 - ``fixed`` (benchmark v1, kept to read old runs): one phrase per category, INSTRUCTIONS below.
 
+Two more suites (``suites``) ask the bank's instructions of other scenes:
+
+- ``real``: the packaged real meshes (objects/packaged.py: pybullet's mug, robosuite's bottle,
+  can, cereal box, milk carton, lemon, bread; every labelled part and the whole object) and any
+  user mesh folder given with ``mesh_dir`` (bench/mesh_dir.py); trials_per_category per object.
+- ``clutter``: 2-4 objects on the table (test instances of the seen categories): trial i of a
+  category puts its instance with 1-3 others of other categories; every second group of three
+  trials adds a second instance of the asked category, and the instruction then tells the two
+  apart by a relation ("the leftmost mug", "the biggest bowl"). The judge fails a grasp on any
+  other object than the one asked (bench/judging.py: ``wrong_object``), found by the ground truth
+  with the scene rule the relation names (pipeline.evaluation.meant_index).
+
 Every trial uses seed ``seed + i``. Table IV and Fig. 2 trials cycle over the categories and use
 the same (object, ask, seed) at every level of their grid, so the levels are paired; so are the
 ``antipodal`` trials (the same trial with the classical antipodal generator instead of the
@@ -45,6 +57,11 @@ INSTRUCTIONS: dict[str, tuple[str, str]] = {
 SUITES = {"test": "test", "val": "val", "train": "train"}
 INSTRUCTION_SETS = ("bank", "fixed")
 CATEGORY_SUITES = ("seen", "unseen")             # training categories / held-out (zero-shot) ones
+SCENE_SUITES = ("real", "clutter")               # packaged and user meshes / multi-object scenes
+SUITE_NAMES = CATEGORY_SUITES + SCENE_SUITES
+# clutter: the relation that tells two instances of the asked category apart, and the word it is asked with
+RELATION_WORDS = {"left": "leftmost", "right": "rightmost", "nearest": "nearest", "largest": "biggest",
+                  "smallest": "smallest"}
 STEPS_GRID = (5, 10, 25, 50, 100)                # Table IV
 VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the observed surface kept
 DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
@@ -78,19 +95,27 @@ def _fixed_instructions(data: dict) -> dict:
     return {"instructions": "fixed"} | data
 
 
+def _category_suites_only(data: dict) -> dict:
+    """Schema 3 -> 4: runs before the real and clutter suites asked the category suites alone."""
+    return {"suites": list(CATEGORY_SUITES)} | data
+
+
 @dataclass(frozen=True)
 class BenchConfig:
     """Everything that decides which trials exist and how each is run."""
 
-    SCHEMA_VERSION = 3              # run.json's "config_version"; older records migrate (configs.py)
-    MIGRATIONS = {1: _nest_pipeline, 2: _fixed_instructions}
+    SCHEMA_VERSION = 4              # run.json's "config_version"; older records migrate (configs.py)
+    MIGRATIONS = {1: _nest_pipeline, 2: _fixed_instructions, 3: _category_suites_only}
 
     suite: str = knob("test", "object split the trials draw from: test (reported figures), val (choices) or train", choices=tuple(SUITES))
     instructions: str = knob("bank", "bank: every labelled part and the whole object, phrasings from the template "
                                      "bank (benchmark v2); fixed: benchmark v1's one phrase per category",
                              choices=INSTRUCTION_SETS)
-    suites: tuple[str, ...] = knob(CATEGORY_SUITES, "category suites (bank): seen (training categories), "
-                                                    "unseen (the held-out, zero-shot ones)")
+    suites: tuple[str, ...] = knob(SUITE_NAMES, "suites (bank): seen (training categories), unseen (the held-out, "
+                                                "zero-shot ones), real (packaged and --mesh-dir meshes), clutter "
+                                                "(2-4 objects on the table)")
+    mesh_dir: str = knob("", "real suite: also every object of this folder (one sub-folder per object: mesh.<ext>, "
+                             "parts/<part>.<ext>, optional object.json; bench/mesh_dir.py)")
     categories: tuple[str, ...] = knob((), "categories, comma-separated (default: every category of --suites; "
                                            "fixed: benchmark v1's ten)")
     trials_per_category: int = knob(100, "Table II/III trials per category (the paper: 100); bank: cycling over "
@@ -113,9 +138,16 @@ class BenchConfig:
         _choose("suite", self.suite, SUITES)
         _choose("instruction set", self.instructions, INSTRUCTION_SETS)
         if not self.suites:
-            raise InvalidInputError("no category suite chosen", hint=f"suites: {', '.join(CATEGORY_SUITES)}")
+            raise InvalidInputError("no suite chosen", hint=f"suites: {', '.join(SUITE_NAMES)}")
         for s in self.suites:
-            _choose("category suite", s, CATEGORY_SUITES)
+            _choose("suite", s, SUITE_NAMES)
+        if self.mesh_dir and "real" not in self.suites:
+            raise InvalidInputError("--mesh-dir adds objects to the real suite, which is not chosen",
+                                    hint="add real to --suites")
+        if (self.steps_trials or self.robustness_trials) and not self.grid_categories:
+            raise InvalidInputError("Table IV and Fig. 2 trials cycle over the seen and unseen categories, and "
+                                    "none is chosen", hint="add seen (or unseen) to --suites, or set "
+                                                           "--steps-trials 0 --robustness-trials 0")
         known = tuple(INSTRUCTIONS) if self.instructions == "fixed" else tuple(_library_categories())
         for c in self.categories:
             _choose("category", c, known)
@@ -141,12 +173,24 @@ class BenchConfig:
 
     @property
     def chosen_categories(self) -> tuple[str, ...]:
-        """The categories the trials ask about: the given ones, else every one of the suites."""
-        if self.categories:
-            return self.categories
+        """The categories the seen / unseen trials ask about: the given ones (of those suites, when
+        the bank asks), else every one of the suites."""
         if self.instructions == "fixed":
-            return tuple(INSTRUCTIONS)
-        return tuple(c for c in _library_categories() if category_suite(c) in self.suites)
+            return self.categories or tuple(INSTRUCTIONS)
+        pool = self.categories or tuple(_library_categories())
+        return tuple(c for c in pool if category_suite(c) in self.suites)
+
+    @property
+    def grid_categories(self) -> tuple[str, ...]:
+        """Table IV and Fig. 2 cycle over the seen / unseen categories."""
+        return self.chosen_categories
+
+    @property
+    def clutter_categories(self) -> tuple[str, ...]:
+        """The asked categories of clutter scenes: the given ones, else the seen ones."""
+        if "clutter" not in self.suites or self.instructions == "fixed":     # v1 asked the categories alone
+            return ()
+        return self.categories or tuple(c for c in _library_categories() if category_suite(c) == "seen")
 
     def pipeline_params(self, **changes) -> PipelineParams:
         return replace(self.pipeline, **changes)
@@ -175,21 +219,29 @@ class BenchConfig:
 @dataclass(frozen=True)
 class Trial:
     id: str
-    kind: str                    # main | steps | visible | density
+    kind: str                    # main | antipodal | steps | visible | density | noise
     category: str
-    object: str
+    object: str                  # the asked object (clutter: the asked instance, or its first namesake)
     instruction: str
     part: str | None             # the part the judge measures against (None: the whole object)
     seed: int
     params: dict                 # PipelineParams as a dict (JSON, for worker processes and Ray)
     level: dict = field(default_factory=dict)     # e.g. {"steps": 5, "sampler": "ddim"} or {"visible_ratio": 0.6}
+    suite: str = ""              # seen | unseen | real | clutter ("": a record made before suites were kept)
+    scene: tuple[str, ...] = ()  # clutter: every object on the table, the asked one first
+    meant: dict | None = None    # clutter: {"category", "relation"}: what the judge finds by the ground truth
+    mesh: dict | None = None     # real, a --mesh-dir object: Source.mesh's arguments {"path", "parts", "scale"}
+
+    @property
+    def row_suite(self) -> str:
+        return self.suite or category_suite(self.category)
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict) -> "Trial":
-        return cls(**data)
+        return cls(**(data | {"scene": tuple(data.get("scene") or ())}))
 
 
 def _library_categories() -> dict[str, tuple[str, ...]]:
@@ -220,38 +272,71 @@ def instances(suite: str, category: str) -> list[str]:
 
 
 def build_trials(config: BenchConfig) -> list[Trial]:
-    """Every trial of the configuration, in a fixed order (main, antipodal, Table IV, Fig. 2)."""
+    """Every trial of the configuration, in a fixed order (main: seen / unseen, real, clutter;
+    antipodal; Table IV; Fig. 2)."""
+    from ovgrasp_studio.bench.scenes import clutter_scene, real_objects
+
     cats = list(config.chosen_categories)
-    pools = {c: instances(config.suite, c) for c in cats}
+    pools: dict[str, list[str]] = {}
+
+    def pool(category):
+        if category not in pools:
+            pools[category] = instances(config.suite, category)
+        return pools[category]
+
     phrasing = "test" if config.suite == "test" else "dev"
     trials: list[Trial] = []
 
-    def ask(category, j) -> tuple[str, str | None, str]:
-        """(object, part, instruction) of the category's j-th trial."""
-        pool = pools[category]
-        if config.instructions == "fixed":
-            part, instruction = INSTRUCTIONS[category]
-            return pool[j % len(pool)], part, instruction
+    def bank(category, part, seed, relation=None) -> str:
         from ovgrasp_studio.bench.instructions import draw
 
+        return draw(category, part, seed, phrasing, relation_word=RELATION_WORDS.get(relation)).text
+
+    def ask(category, j) -> tuple[str, str | None, str]:
+        """(object, part, instruction) of the category's j-th trial."""
+        objects = pool(category)
+        if config.instructions == "fixed":
+            part, instruction = INSTRUCTIONS[category]
+            return objects[j % len(objects)], part, instruction
         asks = category_asks(category)
-        part = asks[(j + j // len(pool)) % len(asks)]
-        return pool[j % len(pool)], part, draw(category, part, config.seed + j, phrasing).text
+        part = asks[(j + j // len(objects)) % len(asks)]
+        return objects[j % len(objects)], part, bank(category, part, config.seed + j)
+
+    def params_of(j, pipeline):
+        return pipeline.to_dict() | {"seed": config.seed + j}
 
     def make(tid, kind, category, j, params, level=None):
         obj, part, instruction = ask(category, j)
-        seed = config.seed + j
         trials.append(Trial(id=tid, kind=kind, category=category, object=obj, instruction=instruction,
-                            part=part, seed=seed, params=params.to_dict() | {"seed": seed}, level=level or {}))
+                            part=part, seed=config.seed + j, params=params_of(j, params), level=level or {},
+                            suite=category_suite(category)))
 
     for c in cats:
         for i in range(config.trials_per_category):
             make(f"main-{c}-{i:04d}", "main", c, i, config.pipeline_params())
-    if config.antipodal:
-        for c in cats:
+    if "real" in config.suites and config.instructions == "bank":
+        for obj in real_objects(config):
+            asks = [*obj.parts, None]
             for i in range(config.trials_per_category):
-                make(f"antipodal-{c}-{i:04d}", "antipodal", c, i, config.pipeline_params(generator="antipodal"),
-                     {"generator": "antipodal"})
+                part = asks[i % len(asks)]
+                trials.append(Trial(id=f"main-real-{obj.slug}-{i:04d}", kind="main", category=obj.category,
+                                    object=obj.name, instruction=bank(obj.category, part, config.seed + i),
+                                    part=part, seed=config.seed + i, params=params_of(i, config.pipeline_params()),
+                                    suite="real", mesh=obj.mesh))
+    for c in config.clutter_categories:
+        for i in range(config.trials_per_category):
+            scene, relation = clutter_scene(config, c, i, pool)
+            asks = category_asks(c)
+            part = asks[(i + i // len(pool(c))) % len(asks)]
+            trials.append(Trial(id=f"main-clutter-{c}-{i:04d}", kind="main", category=c, object=scene[0],
+                                instruction=bank(c, part, config.seed + i, relation), part=part,
+                                seed=config.seed + i, params=params_of(i, config.pipeline_params()),
+                                suite="clutter", scene=scene, meant={"category": c, "relation": relation}))
+    if config.antipodal:
+        antipodal = config.pipeline_params(generator="antipodal")
+        trials += [replace(t, id=t.id.replace("main-", "antipodal-", 1), kind="antipodal",
+                           params=params_of(t.seed - config.seed, antipodal), level={"generator": "antipodal"})
+                   for t in trials if t.kind == "main"]
 
     def cycled(j):                       # the j-th paired trial: category, index within it
         return cats[j % len(cats)], j // len(cats)

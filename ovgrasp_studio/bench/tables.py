@@ -17,6 +17,7 @@ import numpy as np
 
 from ovgrasp_studio.bench import stats
 from ovgrasp_studio.bench.methods import LABELS, PAPER
+from ovgrasp_studio.bench.suite import SUITE_NAMES
 
 # Issue 18's targets for ours on the test split, strict SAR.
 TARGETS = {"seen": {"gsr": 0.90, "sar_strict": 0.85, "hmean_strict": 0.87},
@@ -111,7 +112,7 @@ def suite_table(rows: list[dict], methods) -> dict:
 def table2(rows: list[dict], methods, errors: int = 0) -> dict:
     """rows: one per main trial, {"trial", "category", "suite", "object", "part", "methods", "chance"}."""
     suites = {s: suite_table([r for r in rows if r["suite"] == s], methods)
-              for s in ("seen", "unseen") if any(r["suite"] == s and r["part"] is not None for r in rows)}
+              for s in SUITE_NAMES if any(r["suite"] == s and r["part"] is not None for r in rows)}
     out = {"suites": suites, "order": list(methods), "errors": errors,
            "rules": {"strict": f"both finger contacts within {stats.STRICT_M * 1000:g} mm of the asked part",
                      "2cm": f"both within {stats.PAPER_M * 100:g} cm (the paper's delta)"},

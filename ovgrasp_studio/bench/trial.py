@@ -39,7 +39,8 @@ def base_record(spec: dict) -> dict:
 
     return {"schema": SCHEMA, "trial": spec["id"], "kind": spec["kind"], "category": spec["category"],
             "object": spec["object"], "instruction": spec["instruction"], "part": spec["part"],
-            "seed": spec["seed"], "level": spec.get("level", {}), "session": None}
+            "seed": spec["seed"], "level": spec.get("level", {}), "session": None,
+            "suite": spec.get("suite") or "", "scene": list(spec.get("scene") or ()), "meant": spec.get("meant")}
 
 
 def error_record(spec: dict, message: str, wall_s: float | None = None) -> dict:
@@ -64,7 +65,7 @@ def run_trial(spec: dict, store_root: str) -> dict:
                    "error": None}
         if "occlusion" in result:
             record["occlusion"] = result["occlusion"]
-        record["asked"] = judge_asked(result["session"], store_root, spec["part"])
+        record["asked"] = judge_asked(result["session"], store_root, spec["part"], spec.get("meant"))
     except BaseException as exc:                       # noqa: BLE001 - a trial's failure is data
         if isinstance(exc, KeyboardInterrupt):
             raise
@@ -85,7 +86,7 @@ def run_trial(spec: dict, store_root: str) -> dict:
 def _grid_record(record: dict, result: dict, spec: dict, store_root: str, started: float) -> dict:
     from ovgrasp_studio.bench.judging import judge_g_star
 
-    verdict = judge_g_star(result["session"], store_root, spec["part"])
+    verdict = judge_g_star(result["session"], store_root, spec["part"], spec.get("meant"))
     record |= {"status": "ok", "session": result["session"], "failure_type": verdict["failure_type"],
                "best": verdict["best"], "success": verdict["success"], "timings_ms": result["timings_ms"],
                "asked": verdict, "judged": "g* alone", "error": None}
@@ -95,8 +96,9 @@ def _grid_record(record: dict, result: dict, spec: dict, store_root: str, starte
     return record
 
 
-def judge_asked(session_id: str, store_root: str, part: str | None) -> dict | None:
-    """g* judged against the part the trial asked (bench/judging.py); None when nothing was simulated."""
+def judge_asked(session_id: str, store_root: str, part: str | None, meant: dict | None = None) -> dict | None:
+    """g* judged against the part (and, in a scene, the object) the trial asked (bench/judging.py);
+    None when nothing was simulated."""
     from ovgrasp_studio.bench.judging import AskJudge
     from ovgrasp_studio.pipeline.live import LiveSession
 
@@ -104,7 +106,7 @@ def judge_asked(session_id: str, store_root: str, part: str | None) -> dict | No
     if live.outcomes is None:
         return None
     ranking = live.rank()
-    return AskJudge.of(live, part).verdict(ranking.best, ranking.mode)
+    return AskJudge.of(live, part, meant).verdict(ranking.best, ranking.mode)
 
 
 def _run(spec: dict, store_root: str) -> dict:
@@ -114,7 +116,11 @@ def _run(spec: dict, store_root: str) -> dict:
     from ovgrasp_studio.recording import record_result
 
     params = PipelineParams.from_dict(spec["params"])
-    source = Source.library(spec["object"])
+    if spec.get("mesh"):                             # a --mesh-dir object of the real suite
+        mesh = spec["mesh"]
+        source = Source.mesh(mesh["path"], parts=mesh["parts"], scale=mesh["scale"])
+    else:                                            # a library object, or a clutter scene of them
+        source = Source.library(list(spec["scene"]) if spec.get("scene") else spec["object"])
     grid = spec["kind"] in GRID_KINDS
     stop = "rank" if grid else None              # a grid trial simulates g* alone (judging.judge_g_star)
     options = dict(store_root=store_root, progress=False, models=models(), keep_sam_embeddings=False)

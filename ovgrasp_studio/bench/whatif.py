@@ -38,7 +38,7 @@ def load_engine(folder, progress: bool = False):
         for r in records:
             engine = SessionEngine(LiveSession.load(r["session"], folder.store_root))
             if engine.judged:
-                engine.semantic = AskJudge.of(engine.live, r["part"]).aligned["strict"]
+                engine.semantic = AskJudge.of(engine.live, r["part"], r.get("meant")).aligned["strict"]
             engines.append(engine)
             bar.update(1)
     return BatchEngine(engines)

@@ -35,9 +35,10 @@ benchmarks only) compares a result with the simulator's labels.
    camera's optical axis, else to the cloud's centroid), and the record says several objects
    stood there and the instruction named none.
 5. **By name** (``namer``, the pipeline's grounding/naming.py): where several objects may stand
-   there, each cluster is scored against the instruction's object word, and the relation or the
-   default rule chooses among the clusters within NAME_MARGIN of the best score ("the mug on the
-   left" among two mugs and a bowl: the two mugs, then the left one). Rendering each cluster as
+   there, each cluster is scored against the instruction's object word; without a relation the
+   best score is the target, with one the relation chooses among the two best and any within
+   NAME_MARGIN of the best ("the mug on the left" among two mugs and a bowl: the two mugs, then
+   the left one). Rendering each cluster as
    the views stage renders an instance and scoring its silhouettes named the right object in
    117 of 120 validation asks (scenes of 2-4 distinct categories; benchmarks/bench_naming.py);
    projecting a cluster onto the camera image and scoring that crop, tried before, got 10 of 35.
@@ -57,7 +58,7 @@ from ovgrasp_studio.errors import InvalidInputError
 PLANE_LABEL = -2      # per-point label of the support plane (and what lies below it)
 NOISE_LABEL = -1      # above the plane, in no cluster
 RELATIONS = ("left", "right", "front", "back", "nearest", "largest", "smallest")
-NAME_MARGIN = 0.05    # name scores this close to the best count as the named object (validation, docs/objects.md)
+NAME_MARGIN = 0.1     # with a relation: name scores this close to the best count as the named kind (bench_naming.py)
 
 
 @dataclass(frozen=True)
@@ -296,19 +297,29 @@ def _describe(points: np.ndarray, plane: np.ndarray | None) -> dict:
     return record
 
 
+def named_group(names: np.ndarray, margin: float = NAME_MARGIN) -> list[int]:
+    """The clusters a relation chooses among: the two best name scores (a relation says several
+    objects of the kind stand there) and any other within ``margin`` of the best."""
+    names = np.asarray(names, np.float64)
+    top = set(np.argsort(-names, kind="stable")[:2].tolist())
+    return sorted(top | set(np.flatnonzero(names >= names.max() - margin).tolist()))
+
+
 def pick(clusters: list[dict], relation: str | None, camera_pose=None,
-         names: np.ndarray | None = None) -> tuple[int | None, str, list[str]]:
-    """(index, rule, warnings) of the target instance among ``clusters`` (module docstring, 4.).
-    ``names``: each cluster's score against the instruction's object word (grounding.naming);
-    the relation, or the default rule, then chooses among the clusters within NAME_MARGIN of
-    the best of them."""
+         names: np.ndarray | None = None, margin: float = NAME_MARGIN) -> tuple[int | None, str, list[str]]:
+    """(index, rule, warnings) of the target instance among ``clusters`` (module docstring, 4.-5.).
+    ``names``: each cluster's score against the instruction's object word (grounding.naming):
+    without a relation the best of them is the target; with one, the relation chooses among
+    named_group's clusters."""
     if names is not None and len(clusters) > 1:
         names = np.asarray(names, np.float64)
-        named = [int(i) for i in np.flatnonzero(names >= names.max() - NAME_MARGIN)]
-        i, rule, warnings = pick([clusters[k] for k in named], relation, camera_pose)
         listed = ", ".join(f"{s:.3f}" for s in names)
-        return named[i], (f"by name: {len(named)} of {len(clusters)} clusters within {NAME_MARGIN} of the best "
-                          f"name score ({listed}); then {rule}"), warnings
+        if relation is None:
+            return int(np.argmax(names)), f"by name: the best name score ({listed})", []
+        named = named_group(names, margin)
+        i, rule, warnings = pick([clusters[k] for k in named], relation, camera_pose)
+        return named[i], (f"by name: {len(named)} of {len(clusters)} clusters named ({listed}); "
+                          f"then {rule}"), warnings
     if not clusters:
         return None, "none", []
     c = np.array([cl["centroid"] for cl in clusters], np.float64)

@@ -40,14 +40,36 @@ def _object(ctx: RunContext):
     return ctx.remember("object_model", load)
 
 
+def meant_index(ctx: RunContext, category: str | None, relation: str | None) -> int | None:
+    """The scene object (index into observation.json's object_names) that an ask for ``category``
+    with ``relation`` means, by the ground truth: the only object of that category; among several,
+    the one the relation names when the scene rule (perception.segment_scene.pick) is applied to
+    their ground-truth points; the only object of a one-object scene; else None."""
+    from ovgrasp_studio.perception.segment_scene import pick
+
+    scene = ctx.files.scene_cloud()
+    names = ctx.files.observation().get("object_names") or []
+    candidates = [i for i, n in enumerate(names) if n.split("/")[0] == category]
+    if len(candidates) == 1:
+        return candidates[0]
+    if len(candidates) > 1 and relation and scene is not None and scene.object_id is not None:
+        present = [i for i in candidates if (scene.object_id == i).any()]
+        truth = [{"points": int((scene.object_id == i).sum()),
+                  "centroid": scene.points[scene.object_id == i].mean(axis=0).tolist()} for i in present]
+        camera = ctx.files.observation().get("camera")
+        j, _, _ = pick(truth, relation, None if camera is None else np.asarray(camera["pose"]))
+        return present[j] if j is not None else None
+    return 0 if len(names) == 1 else None
+
+
 def instance_check(ctx: RunContext) -> dict | None:
     """Which object the method picked, which one the instruction meant, and the chosen instance's
     IoU with the picked object's ground-truth points in the scene cloud (evaluation only).
 
     The meant object: the only scene object of the instruction's category; among several of it,
     the one the instruction's relation names when the same rule (perception.segment_scene.pick) is
-    applied to the ground-truth objects; None when the instruction singles out none."""
-    from ovgrasp_studio.perception.segment_scene import evaluate, pick
+    applied to the ground-truth objects (meant_index); None when the instruction singles out none."""
+    from ovgrasp_studio.perception.segment_scene import evaluate
     from ovgrasp_studio.simulation.table import TABLE_TOP_Z
 
     record, scene, labels = ctx.files.segmentation(), ctx.files.scene_cloud(), ctx.files.scene_labels()
@@ -60,20 +82,7 @@ def instance_check(ctx: RunContext) -> dict | None:
     seg = SceneSegmentation(labels=labels, plane=None, table_z=None, clusters=[], chosen=record["chosen"], rule="")
     iou = evaluate(seg, scene.object_id)
     target = ctx.files.target(required=False) or {}
-    categories = [n.split("/")[0] for n in names]
-    candidates = [i for i, c in enumerate(categories) if c == target.get("object")]
-    meant = None
-    if len(candidates) == 1:
-        meant = candidates[0]
-    elif len(candidates) > 1 and target.get("relation"):
-        truth = [{"points": int((scene.object_id == i).sum()),
-                  "centroid": scene.points[scene.object_id == i].mean(axis=0).tolist()} for i in candidates
-                 if (scene.object_id == i).any()]
-        camera = ctx.files.observation().get("camera")
-        j, _, _ = pick(truth, target["relation"], None if camera is None else np.asarray(camera["pose"]))
-        meant = candidates[j] if j is not None else None
-    elif len(names) == 1:
-        meant = 0
+    meant = meant_index(ctx, target.get("object"), target.get("relation"))
     wrong = meant is not None and meant != picked
     return {"picked_object": names[picked] if picked < len(names) else None, "picked_index": picked,
             "meant_object": names[meant] if meant is not None else None, "wrong_object": bool(wrong),
