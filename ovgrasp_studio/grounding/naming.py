@@ -8,8 +8,9 @@ objects. This is the image the offline scorer was trained on; a cluster's projec
 camera image is not (an earlier attempt with those crops named the right object in 10 of 35
 validation asks, below chance).
 
-Measured on validation scenes of 2-4 distinct seen categories (benchmarks/bench_naming.py):
-see docs/objects.md, "Picking the named object".
+On 80 validation scenes of 2-4 seen-category objects (benchmarks/results/naming.md): the named
+object in 89.4 % of 189 asks (chance 26 %); with a namesake on the table, the object a relation
+names in 86 % of 200 asks. 2 views do as well as 4 (chosen there, with NAME_MARGIN).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
-NAMING_VIEWS = 4             # views per cluster
+NAMING_VIEWS = 2             # views per cluster (2 and 4 tie on validation: benchmarks/results/naming.md)
 NAMING_SIZE = 224            # pixels, each side
 
 

@@ -38,10 +38,11 @@ benchmarks only) compares a result with the simulator's labels.
    there, each cluster is scored against the instruction's object word; without a relation the
    best score is the target, with one the relation chooses among the two best and any within
    NAME_MARGIN of the best ("the mug on the left" among two mugs and a bowl: the two mugs, then
-   the left one). Rendering each cluster as
-   the views stage renders an instance and scoring its silhouettes named the right object in
-   117 of 120 validation asks (scenes of 2-4 distinct categories; benchmarks/bench_naming.py);
-   projecting a cluster onto the camera image and scoring that crop, tried before, got 10 of 35.
+   the left one). Rendering each cluster as the views stage renders an instance and scoring its
+   silhouettes picked the named object in 89.4 % of 189 asks on 80 validation scenes of 2-4
+   objects (chance 26 %), and the relation's object in 86 % of 200 namesake asks
+   (benchmarks/results/naming.md); projecting a cluster onto the camera image and scoring that
+   crop, tried before, got 10 of 35.
 
 ``table_z`` is the plane's height under the chosen instance's centroid (the world z at which
 the generator's table filter cuts), ``table_normal`` its unit normal.
@@ -58,7 +59,7 @@ from ovgrasp_studio.errors import InvalidInputError
 PLANE_LABEL = -2      # per-point label of the support plane (and what lies below it)
 NOISE_LABEL = -1      # above the plane, in no cluster
 RELATIONS = ("left", "right", "front", "back", "nearest", "largest", "smallest")
-NAME_MARGIN = 0.1     # with a relation: name scores this close to the best count as the named kind (bench_naming.py)
+NAME_MARGIN = 0.05    # with a relation: name scores this close to the best count as the named kind (naming.md)
 
 
 @dataclass(frozen=True)
