@@ -144,7 +144,7 @@ class BenchConfig:
         if self.mesh_dir and "real" not in self.suites:
             raise InvalidInputError("--mesh-dir adds objects to the real suite, which is not chosen",
                                     hint="add real to --suites")
-        if (self.steps_trials or self.robustness_trials) and not self.grid_categories:
+        if (self.steps_trials or self.robustness_trials) and not self.chosen_categories:
             raise InvalidInputError("Table IV and Fig. 2 trials cycle over the seen and unseen categories, and "
                                     "none is chosen", hint="add seen (or unseen) to --suites, or set "
                                                            "--steps-trials 0 --robustness-trials 0")
@@ -173,17 +173,12 @@ class BenchConfig:
 
     @property
     def chosen_categories(self) -> tuple[str, ...]:
-        """The categories the seen / unseen trials ask about: the given ones (of those suites, when
-        the bank asks), else every one of the suites."""
+        """The categories the seen / unseen trials (and Table IV, Fig. 2) ask about: the given ones
+        (of those suites, when the bank asks), else every one of the suites."""
         if self.instructions == "fixed":
             return self.categories or tuple(INSTRUCTIONS)
         pool = self.categories or tuple(_library_categories())
         return tuple(c for c in pool if category_suite(c) in self.suites)
-
-    @property
-    def grid_categories(self) -> tuple[str, ...]:
-        """Table IV and Fig. 2 cycle over the seen / unseen categories."""
-        return self.chosen_categories
 
     @property
     def clutter_categories(self) -> tuple[str, ...]:
@@ -221,7 +216,8 @@ class Trial:
     id: str
     kind: str                    # main | antipodal | steps | visible | density | noise
     category: str
-    object: str                  # the asked object (clutter: the asked instance, or its first namesake)
+    object: str                  # the asked object (clutter: the scene's first; with a relation the judge finds
+                                 # which of the namesakes it names)
     instruction: str
     part: str | None             # the part the judge measures against (None: the whole object)
     seed: int
@@ -231,10 +227,6 @@ class Trial:
     scene: tuple[str, ...] = ()  # clutter: every object on the table, the asked one first
     meant: dict | None = None    # clutter: {"category", "relation"}: what the judge finds by the ground truth
     mesh: dict | None = None     # real, a --mesh-dir object: Source.mesh's arguments {"path", "parts", "scale"}
-
-    @property
-    def row_suite(self) -> str:
-        return self.suite or category_suite(self.category)
 
     def to_dict(self) -> dict:
         return asdict(self)
