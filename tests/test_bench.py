@@ -63,6 +63,20 @@ def test_the_bank_asks_every_labelled_part_and_the_whole_object_in_split_phrasin
     assert v2.suites == ("seen", "unseen") and {t.suite for t in build_trials(v2)} == {"seen", "unseen"}
 
 
+def test_a_run_may_grow_but_never_change_a_trial_it_has():
+    from dataclasses import replace
+
+    from ovgrasp_studio.bench.results import extends
+
+    assert extends(TINY, replace(TINY, robustness_trials=3, steps_trials=2, trials_per_category=2))
+    assert extends(TINY, replace(TINY, suites=("seen", "unseen", "clutter")))
+    assert not extends(TINY, replace(TINY, trials_per_category=1, steps_trials=0))       # it would lose trials
+    assert extends(TINY, replace(TINY, categories=("hammer", "box", "mug")))            # its one grid trial stays
+    three = replace(TINY, steps_trials=3)                        # the third grid trial would change category
+    assert not extends(three, replace(three, categories=("hammer", "box", "mug")))
+    assert not extends(TINY, replace(TINY, seed=1))
+
+
 def test_clutter_scenes_put_the_asked_object_among_others_and_a_namesake_needs_a_relation():
     from ovgrasp_studio.grounding.instruction import make_parser
     from ovgrasp_studio.objects.splits import HELDOUT_CATEGORIES

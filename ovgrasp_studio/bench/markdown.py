@@ -89,15 +89,22 @@ def table3_md(t3: dict) -> list[str]:
                         "tests nothing semantic.", ""]
 
 
+def _n(row: dict) -> str:
+    """A cell's trial count: part asks, and the whole-object asks kept apart."""
+    whole = row.get("whole_object") or {}
+    return f"{row['n']}" + (f" (+{whole['n']} whole-object, GSR {pct(whole['gsr'])})" if whole.get("n") else "")
+
+
 def table4_md(t4: dict) -> list[str]:
-    lines = ["## Table IV: denoising steps T × sampler (separate sessions, re-generated and re-simulated)", "",
+    lines = ["## Table IV: denoising steps T × sampler (a session per trial; g* simulated alone)", "",
+             "Figures over the trials asking for a part; n counts them (whole-object asks apart).", "",
              "| sampler | T | GSR % | SAR % strict | denoising ms | n | paper GSR / SAR (2 cm) / ms (T, DDPM) |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for c in t4["cells"]:
         p = t4["paper_ddpm"].get(str(c["steps"]))
         paper = f"{p['gsr']} / {p['sar']} / {p['ms']}" if p else ""
         ms = "–" if c["denoise_ms"] is None else f"{c['denoise_ms']:.0f}"
-        lines.append(f"| {c['sampler']} | {c['steps']} | {pct(c['gsr'])} | {pct(c['sar_strict'])} | {ms} | {c['n']} "
+        lines.append(f"| {c['sampler']} | {c['steps']} | {pct(c['gsr'])} | {pct(c['sar_strict'])} | {ms} | {_n(c)} "
                      f"| {paper} |")
     return lines + [""]
 
@@ -105,16 +112,16 @@ def table4_md(t4: dict) -> list[str]:
 def robustness_md(rob: dict) -> list[str]:
     lines = ["## Fig. 2: robustness", "", "| visible surface ratio | GSR % | SAR % strict | H-Mean % strict | n |",
              "| --- | --- | --- | --- | --- |"]
-    lines += [f"| {r['visible_ratio']:.2f} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} | {r['n']} |"
+    lines += [f"| {r['visible_ratio']:.2f} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} | {_n(r)} |"
               for r in rob["visible_surface"]]
     lines += ["", "| points | GSR % | SAR % strict | H-Mean % strict | n |", "| --- | --- | --- | --- | --- |"]
-    lines += [f"| {r['n_points']} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} | {r['n']} |"
+    lines += [f"| {r['n_points']} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} | {_n(r)} |"
               for r in rob["point_density"]]
     if rob.get("depth_noise"):
         lines += ["", "| depth noise (x sensor model) | GSR % | SAR % strict | H-Mean % strict | n |",
                   "| --- | --- | --- | --- | --- |"]
         lines += [f"| {r['depth_noise_scale']:g} | {pct(r['gsr'])} | {pct(r['sar_strict'])} | {pct(r['hmean_strict'])} "
-                  f"| {r['n']} |" for r in rob["depth_noise"]]
+                  f"| {_n(r)} |" for r in rob["depth_noise"]]
     return lines + [""]
 
 

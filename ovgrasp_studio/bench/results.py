@@ -46,6 +46,15 @@ def _trial_file(path: Path, trial_id: str) -> Path:
     return path / TRIALS_DIR / f"{trial_id}.json"
 
 
+def extends(old: BenchConfig, new: BenchConfig) -> bool:
+    """``new`` has every trial of ``old``, each exactly as it was (more trials per category, Table IV
+    or Fig. 2 switched on, another suite): the run grows and nothing it finished changes."""
+    if old.run_settings() != new.run_settings():
+        return False
+    grown = {t.id: t.to_dict() for t in build_trials(new)}
+    return all(grown.get(t.id) == t.to_dict() for t in build_trials(old))
+
+
 class ResultsFolder:
     def __init__(self, path, run: dict):
         self.path = Path(path)
@@ -122,7 +131,8 @@ class ResultsFolder:
     # --- writing -------------------------------------------------------------------------
     @classmethod
     def for_run(cls, path, config: BenchConfig, store_root, *, command: str, machine: dict) -> "ResultsFolder":
-        """Create the folder, or resume the run in it: same settings required, counts may change."""
+        """Create the folder, or resume the run in it with the same configuration, or extend it
+        with one that keeps every one of its trials as it is (``extends``): a run in parts."""
         path = Path(path).expanduser()
         path.mkdir(parents=True, exist_ok=True)
         run_file = path / RUN_FILE
@@ -139,7 +149,7 @@ class ResultsFolder:
                         f"{path} holds a run with other settings ({', '.join(changed)} differ)",
                         hint="resume with the same settings (only the trial counts and categories may change), "
                              "or pick a new --out")
-                if old_config.to_dict() != config.to_dict():
+                if old_config.to_dict() != config.to_dict() and not extends(old_config, config):
                     old_d, new_d = old_config.flat(), config.flat()
                     changed = ", ".join(f"{k} {old_d[k]!r} -> {new_d[k]!r}" for k in sorted(new_d)
                                         if old_d.get(k) != new_d[k])
@@ -147,6 +157,7 @@ class ResultsFolder:
                         f"{path} holds a {old.get('status', 'running')} run of another configuration ({changed}); "
                         "refusing to rewrite it",
                         hint=f"resume it with its own command ({old.get('resume_command') or 'see its run.json'}), "
+                             "extend it with one that only adds trials (every trial it has stays as it is), "
                              "or give a new --out for this configuration")
                 if str(Path(store_root).resolve()) != old["store"]:
                     raise InvalidInputError(f"{path}'s sessions are in {old['store']}, not {store_root}",

@@ -172,15 +172,24 @@ def _mean(values):
     return float(np.mean(values)) if values else None
 
 
+def part_ask_metrics(records: list[dict]) -> dict:
+    """A Table IV / Fig. 2 cell as Table II counts it: the figures over the trials that asked for a
+    part, whole-object asks beside them (GSR only), so they cannot lift SAR."""
+    whole = [record_verdict(r) for r in records if r["part"] is None]
+    m = metrics([record_verdict(r) for r in records if r["part"] is not None])
+    return m | {"whole_object": {"n": len(whole), "gsr": metrics(whole)["gsr"] if whole else None}}
+
+
 def table4(records: list[dict]) -> dict:
     cells: dict[tuple, list] = {}
     for r in records:
         cells.setdefault((r["level"]["sampler"], r["level"]["steps"]), []).append(r)
     out = {"cells": [], "paper_ddpm": {str(t): dict(zip(("gsr", "sar", "ms"), v)) for t, v in PAPER_TABLE4.items()}}
     for (sampler, steps), recs in sorted(cells.items()):
-        m = metrics([record_verdict(r) for r in recs])
+        m = part_ask_metrics(recs)
         out["cells"].append({"sampler": sampler, "steps": steps, "n": m["n"], "gsr": m["gsr"],
                              "sar_strict": m["sar_strict"], "sar_2cm": m["sar_2cm"], "hmean_strict": m["hmean_strict"],
+                             "whole_object": m["whole_object"],
                              "denoise_ms": _mean([r["timings_ms"].get("generate") for r in recs]),
                              "encode_ms": _mean([r["timings_ms"].get("encode") for r in recs])})
     return out
@@ -193,9 +202,10 @@ def robustness(visible: list[dict], density: list[dict], noise: list[dict] = ())
             groups.setdefault(r["level"][key], []).append(r)
         rows = []
         for level, recs in sorted(groups.items(), reverse=True):
-            m = metrics([record_verdict(r) for r in recs])
+            m = part_ask_metrics(recs)
             row = {key: level, "n": m["n"], "gsr": m["gsr"], "sar_strict": m["sar_strict"], "sar_2cm": m["sar_2cm"],
-                   "hmean_strict": m["hmean_strict"], "failure_types": m["failure_types"]}
+                   "hmean_strict": m["hmean_strict"], "failure_types": m["failure_types"],
+                   "whole_object": m["whole_object"]}
             if key == "visible_ratio":
                 row["kept_fraction"] = _mean([(r.get("occlusion") or {}).get("kept", 1) /
                                               max((r.get("occlusion") or {}).get("observed", 1), 1) for r in recs])
