@@ -211,6 +211,21 @@ def test_table2_is_strict_first_per_suite_with_intervals_chance_and_paired_tests
         ("mug", "(whole object)", 10), ("mug", "handle", 30), ("kettle", "spout", 6)]
 
 
+def test_a_trial_that_found_no_table_counts_as_no_grasp_for_every_row():
+    from ovgrasp_studio.bench.run import _no_candidate_row
+    from ovgrasp_studio.bench.suite import category_suite
+
+    record = {"trial": "main-clutter-pan-0002", "category": "pan", "suite": "clutter", "object": "pan/042",
+              "part": "handle", "instruction": "grasp the pan by its handle", "no_candidates": True}
+    rows = [_no_candidate_row(record, ("ours", "geometry-only"), None, category_suite)]
+    rows += [_row(i, "pan", "handle", (True,), (True,)) for i in range(3)]
+    for r in rows[1:]:
+        r["suite"] = "clutter"
+    clutter = table2(rows, ("ours", "geometry-only"))["suites"]["clutter"]
+    assert clutter["n_trials"] == 4 and clutter["methods"]["ours"]["gsr"] == 0.75          # counted, as a miss
+    assert clutter["methods"]["ours"]["failure_types"]["no_grasp"] == 1
+
+
 def test_pareto():
     pts = [{"gsr": 0.9, "sar": 0.5}, {"gsr": 0.8, "sar": 0.8}, {"gsr": 0.7, "sar": 0.7}, {"gsr": 0.8, "sar": 0.8}]
     assert pareto(pts) == [{"gsr": 0.8, "sar": 0.8}, {"gsr": 0.9, "sar": 0.5}]

@@ -87,6 +87,18 @@ def refuse_other_protocol(out) -> None:
                  "in a new --out (docs/simulation.md, 'Protocols')")
 
 
+def _no_candidate_row(r: dict, methods, pair: dict | None, category_suite) -> dict:
+    """A main trial whose method stopped before any candidate (the scene segmentation found no
+    table): every row of its session gives no grasp, and its pool holds nothing held. The paired
+    antipodal trial saw the same observation, so it stopped there too."""
+    from ovgrasp_studio.bench.judging import AskJudge
+
+    return {"trial": r["trial"], "category": r["category"], "suite": r.get("suite") or category_suite(r["category"]),
+            "object": r["object"], "part": r["part"], "instruction": r["instruction"], "session": None,
+            "antipodal_session": pair and pair.get("session"), "methods": {m: AskJudge.no_grasp() for m in methods},
+            "chance": {"held": 0, "strict": 0, "paper": 0}}
+
+
 def main_rows(folder: ResultsFolder, methods, progress: bool = False,
               ranking_changes: dict | None = None) -> tuple[list[dict], dict]:
     """Per main trial: every method's verdict against the asked part, with the paired antipodal
@@ -112,8 +124,11 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
     bar = progress_bar(len(records), "re-ranking sessions", unit="session", enabled=progress)
     for r in records:
         bar.update(1)
-        live = load(r)
         pair = antipodal.get(r["trial"])
+        if r.get("no_candidates"):          # the method gave no grasp before any candidate existed (no table)
+            rows.append(_no_candidate_row(r, methods, pair, category_suite))
+            continue
+        live = load(r)
         paired = None if pair is None else (NO_CANDIDATES if pair.get("no_candidates") else load(pair))
         meant = r.get("meant")
         judge = AskJudge.of(live, r["part"], meant)      # once: the methods' verdicts and the chance counts

@@ -70,8 +70,11 @@ def run_trial(spec: dict, store_root: str) -> dict:
         if isinstance(exc, KeyboardInterrupt):
             raise
         from ovgrasp_studio.generation.antipodal_cloud import NoAntipodalPairError
+        from ovgrasp_studio.perception.segment_scene import NoSupportPlaneError
 
-        if isinstance(exc, NoAntipodalPairError):      # the baseline's answer, not a crash: no grasp
+        # the method's answer on this view, not a crash: no grasp (the antipodal baseline found no
+        # contact pair; the scene segmentation found no table under a crowded scene)
+        if isinstance(exc, (NoAntipodalPairError, NoSupportPlaneError)):
             record |= {"status": "ok", "no_candidates": True, "failure_type": "no_grasp", "success": False,
                        "asked": {"best": None, "success": False, "strict": False, "paper": False,
                                  "failure_type": "no_grasp", "mode": None}, "error": None, "note": exc.message}

@@ -27,7 +27,9 @@ def load_engine(folder, progress: bool = False):
     from ovgrasp_studio.pipeline.live import LiveSession
     from ovgrasp_studio.pipeline.whatif import BatchEngine, SessionEngine
 
-    records = [r for r in folder.ok_records("main") if r["part"] is not None]
+    # trials that stopped before any candidate (no table found) have no session to re-rank: they
+    # give no grasp at every setting, and are left out of what-ifs and sweeps (run.py counts them)
+    records = [r for r in folder.ok_records("main") if r["part"] is not None and r["session"] is not None]
     if not records:
         raise InvalidInputError(f"{folder.path} has no finished main trials to re-score",
                                 hint="run (or resume) it first: ovgrasp-studio bench run --out ...")

@@ -56,6 +56,11 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 
+class NoSupportPlaneError(InvalidInputError):
+    """The cloud shows no table the objects stand on (require_plane): the rule's answer on this
+    view, which a benchmark counts as the method giving no grasp, not as a broken trial."""
+
+
 PLANE_LABEL = -2      # per-point label of the support plane (and what lies below it)
 NOISE_LABEL = -1      # above the plane, in no cluster
 RELATIONS = ("left", "right", "front", "back", "nearest", "largest", "smallest")
@@ -385,7 +390,7 @@ def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pos
     if plane is None:
         reason = sigma
         if require_plane:
-            raise InvalidInputError(reason, hint="aim the camera so the table shows around the objects, or pass "
+            raise NoSupportPlaneError(reason, hint="aim the camera so the table shows around the objects, or pass "
                                                  "a cloud of the object alone (it is then used whole)")
         return _whole(pts, reason)
     dist = pts @ plane[:3] + plane[3]
@@ -406,7 +411,7 @@ def segment_scene(points: np.ndarray, *, relation: str | None = None, camera_pos
                       f"what stands on it in {sectors} of {SECTORS} directions (at least "
                       f"{params.min_support_sectors} needed); it looks like a face of the object, not a table")
             if require_plane:
-                raise InvalidInputError(reason, hint="aim the camera so the table shows around the objects, or "
+                raise NoSupportPlaneError(reason, hint="aim the camera so the table shows around the objects, or "
                                                      "pass a cloud of the object alone (it is then used whole)")
             return _whole(pts, reason)
     n_clusters = int(labels.max()) + 1 if (labels >= 0).any() else 0
