@@ -482,6 +482,7 @@ def test_real_and_clutter_trials_are_reported_apart_and_a_grasp_on_another_objec
     assert set(t2["suites"]) == {"real", "clutter"} and t2["suites"]["clutter"]["methods"]["ours"]["n"] >= 3
     t3 = json.loads((out / "table3.json").read_text())
     assert {r["suite"] for r in t3["rows"]} == {"real", "clutter"}
+    assert sum(r["n"] for r in t3["rows"]) == 8                        # a mug of each suite, never both in one row
     clutter = [r for r in records if r["suite"] == "clutter"]
     assert any(r["meant"]["relation"] for r in clutter)                 # trial 3 tells two mugs apart
     for r in clutter:

@@ -158,7 +158,7 @@ def table3(rows: list[dict], methods) -> dict:
     keys = sorted({(r["suite"], r["category"], r["part"] or WHOLE) for r in rows})
     out = {"rows": []}
     for suite, category, part in keys:
-        sub = [r for r in rows if r["category"] == category and (r["part"] or WHOLE) == part]
+        sub = [r for r in rows if (r["suite"], r["category"], r["part"] or WHOLE) == (suite, category, part)]
         present = [m for m in methods if any(m in r["methods"] for r in sub)]
         out["rows"].append({"suite": suite, "category": category, "part": part, "n": len(sub),
                             "chance": chance(sub),
@@ -233,7 +233,8 @@ def qgeo_accuracy(q: np.ndarray, success: np.ndarray, threshold: float = 0.5) ->
 
 
 def latency(records: list[dict]) -> dict:
-    keys = sorted({k for r in records for k in r.get("timings_ms", {})})
+    records = [r for r in records if r.get("timings_ms")]     # a trial that stopped before any stage ran has none
+    keys = sorted({k for r in records for k in r["timings_ms"]})
     stage = {k: _mean([r["timings_ms"].get(k) for r in records]) for k in keys}
     median = {k: float(np.median([r["timings_ms"][k] for r in records if r["timings_ms"].get(k) is not None]))
               for k in keys if any(r["timings_ms"].get(k) is not None for r in records)}
