@@ -75,7 +75,7 @@ def test_ray_runs_the_same_trials_on_a_local_instance(tmp_path):
         assert by_id["a"]["status"] == by_id["b"]["status"] == "ok", records
         assert by_id["a"]["pid"] != os.getpid()
         assert by_id["boom"]["status"] == "error" and "ray task failed" in by_id["boom"]["error"]
-        tiny = BenchConfig(categories=("box",), trials_per_category=1,
+        tiny = BenchConfig(categories=("box",), suites=("seen",), trials_per_category=1,
                            pipeline=BenchConfig().pipeline_params(candidates=8, steps=3, n_views=2))
         (real,) = RayExecutor().map([t.to_dict() for t in build_trials(tiny)], str(tmp_path))
         assert real["status"] == "ok", real.get("traceback")

@@ -195,7 +195,7 @@ def test_the_default_out_is_a_new_folder_never_the_committed_results(tmp_path, m
 @pytest.mark.parametrize("change", [
     {"categories": ("box",)},                         # fewer categories
     {"trials_per_category": 1},                       # fewer trials
-    {"trials_per_category": 3},                       # more: still another configuration
+    {"suites": ("seen", "unseen")},                   # fewer suites
 ])
 def test_another_configuration_never_rewrites_a_run(tmp_path, change):
     out, store = tmp_path / "run", tmp_path / "s"
@@ -212,6 +212,11 @@ def test_another_configuration_never_rewrites_a_run(tmp_path, change):
     again = ResultsFolder.for_run(out, TINY, store, command="y", machine={"date": "later"})   # the same: resumes
     again.release()
     assert json.loads((out / "run.json").read_text())["resumed"] == 1
+    more = BenchConfig.from_dict(TINY.to_dict() | {"trials_per_category": 3})     # only adds trials: extends it
+    grown = ResultsFolder.for_run(out, more, store, command="z", machine={"date": "later"})
+    grown.release()
+    run = json.loads((out / "run.json").read_text())
+    assert run["resumed"] == 2 and run["config"]["trials_per_category"] == 3 and run["status"] == "running"
 
 
 # --- processes end with the bench ---------------------------------------------------------------

@@ -89,7 +89,7 @@ def test_datagen_then_train_one_step_then_a_tiny_bench(tmp_path, capsys):
     record = _json(capsys)
     assert record["steps"] == 1 and weights.exists() and record["batch_size"] == 1
     out = str(tmp_path / "bench")
-    assert main(["bench", "run", "--out", out, "--categories", "box", "--trials-per-category", "1",
+    assert main(["bench", "run", "--out", out, "--categories", "box", "--suites", "seen", "--trials-per-category", "1",
                  "--candidates", "4", "--steps", "2", "--views", "2", "--executor", "serial",
                  "--store", str(tmp_path / "s"), "--json"]) == 0
     assert _json(capsys)["trials"]["ok"] == 1
