@@ -11,9 +11,11 @@ Files (``stages/segment_scene/``, through pipeline/files):
                       for the judge only)
 
 The rule is perception/segment_scene.py's (plane fit, removal, DBSCAN, pick); nothing of it reads
-ground truth. Where several objects may stand there, pick first keeps the clusters the scorer
-finds to be the instruction's object (grounding/naming.py), then applies the relation. table_z and the table normal come from the fit, so the generator's table filter
-uses the fitted table for library objects, user meshes and sensor clouds alike. A session made
+ground truth. Where several objects may stand there, the instruction's object word picks first
+(grounding/naming.py scores each cluster with the session's scorer: the best one, or with a
+relation the namesakes the relation then chooses among). table_z and the table normal come from
+the fit, so the generator's table filter uses the fitted table for library objects, user meshes
+and sensor clouds alike. A session made
 before this stage (its observe stage holds the object's cloud alone) gets a record saying so and
 keeps that cloud; its table_z is then unknown (None).
 """
