@@ -264,3 +264,20 @@ def test_a_dataset_written_with_fewer_failure_reasons_still_reads_by_name(tiny, 
     with pytest.raises(InvalidInputError, match="other reason or kind codes"):
         read_instance(root, "train", "box/000")
     assert set(before) <= set(REASONS)
+
+
+def _starts_a_child(x: int) -> tuple[int, bool]:
+    import multiprocessing as mp
+
+    child = mp.get_context("spawn").Process(target=abs, args=(x,))
+    child.start()
+    child.join()
+    return x, child.exitcode == 0
+
+
+def test_datagen_workers_may_start_a_child_process():
+    """An instance's first trial starts CoACD's crash-guard child (objects/collision.py): datagen's
+    workers must not be daemonic, or every instance without a cached hull fails."""
+    from ovgrasp_studio.datagen.generate import map_unordered
+
+    assert sorted(map_unordered(_starts_a_child, [1, 2, 3], workers=2)) == [(1, True), (2, True), (3, True)]

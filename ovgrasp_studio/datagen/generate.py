@@ -93,6 +93,22 @@ def _work(task: tuple[str, str, str, DatagenConfig, int]) -> tuple[str, str, dic
         return split, name, None, traceback.format_exc(limit=8)
 
 
+
+def map_unordered(fn, tasks: list, workers: int):
+    """``fn`` over ``tasks`` in ``workers`` processes, results as they finish. The workers are not
+    daemonic (concurrent.futures, not multiprocessing.Pool): an instance's first trial may start a
+    child of its own (CoACD's crash guard in objects/collision.py), which a daemonic pool worker
+    may not, so every instance without a cached hull failed there."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    pool = ProcessPoolExecutor(workers, mp_context=ctx)
+    try:
+        for future in as_completed([pool.submit(fn, task) for task in tasks]):
+            yield future.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
 def generate_dataset(
     out_dir,
     *,
@@ -165,10 +181,8 @@ def generate_dataset(
             for task in todo:
                 collect(_work(task))
         elif todo:
-            ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-            with ctx.Pool(workers) as pool:
-                for result in pool.imap_unordered(_work, todo, chunksize=1):
-                    collect(result)
+            for result in map_unordered(_work, todo, workers):
+                collect(result)
     finally:
         bar.close()
         summary.seconds = round(time.perf_counter() - started, 3)
