@@ -2,7 +2,9 @@
 
     suite.py      BenchConfig and the trial list (benchmark v2's bank, or v1's fixed table)
     instructions.py  the template bank: every part, many phrasings, test-only templates
-    judging.py    g* judged against the asked part: strict 5 mm and the paper's 2 cm, chance counts
+    scenes.py     what the real and clutter suites put on the table
+    mesh_dir.py   a folder of the user's own meshes for the real suite (--mesh-dir)
+    judging.py    g* judged against the asked part (and object): strict 5 mm and 2 cm, chance counts
     stats.py      instance-clustered bootstrap intervals and paired sign-flip tests
     trial.py      one trial = one pipeline session (what every executor runs)
     executor.py   serial, local processes (default), Ray
