@@ -1,6 +1,6 @@
 """The datagen driver: many instances on all cores, resumable, with a progress bar.
 
-One instance is one task in a multiprocessing pool; each worker runs its instance's trials
+One instance is one task in a process pool (map_unordered); each worker runs its instance's trials
 sequentially (no nested pools) and writes the instance's files itself, atomically, so a
 killed run loses at most the instances in flight. A finished instance whose config digest
 matches is skipped on the next run; one made with another config stops the run (or is
