@@ -144,11 +144,8 @@ def time_browser(source: Path, bases: list[str], total: int = 1000, repeats: int
     """The browser's first page over a store of ``total`` sessions (hard-linked copies of
     ``bases``, in a store of its own): cold (thumbnails made for the rows shown), then warm (read
     from each session's cache); then a page turn, cold and warm."""
-    from support.studio import link_session
 
-    from ovgrasp_studio.notebook.browser import FailureBrowser
     from ovgrasp_studio.pipeline.index_summary import refresh
-    from ovgrasp_studio.session import SessionStore
 
     import ovgrasp_studio.report.render3d  # noqa: F401  (MuJoCo and the report: a notebook imported them already)
     import ovgrasp_studio.report.thumbnails  # noqa: F401
