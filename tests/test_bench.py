@@ -213,11 +213,10 @@ def test_table2_is_strict_first_per_suite_with_intervals_chance_and_paired_tests
 
 def test_a_trial_that_found_no_table_counts_as_no_grasp_for_every_row():
     from ovgrasp_studio.bench.run import _no_candidate_row
-    from ovgrasp_studio.bench.suite import category_suite
 
     record = {"trial": "main-clutter-pan-0002", "category": "pan", "suite": "clutter", "object": "pan/042",
               "part": "handle", "instruction": "grasp the pan by its handle", "no_candidates": True}
-    rows = [_no_candidate_row(record, ("ours", "geometry-only"), None, category_suite)]
+    rows = [_no_candidate_row(record, ("ours", "geometry-only"), None)]
     rows += [_row(i, "pan", "handle", (True,), (True,)) for i in range(3)]
     for r in rows[1:]:
         r["suite"] = "clutter"

@@ -76,7 +76,7 @@ def _settings(folder: Path) -> dict:
     return data
 
 
-def _one_mesh(folder: Path, stem: str | None = None) -> list[Path]:
+def _meshes(folder: Path, stem: str | None = None) -> list[Path]:
     from ovgrasp_studio.objects.mesh_io import MESH_SUFFIXES
 
     return sorted(p for p in folder.iterdir() if p.suffix.lower() in MESH_SUFFIXES
@@ -87,7 +87,7 @@ def read_object(folder: Path) -> UserObject:
     from ovgrasp_studio.objects.importer import import_mesh
     from ovgrasp_studio.pipeline.source import check_part_name
 
-    meshes = [_no_link(p) for p in _one_mesh(folder, "mesh")]
+    meshes = [_no_link(p) for p in _meshes(folder, "mesh")]
     if len(meshes) != 1:
         raise InvalidInputError(f"{folder} holds {len(meshes)} files named mesh.<ext>; one object mesh is needed",
                                 hint=f"lay the folder out as {EXAMPLE}")
@@ -95,7 +95,7 @@ def read_object(folder: Path) -> UserObject:
     part_files = {}
     if parts_folder.exists():
         _no_link(parts_folder)
-        for p in _one_mesh(parts_folder):
+        for p in _meshes(parts_folder):
             part_files[check_part_name(p.stem)] = _no_link(p)
     settings = _settings(folder)
     scale = float(settings.get("scale", 1.0))

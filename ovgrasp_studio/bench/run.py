@@ -87,13 +87,20 @@ def refuse_other_protocol(out) -> None:
                  "in a new --out (docs/simulation.md, 'Protocols')")
 
 
-def _no_candidate_row(r: dict, methods, pair: dict | None, category_suite) -> dict:
+def _row_suite(r: dict) -> str:
+    """A trial record's suite (records made before suites were kept: its category's)."""
+    from ovgrasp_studio.bench.suite import category_suite
+
+    return r.get("suite") or category_suite(r["category"])
+
+
+def _no_candidate_row(r: dict, methods, pair: dict | None) -> dict:
     """A main trial whose method stopped before any candidate (the scene segmentation found no
     table): every row of its session gives no grasp, and its pool holds nothing held. The paired
     antipodal trial saw the same observation, so it stopped there too."""
     from ovgrasp_studio.bench.judging import AskJudge
 
-    return {"trial": r["trial"], "category": r["category"], "suite": r.get("suite") or category_suite(r["category"]),
+    return {"trial": r["trial"], "category": r["category"], "suite": _row_suite(r),
             "object": r["object"], "part": r["part"], "instruction": r["instruction"], "session": None,
             "antipodal_session": pair and pair.get("session"), "methods": {m: AskJudge.no_grasp() for m in methods},
             "chance": {"held": 0, "strict": 0, "paper": 0}}
@@ -104,7 +111,6 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
     """Per main trial: every method's verdict against the asked part, with the paired antipodal
     trial's rows when it ran; and Q_geo's predictions against MuJoCo (diffusion candidates)."""
     from ovgrasp_studio.bench.judging import AskJudge
-    from ovgrasp_studio.bench.suite import category_suite
     from ovgrasp_studio.pipeline.live import LiveSession
     from ovgrasp_studio.progress import bar as progress_bar
     from ovgrasp_studio.simulation.table import BELOW_TABLE
@@ -126,14 +132,13 @@ def main_rows(folder: ResultsFolder, methods, progress: bool = False,
         bar.update(1)
         pair = antipodal.get(r["trial"])
         if r.get("no_candidates"):          # the method gave no grasp before any candidate existed (no table)
-            rows.append(_no_candidate_row(r, methods, pair, category_suite))
+            rows.append(_no_candidate_row(r, methods, pair))
             continue
         live = load(r)
         paired = None if pair is None else (NO_CANDIDATES if pair.get("no_candidates") else load(pair))
         meant = r.get("meant")
         judge = AskJudge.of(live, r["part"], meant)      # once: the methods' verdicts and the chance counts
-        rows.append({"trial": r["trial"], "category": r["category"],
-                     "suite": r.get("suite") or category_suite(r["category"]),
+        rows.append({"trial": r["trial"], "category": r["category"], "suite": _row_suite(r),
                      "object": r["object"], "part": r["part"], "instruction": r["instruction"],
                      "session": r["session"], "antipodal_session": pair and pair["session"],
                      "methods": method_verdicts(live, r["part"], methods, ranking_changes, antipodal=paired,

@@ -17,7 +17,10 @@ import numpy as np
 
 from ovgrasp_studio.errors import InvalidInputError
 
-RELATIONS = ("left", "right", "nearest", "largest", "smallest")    # bench/suite.RELATION_WORDS asks them
+# the relation that tells two instances of the asked category apart, and the word it is asked with
+RELATION_WORDS = {"left": "leftmost", "right": "rightmost", "nearest": "nearest", "largest": "biggest",
+                  "smallest": "smallest"}
+RELATIONS = tuple(RELATION_WORDS)
 
 
 @dataclass(frozen=True)

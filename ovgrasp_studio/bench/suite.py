@@ -59,9 +59,6 @@ INSTRUCTION_SETS = ("bank", "fixed")
 CATEGORY_SUITES = ("seen", "unseen")             # training categories / held-out (zero-shot) ones
 SCENE_SUITES = ("real", "clutter")               # packaged and user meshes / multi-object scenes
 SUITE_NAMES = CATEGORY_SUITES + SCENE_SUITES
-# clutter: the relation that tells two instances of the asked category apart, and the word it is asked with
-RELATION_WORDS = {"left": "leftmost", "right": "rightmost", "nearest": "nearest", "largest": "biggest",
-                  "smallest": "smallest"}
 STEPS_GRID = (5, 10, 25, 50, 100)                # Table IV
 VISIBLE_RATIOS = (1.0, 0.8, 0.6, 0.4)            # Fig. 2a: fraction of the observed surface kept
 DENSITIES = (1024, 512, 256, 128)                # Fig. 2b: points in the cloud
@@ -266,7 +263,7 @@ def instances(suite: str, category: str) -> list[str]:
 def build_trials(config: BenchConfig) -> list[Trial]:
     """Every trial of the configuration, in a fixed order (main: seen / unseen, real, clutter;
     antipodal; Table IV; Fig. 2)."""
-    from ovgrasp_studio.bench.scenes import clutter_scene, real_objects
+    from ovgrasp_studio.bench.scenes import RELATION_WORDS, clutter_scene, real_objects
 
     cats = list(config.chosen_categories)
     pools: dict[str, list[str]] = {}

@@ -69,6 +69,7 @@ def run_trial(spec: dict, store_root: str) -> dict:
     except BaseException as exc:                       # noqa: BLE001 - a trial's failure is data
         if isinstance(exc, KeyboardInterrupt):
             raise
+        from ovgrasp_studio.bench.judging import AskJudge
         from ovgrasp_studio.generation.antipodal_cloud import NoAntipodalPairError
         from ovgrasp_studio.perception.segment_scene import NoSupportPlaneError
 
@@ -76,8 +77,7 @@ def run_trial(spec: dict, store_root: str) -> dict:
         # contact pair; the scene segmentation found no table under a crowded scene)
         if isinstance(exc, (NoAntipodalPairError, NoSupportPlaneError)):
             record |= {"status": "ok", "no_candidates": True, "failure_type": "no_grasp", "success": False,
-                       "asked": {"best": None, "success": False, "strict": False, "paper": False,
-                                 "failure_type": "no_grasp", "mode": None}, "error": None, "note": exc.message}
+                       "asked": AskJudge.no_grasp(), "error": None, "note": exc.message}
             record["wall_s"] = round(time.perf_counter() - started, 3)
             return record
         record |= {"status": "error", "error": f"{type(exc).__name__}: {exc}",

@@ -31,9 +31,9 @@ benchmarks only) compares a result with the simulator's labels.
    names: left / right (smallest / largest camera x of the centroid; the cloud's own x without
    a camera), front / nearest (closest centroid to the camera; without one, to the origin),
    back (farthest), largest / smallest (most / fewest points). Without a relation: the largest
-   cluster; when several clusters hold at least half its points, the most central of those (closest to the
-   camera's optical axis, else to the cloud's centroid), and the record says several objects
-   stood there and the instruction named none.
+   cluster; when several clusters hold at least half its points, the most central of those
+   (closest to the camera's optical axis, else to the cloud's centroid), and the record says
+   several objects stood there and the instruction named none.
 5. **By name** (``namer``, the pipeline's grounding/naming.py): where several objects may stand
    there, each cluster is scored against the instruction's object word; without a relation the
    best score is the target, with one the relation chooses among the two best and any within

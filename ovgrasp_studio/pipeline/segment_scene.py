@@ -30,13 +30,9 @@ STAGE = "segment_scene"
 
 
 def _target(ctx):
+    """The instruction as the session's parser reads it (None without one)."""
     instruction = ctx.inputs.get("instruction")
     return ctx.models.parser().parse(instruction) if instruction else None
-
-
-def _relation(ctx) -> str | None:
-    target = _target(ctx)
-    return None if target is None else target.relation
 
 
 def names_matter(ctx) -> bool:
@@ -54,13 +50,12 @@ def naming_inputs(ctx) -> dict | None:
     return {"naming_scorer": ctx.params.scorer, "naming_checkpoint": ctx.params.scorer_checkpoint}
 
 
-def _namer(ctx):
-    """name_scores bound to the session's scorer and the instruction's object word, or None (one
+def _namer(ctx, target):
+    """name_scores bound to the session's scorer and ``target``'s object word, or None (one
     object, or an instruction that names no object: "grasp the handle")."""
     from ovgrasp_studio.grounding.instruction import GENERIC_OBJECT
     from ovgrasp_studio.grounding.naming import name_scores
 
-    target = _target(ctx)
     if not names_matter(ctx) or target is None or target.object == GENERIC_OBJECT:
         return None
     scorer = ctx.models.scorer(ctx.params)
@@ -137,6 +132,8 @@ def segment_into(files, *, seed: int, n_points: int, relation: str | None = None
 def run_segment_scene(ctx) -> dict:
     observation = ctx.files.observation()
     camera = observation.get("camera")
-    return segment_into(ctx.files, seed=ctx.params.seed, n_points=ctx.params.n_points, relation=_relation(ctx),
+    target = _target(ctx)
+    return segment_into(ctx.files, seed=ctx.params.seed, n_points=ctx.params.n_points,
+                        relation=None if target is None else target.relation,
                         camera_pose=None if camera is None else np.asarray(camera["pose"], np.float64),
-                        sensor=ctx.source.kind == "points", camera=camera, namer=_namer(ctx))
+                        sensor=ctx.source.kind == "points", camera=camera, namer=_namer(ctx, target))
