@@ -158,27 +158,43 @@ def side_by_side(live: LiveSession, models: ModelRegistry, repeats: int = 20) ->
 COLD_COMMAND = ["run", "--object", "mug/003", "--instruction", "grasp the mug by its handle", "--json"]
 
 
+# the console command (cli.program: exits without the interpreter's teardown) and, side by side,
+# main() followed by a plain sys.exit, which tears torch, open3d and onnxruntime down first
+COLD_ENTRIES = {"program": ["-m", "ovgrasp_studio.cli"],
+                "teardown": ["-c", "import sys; from ovgrasp_studio.cli import main; sys.exit(main())"]}
+
+
 def cold_runs(repeats: int) -> list[dict]:
-    """``ovgrasp-studio run`` as a user types it, each in a fresh process (models not loaded,
-    nothing of this process shared): the wall time around the process and the run's own
-    import / model-load / recording times (timings_ms)."""
+    """``ovgrasp-studio run`` as a user types it, each in a fresh process and a fresh store (models
+    not loaded, no SAM embedding cached, nothing of this process shared), the two exits of
+    COLD_ENTRIES alternating: the wall time around the process and the run's own import /
+    model-load / recording times (timings_ms)."""
     import os
     import subprocess
 
     out = []
-    with tempfile.TemporaryDirectory(prefix="ovgrasp-cold-") as store:
-        for _ in range(repeats):
-            started = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-m", "ovgrasp_studio.cli", *COLD_COMMAND, "--store", store],
-                                  capture_output=True, text=True, timeout=600, env=os.environ.copy())
-            wall = time.perf_counter() - started
-            if proc.returncode != 0:
-                raise RuntimeError(f"cold run failed: {proc.stderr[-2000:]}")
-            t = json.loads(proc.stdout)["timings_ms"]
-            out.append({"wall_s": round(wall, 2)} | {k: t.get(k) for k in ("import", "load", "total", "record", "wall")})
-            print(f"cold run: {wall:.1f} s (imports {t.get('import')} ms, model loading {t.get('load')} ms, "
-                  f"stages {t.get('total'):.0f} ms, recording {t.get('record'):.0f} ms)", flush=True)
+    with tempfile.TemporaryDirectory(prefix="ovgrasp-cold-") as stores:
+        for i in range(repeats):
+            for entry, argv in (COLD_ENTRIES.items() if i % 2 == 0 else list(COLD_ENTRIES.items())[::-1]):
+                store = str(Path(stores) / f"{entry}-{i}")
+                started = time.perf_counter()
+                proc = subprocess.run([sys.executable, *argv, *COLD_COMMAND, "--store", store],
+                                      capture_output=True, text=True, timeout=600, env=os.environ.copy())
+                wall = time.perf_counter() - started
+                if proc.returncode != 0:
+                    raise RuntimeError(f"cold run failed: {proc.stderr[-2000:]}")
+                t = json.loads(proc.stdout)["timings_ms"]
+                out.append({"entry": entry, "wall_s": round(wall, 2)}
+                           | {k: t.get(k) for k in ("import", "load", "total", "record", "wall")})
+                print(f"cold run ({entry}): {wall:.2f} s (imports {t.get('import')} ms, model loading {t.get('load')} ms, "
+                      f"stages {t.get('total'):.0f} ms, recording {t.get('record'):.0f} ms, exit "
+                      f"{wall * 1e3 - t.get('wall', 0):.0f} ms)", flush=True)
     return out
+
+
+def cold_median(cold: list[dict], entry: str) -> float | None:
+    walls = [c["wall_s"] for c in cold if c["entry"] == entry]
+    return round(statistics.median(walls), 2) if walls else None
 
 
 def main() -> None:
@@ -219,7 +235,8 @@ def main() -> None:
     grouped = {g: round(sum(med[k] for k in keys), 1) for g, keys in GROUPS.items()}
     results = {
         "warm_total_ms_median": round(statistics.median(r["total_ms"] for r in runs), 1),
-        "cold_run_wall_s": round(statistics.median(c["wall_s"] for c in cold), 2) if cold else None,
+        "cold_run_wall_s": cold_median(cold, "program"),
+        "cold_run_wall_s_teardown": cold_median(cold, "teardown"),
         "cold_runs": cold, "cold_command": "ovgrasp-studio " + " ".join(
             repr(a) if " " in a else a for a in COLD_COMMAND),
         "total_ms": round(statistics.median(r["total_ms"] for r in runs), 1),
@@ -258,12 +275,7 @@ def markdown(r: dict) -> str:
         f"| **total, parse through rank** | **{r['total_ms']:.0f}** (p90 {r['total_ms_p90']:.0f}; target ≤ 1200) "
         f"| **{PAPER['total']}** |",
         "",
-        *([f"- Cold `{r['cold_command']}` in a fresh process (models not loaded): **{r['cold_run_wall_s']:.1f} s** "
-           f"wall, median of {len(r['cold_runs'])} (target ≤ 6 s); of it imports "
-           + ", ".join(f"{c['import']:.0f}" for c in r["cold_runs"]) + " ms, model loading (in a background thread "
-           "beside observe and SAM) " + ", ".join(f"{c['load']:.0f}" for c in r["cold_runs"]) + " ms, stages "
-           + ", ".join(f"{c['total']:.0f}" for c in r["cold_runs"]) + " ms, recording "
-           + ", ".join(f"{c['record']:.0f}" for c in r["cold_runs"]) + " ms."] if r.get("cold_runs") else []),
+        *(cold_lines(r) if r.get("cold_runs") else []),
         f"- MuJoCo judging of all K candidates (evaluation, not in the total): {r['simulate_ms']:.0f} ms.",
         f"- Re-rank after a parameter change: {r['rerank_ms']:.2f} ms cached vs {r['rerank_naive_ms']:.0f} ms for the "
         f"per-candidate loop ({r['rerank_speedup']:.0f}×; target ≤ 10 ms).",
@@ -274,6 +286,21 @@ def markdown(r: dict) -> str:
         + ", ".join(f"{k} {v:.0f} ms" for k, v in r["model_load_ms"].items()) + ".",
     ]
     return "\n".join(lines) + "\n"
+
+
+def cold_lines(r: dict) -> list[str]:
+    runs = [c for c in r["cold_runs"] if c["entry"] == "program"]
+    exits = {e: statistics.median(c["wall_s"] * 1e3 - c["wall"] for c in r["cold_runs"] if c["entry"] == e)
+             for e in COLD_ENTRIES}
+    return [f"- Cold `{r['cold_command']}` in a fresh process and store (models not loaded): "
+            f"**{r['cold_run_wall_s']:.1f} s** wall, median of {len(runs)} (target ≤ 6 s); of it imports "
+            + ", ".join(f"{c['import']:.0f}" for c in runs) + " ms, model loading (in a background thread "
+            "beside observe and SAM) " + ", ".join(f"{c['load']:.0f}" for c in runs) + " ms, stages "
+            + ", ".join(f"{c['total']:.0f}" for c in runs) + " ms, recording "
+            + ", ".join(f"{c['record']:.0f}" for c in runs) + " ms.",
+            f"- Side by side, same run (cold exit): the console command's exit {exits['program']:.0f} ms vs the "
+            f"interpreter's teardown (before) {exits['teardown']:.0f} ms; the cold run {r['cold_run_wall_s']:.2f} vs "
+            f"{r['cold_run_wall_s_teardown']:.2f} s wall."]
 
 
 if __name__ == "__main__":

@@ -31,7 +31,18 @@ from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 TRAINED_ON = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 
 
-def measure(name: str, models, store: str) -> dict:
+def top1_under(qgeo, store: str, session_id: str, held: np.ndarray, kept: np.ndarray) -> bool:
+    """Whether argmax ``qgeo`` over the kept candidates held: the same candidates and MuJoCo
+    outcomes, ranked by other Q_geo weights (assess's call, pipeline/geometric.py)."""
+    from ovgrasp_studio.generation.qgeo import score_grasps
+    from ovgrasp_studio.pipeline.live import LiveSession
+
+    live = LiveSession.load(session_id, store)
+    q = score_grasps(qgeo, live.files.cloud().points, live.files.poses(), seed=live.params.seed)
+    return bool(kept.any() and held[np.flatnonzero(kept)[np.argmax(q[kept])]])
+
+
+def measure(name: str, models, store: str, also_qgeo=None) -> dict:
     from ovgrasp_studio.grounding.vocabulary import VOCABULARY
     from ovgrasp_studio.pipeline.params import PipelineParams
     from ovgrasp_studio.pipeline.run import run_pipeline
@@ -46,8 +57,11 @@ def measure(name: str, models, store: str) -> dict:
     for o in outcomes:
         if not o["success"]:
             reasons[o["reason"]] = reasons.get(o["reason"], 0) + 1
-    return {"object": name, "category": category, "raw_success": round(float(held.mean()), 4),
-            "top1_held": bool(top1 is not None and held[top1]), "kept": int(kept.sum()), "failure_reasons": reasons}
+    row = {"object": name, "category": category, "raw_success": round(float(held.mean()), 4),
+           "top1_held": bool(top1 is not None and held[top1]), "kept": int(kept.sum()), "failure_reasons": reasons}
+    if also_qgeo is not None:
+        row["top1_held_also_qgeo"] = top1_under(also_qgeo, store, result["session"], held, kept)
+    return row
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -56,6 +70,8 @@ def summarise(rows: list[dict]) -> dict:
     cats = sorted({r["category"] for r in rows})
     return {"raw_success": round(float(np.mean([r["raw_success"] for r in rows])), 4),
             "top1": round(float(np.mean([r["top1_held"] for r in rows])), 4), "n": len(rows),
+            **({"top1_also_qgeo": round(float(np.mean([r["top1_held_also_qgeo"] for r in rows])), 4)}
+               if "top1_held_also_qgeo" in rows[0] else {}),
             "by_category": {c: {"raw_success": round(float(np.mean([r["raw_success"] for r in rows if r["category"] == c])), 3),
                                 "top1": round(float(np.mean([r["top1_held"] for r in rows if r["category"] == c])), 3)}
                             for c in cats}}
@@ -67,9 +83,15 @@ def main() -> None:
     ap.add_argument("--per-category", type=int, default=2)
     ap.add_argument("--categories", default=None, help="comma-separated (default: every library category)")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--generator", default=None, help="generator weights to measure instead of the shipped ones")
+    ap.add_argument("--qgeo", default=None, help="Q_geo weights to measure instead of the shipped ones")
+    ap.add_argument("--also-qgeo", default=None,
+                    help="Q_geo weights whose top-1 is reported beside (same candidates and outcomes, re-ranked)")
+    ap.add_argument("--key", default=None, help="the results key (default: generation, or generation_val for --split val)")
     args = ap.parse_args()
     import torch
 
+    from ovgrasp_studio.generation.checkpoint import load_qgeo
     from ovgrasp_studio.objects.library import categories
     from ovgrasp_studio.objects.splits import is_heldout
     from ovgrasp_studio.pipeline.models import ModelRegistry
@@ -78,29 +100,34 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     cats = args.categories.split(",") if args.categories else list(categories())
     names = [n for c in cats for n in pick_instances(c, args.split, args.per_category)]
-    models = ModelRegistry()
+    models = ModelRegistry(generator=args.generator, qgeo=args.qgeo)
+    also_qgeo = None if args.also_qgeo is None else load_qgeo(args.also_qgeo)
     rows: dict[str, list[dict]] = {"seen_trained": [], "seen_new": [], "unseen": []}
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ovgrasp-open-vocab-gen-") as store:
         for i, name in enumerate(names):
             c = name.split("/")[0]
             suite = "unseen" if is_heldout(c) else ("seen_trained" if c in TRAINED_ON else "seen_new")
-            row = measure(name, models, store)
+            row = measure(name, models, store, also_qgeo)
             rows[suite].append(row)
+            also = "" if also_qgeo is None else f" ({'held' if row['top1_held_also_qgeo'] else 'failed'} by --also-qgeo)"
             print(f"[{i + 1}/{len(names)}] {name} ({suite}): raw {row['raw_success']:.2f}, top-1 "
-                  f"{'held' if row['top1_held'] else 'failed'}", flush=True)
+                  f"{'held' if row['top1_held'] else 'failed'}{also}", flush=True)
     seen = rows["seen_trained"] + rows["seen_new"]
     result = {"split": args.split, "per_category": args.per_category, "trial_protocol_version": TRIAL_PROTOCOL,
-              "weights": "shipped generator + Q_geo, trained on grasps-v1 (10 categories, trial protocol 1)",
+              "weights": {"generator": args.generator or "shipped", "qgeo": args.qgeo or "shipped",
+                          "also_qgeo": args.also_qgeo},
               "seen": summarise(seen), "seen_trained_categories": summarise(rows["seen_trained"]),
               "seen_new_categories": summarise(rows["seen_new"]), "unseen": summarise(rows["unseen"]),
               "rows": rows, "minutes": round((time.perf_counter() - started) / 60, 1),
               "command": command_line(), "machine": machine_info()}
-    merge_json(RESULTS / "open_vocab.json", {"generation" if args.split == "test" else "generation_val": result})
+    key = args.key or ("generation" if args.split == "test" else "generation_val")
+    merge_json(RESULTS / "open_vocab.json", {key: result})
     for suite in ("seen", "seen_trained_categories", "seen_new_categories", "unseen"):
         s = result[suite]
         if s.get("n"):
-            print(f"{suite}: raw {100 * s['raw_success']:.1f} %, top-1 {100 * s['top1']:.1f} % (n {s['n']})")
+            also = f", top-1 by --also-qgeo {100 * s['top1_also_qgeo']:.1f} %" if "top1_also_qgeo" in s else ""
+            print(f"{suite}: raw {100 * s['raw_success']:.1f} %, top-1 {100 * s['top1']:.1f} %{also} (n {s['n']})")
 
 
 if __name__ == "__main__":

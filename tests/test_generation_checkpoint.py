@@ -110,3 +110,15 @@ def test_info_is_readable_without_weights(generator_file):
     info = read_checkpoint_info(path, "generator")
     assert info.config.encoder == model.config.encoder and info.data_version == "toy-1"
     assert np.isclose(info.config.schedule.sigma_r_max, 2.0)
+
+
+def test_a_registry_loads_the_weights_it_was_given(generator_file, tmp_path):
+    from ovgrasp_studio.pipeline.models import ModelRegistry
+
+    model, path = generator_file
+    registry = ModelRegistry(generator=path)
+    loaded = registry.generator()
+    assert loaded.config == model.config and registry.generator() is loaded       # loaded once
+    assert ModelRegistry().generator().config != model.config                      # the shipped weights
+    with pytest.raises(NotFoundError):
+        ModelRegistry(qgeo=tmp_path / "missing.safetensors").qgeo()

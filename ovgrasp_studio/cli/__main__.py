@@ -1,7 +1,5 @@
 """`python -m ovgrasp_studio.cli ...`, as the tests and the bench's subprocesses call it."""
 
-import sys
+from ovgrasp_studio.cli import program
 
-from ovgrasp_studio.cli import main
-
-sys.exit(main())
+program()

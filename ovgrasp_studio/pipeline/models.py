@@ -15,7 +15,10 @@ from ovgrasp_studio.pipeline.params import PipelineParams
 
 
 class ModelRegistry:
-    def __init__(self):
+    """``generator`` / ``qgeo``: other weights than the shipped ones (a candidate being validated)."""
+
+    def __init__(self, *, generator=None, qgeo=None):
+        self._paths = {"generator": generator, "qgeo": qgeo}
         self._models: dict[tuple, object] = {}
         self._locks: dict[tuple, threading.Lock] = {}
         self._guard = threading.Lock()
@@ -97,12 +100,12 @@ class ModelRegistry:
     def generator(self):
         from ovgrasp_studio.generation.checkpoint import load_generator
 
-        return self._get(("generator",), load_generator)
+        return self._get(("generator",), lambda: load_generator(self._paths["generator"]))
 
     def qgeo(self):
         from ovgrasp_studio.generation.checkpoint import load_qgeo
 
-        return self._get(("qgeo",), load_qgeo)
+        return self._get(("qgeo",), lambda: load_qgeo(self._paths["qgeo"]))
 
 
 PREFETCH_THREAD = "ovgrasp-prefetch"
