@@ -16,6 +16,7 @@ from __future__ import annotations
 import ovgrasp_studio  # noqa: F401  (the thread policy, before anything imports torch)
 
 import argparse
+import contextlib
 import sys
 import tempfile
 import time
@@ -42,7 +43,7 @@ def top1_under(qgeo, store: str, session_id: str, held: np.ndarray, kept: np.nda
     return bool(kept.any() and held[np.flatnonzero(kept)[np.argmax(q[kept])]])
 
 
-def measure(name: str, models, store: str, also_qgeo=None) -> dict:
+def measure(name: str, models, store: str, also_qgeo: dict) -> dict:
     from ovgrasp_studio.grounding.vocabulary import VOCABULARY
     from ovgrasp_studio.pipeline.params import PipelineParams
     from ovgrasp_studio.pipeline.run import run_pipeline
@@ -59,8 +60,8 @@ def measure(name: str, models, store: str, also_qgeo=None) -> dict:
             reasons[o["reason"]] = reasons.get(o["reason"], 0) + 1
     row = {"object": name, "category": category, "raw_success": round(float(held.mean()), 4),
            "top1_held": bool(top1 is not None and held[top1]), "kept": int(kept.sum()), "failure_reasons": reasons}
-    if also_qgeo is not None:
-        row["top1_held_also_qgeo"] = top1_under(also_qgeo, store, result["session"], held, kept)
+    if also_qgeo:
+        row["top1_held_by"] = {k: top1_under(q, store, result["session"], held, kept) for k, q in also_qgeo.items()}
     return row
 
 
@@ -70,8 +71,8 @@ def summarise(rows: list[dict]) -> dict:
     cats = sorted({r["category"] for r in rows})
     return {"raw_success": round(float(np.mean([r["raw_success"] for r in rows])), 4),
             "top1": round(float(np.mean([r["top1_held"] for r in rows])), 4), "n": len(rows),
-            **({"top1_also_qgeo": round(float(np.mean([r["top1_held_also_qgeo"] for r in rows])), 4)}
-               if "top1_held_also_qgeo" in rows[0] else {}),
+            **({"top1_by": {k: round(float(np.mean([r["top1_held_by"][k] for r in rows])), 4)
+                            for k in rows[0]["top1_held_by"]}} if "top1_held_by" in rows[0] else {}),
             "by_category": {c: {"raw_success": round(float(np.mean([r["raw_success"] for r in rows if r["category"] == c])), 3),
                                 "top1": round(float(np.mean([r["top1_held"] for r in rows if r["category"] == c])), 3)}
                             for c in cats}}
@@ -85,8 +86,9 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--generator", default=None, help="generator weights to measure instead of the shipped ones")
     ap.add_argument("--qgeo", default=None, help="Q_geo weights to measure instead of the shipped ones")
-    ap.add_argument("--also-qgeo", default=None,
-                    help="Q_geo weights whose top-1 is reported beside (same candidates and outcomes, re-ranked)")
+    ap.add_argument("--also-qgeo", action="append", default=[],
+                    help="Q_geo weights whose top-1 is reported beside (same candidates and outcomes, re-ranked); repeatable")
+    ap.add_argument("--store", default=None, help="keep the sessions in this store (default: a temporary one)")
     ap.add_argument("--key", default=None, help="the results key (default: generation, or generation_val for --split val)")
     args = ap.parse_args()
     import torch
@@ -101,16 +103,17 @@ def main() -> None:
     cats = args.categories.split(",") if args.categories else list(categories())
     names = [n for c in cats for n in pick_instances(c, args.split, args.per_category)]
     models = ModelRegistry(generator=args.generator, qgeo=args.qgeo)
-    also_qgeo = None if args.also_qgeo is None else load_qgeo(args.also_qgeo)
+    also_qgeo = {path: load_qgeo(path) for path in args.also_qgeo}
     rows: dict[str, list[dict]] = {"seen_trained": [], "seen_new": [], "unseen": []}
     started = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="ovgrasp-open-vocab-gen-") as store:
+    with (contextlib.nullcontext(args.store) if args.store else
+          tempfile.TemporaryDirectory(prefix="ovgrasp-open-vocab-gen-")) as store:
         for i, name in enumerate(names):
             c = name.split("/")[0]
             suite = "unseen" if is_heldout(c) else ("seen_trained" if c in TRAINED_ON else "seen_new")
             row = measure(name, models, store, also_qgeo)
             rows[suite].append(row)
-            also = "" if also_qgeo is None else f" ({'held' if row['top1_held_also_qgeo'] else 'failed'} by --also-qgeo)"
+            also = "".join(f"; {'held' if ok else 'failed'} by {k}" for k, ok in row.get("top1_held_by", {}).items())
             print(f"[{i + 1}/{len(names)}] {name} ({suite}): raw {row['raw_success']:.2f}, top-1 "
                   f"{'held' if row['top1_held'] else 'failed'}{also}", flush=True)
     seen = rows["seen_trained"] + rows["seen_new"]
@@ -126,7 +129,7 @@ def main() -> None:
     for suite in ("seen", "seen_trained_categories", "seen_new_categories", "unseen"):
         s = result[suite]
         if s.get("n"):
-            also = f", top-1 by --also-qgeo {100 * s['top1_also_qgeo']:.1f} %" if "top1_also_qgeo" in s else ""
+            also = "".join(f", top-1 by {k} {100 * v:.1f} %" for k, v in s.get("top1_by", {}).items())
             print(f"{suite}: raw {100 * s['raw_success']:.1f} %, top-1 {100 * s['top1']:.1f} %{also} (n {s['n']})")
 
 

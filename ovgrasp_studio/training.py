@@ -93,7 +93,7 @@ def train(kind: str, data_dir="data/grasps", *, config=None, out=None, steps: in
 
         model, info = load_checkpoint(init, model_kind)
         earlier = {"from": str(init), "sha256": info.weights_sha256, "training": info.training}
-    base = {"seed": seed, "batch_size": config.batch_size, "grasps_per_cloud": config.grasps_per_cloud,
+    base = {"data": str(data_dir), "seed": seed, "batch_size": config.batch_size, "grasps_per_cloud": config.grasps_per_cloud,
             "lr": config.lr, "warmup_steps": config.warmup_steps, "views_per_instance": views_per_instance,
             "part_balance": part_balance, "device": device,
             "train_instances": len(dataset.instances), "samples": len(dataset), "steps_planned": steps}

@@ -1,4 +1,4 @@
-"""Entry of scripts/gpu_train_generator.sh: the training views of data/grasps -> timed_training.
+"""Entry of scripts/gpu_train_generator.sh: the training views of data/grasps-v2 -> timed_training.
 
 Builds the part-balanced view dataset (views of seed 0, rendered first where missing, on all
 cores), leaves out instances whose library mesh changed since labelling (their views cannot be
@@ -15,7 +15,7 @@ import time
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description="continue training the generator for a fixed wall time")
-    ap.add_argument("--data", default="data/grasps")
+    ap.add_argument("--data", default="data/grasps-v2")
     ap.add_argument("--out", default="out/gpu_train")
     ap.add_argument("--init", default=None, help="weights to continue (default: the shipped generator)")
     ap.add_argument("--minutes", type=float, default=6.0, help="training wall time, pilot included (<= 10 on a lease)")

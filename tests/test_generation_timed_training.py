@@ -83,7 +83,7 @@ def test_the_gpu_script_continues_the_shipped_generator_on_the_cpu(tmp_path):
     shipped = read_checkpoint_info(default_checkpoint("generator"), "generator")
     assert record["steps"] == 2 and record["device"] == "cpu" and "partial" not in record
     assert record["continued"]["sha256"] == shipped.weights_sha256
-    assert record["total_steps"] == steps_so_far(shipped.training) + 2 == 6002   # the shipped run: 6000
+    assert record["total_steps"] == steps_so_far(shipped.training) + 2 == 7502   # the shipped run: 7500
     assert len(json.loads((out / "generator_loss.json").read_text())["loss"]) == 2
     assert (out / "generator_loss.png").stat().st_size > 0
     trained, before = load_generator(out / "generator.safetensors"), load_generator()
