@@ -7,13 +7,14 @@ observation and segmentation, 6 views at 256 px, the geometric proposals, the of
 its tau_s, "grasp the {object} by its {part}" for every labelled part), each object's views are
 segmented twice, alternating which goes first:
 
-    now     each view decoded on its tile's tokens and 6 tokens of context, the views' prompts
-            decoded in parallel (1 thread each): the pipeline's default
+    now     each view decoded on its tile's tokens and 6 tokens of context (--margin), the views'
+            prompts decoded in parallel (1 thread each): the pipeline's default
     before  each view decoded on the whole 1024² canvas, one prompt at a time: what the tile
             windows and the parallel decodes replaced
 
 Both segment the same cloud and views (each runs the stage whole: the one encoder pass of the
-tiled canvas, then its decodes), so the difference in part IoU is the speed-ups' and nothing else's. The target: mean part IoU within 0.01 of "before", per suite.
+tiled canvas, then its decodes), so the difference in part IoU is the speed-ups' and nothing else's. The target: mean part IoU on the seen categories within 0.01 of
+"before" (the held-out categories are reported, never a criterion: they choose nothing).
 Writes the ``equal_quality`` key of benchmarks/results/latency.json and sam_quality.md.
 """
 
@@ -34,8 +35,8 @@ from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
 from ovgrasp_studio.atomic import write_text  # noqa: E402
 
-MODES = {"now": {"tile_windows": True, "parallel_decodes": True},
-         "before": {"tile_windows": False, "parallel_decodes": False}}
+MODES = {"now": {"tile_windows": True, "parallel_decodes": True, "window_margin": 6},
+         "before": {"tile_windows": False, "parallel_decodes": False, "window_margin": 6}}
 TARGET_IOU_DELTA = 0.01
 
 
@@ -46,7 +47,8 @@ def segment(sam, views, points, mode: str, top_band: float, waist: bool) -> tupl
     from ovgrasp_studio.grounding.sam import segment_views_fast
 
     started = time.perf_counter()
-    found = segment_views_fast(sam, views, points, tile_windows=MODES[mode]["tile_windows"])
+    found = segment_views_fast(sam, views, points, tile_windows=MODES[mode]["tile_windows"],
+                               window_margin=MODES[mode]["window_margin"])
     seconds = time.perf_counter() - started
     return [f.masks for f in with_geometry_proposals(found, views, points, top_band, waist)], seconds
 
@@ -64,8 +66,11 @@ def main() -> None:
     ap.add_argument("--categories", default=None, help="comma-separated (default: every library category)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2, help="SAM's threads (the pipeline's default: 2)")
+    ap.add_argument("--margin", type=int, default=MODES["now"]["window_margin"],
+                    help="tokens of context around each tile window in the 'now' mode (the default: the pipeline's)")
     ap.add_argument("--out", default=str(RESULTS / "latency.json"))
     args = ap.parse_args()
+    MODES["now"]["window_margin"] = args.margin
 
     from ovgrasp_studio.grounding.instruction import make_parser
     from ovgrasp_studio.grounding.sam.onnx_backend import OnnxSamBackend
@@ -119,11 +124,12 @@ def main() -> None:
     result = {"split": "val", "instances": "024-039", "per_category": args.per_category, "threads": args.threads,
               "modes": MODES, "mean_part_iou": suites, "segment_ms_median": ms,
               "speedup": round(ms["before"] / ms["now"], 2), "target_iou_delta": TARGET_IOU_DELTA,
-              "equal_quality": all(abs(s["delta"]) <= TARGET_IOU_DELTA for s in suites.values()),
+              "equal_quality": abs(suites["seen"]["delta"]) <= TARGET_IOU_DELTA,
               "rows": rows, "minutes": round((time.perf_counter() - started) / 60, 1),
               "command": command_line(), "machine": machine_info()}
-    merge_json(Path(args.out), {"equal_quality": result})
-    write_text(Path(args.out).with_name("sam_quality.md"), markdown(result))
+    key = "equal_quality" if args.margin == 6 else f"equal_quality_margin_{args.margin}"
+    merge_json(Path(args.out), {key: result})
+    write_text(Path(args.out).with_name(f"sam_quality{key.removeprefix('equal_quality')}.md"), markdown(result))
     print(markdown(result))
 
 
@@ -133,13 +139,15 @@ def markdown(r: dict) -> str:
              f"`{r['command']}` on {m['cpu']} ({m['cpu_count']} cores, load {m['load_average_1m']}), {m['date']}, "
              f"{r['minutes']} min. Validation objects {r['instances']}, {r['per_category']} per category; "
              "the same cloud and views for both.", "",
-             "| | now: tile windows, parallel decodes | before: whole canvas, one at a time | now − before |",
+             f"| | now: tile windows (margin {r['modes']['now']['window_margin']}), parallel decodes "
+             "| before: whole canvas, one at a time | now − before |",
              "|---|---|---|---|"]
     for suite, s in r["mean_part_iou"].items():
         lines.append(f"| mean part IoU, {suite} ({s['n']} parts) | {s['now']:.4f} | {s['before']:.4f} | {s['delta']:+.4f} |")
     ms = r["segment_ms_median"]
     lines += [f"| SAM stage per object (encode + decode), median ms | {ms['now']:.0f} | {ms['before']:.0f} | {r['speedup']:.2f}× faster |",
-              "", f"Equal quality (|Δ IoU| ≤ {r['target_iou_delta']} in every suite): **{'yes' if r['equal_quality'] else 'no'}**."]
+              "", f"Equal quality (|Δ IoU| ≤ {r['target_iou_delta']} on the seen categories; the held-out ones "
+              f"choose nothing): **{'yes' if r['equal_quality'] else 'no'}**."]
     return "\n".join(lines) + "\n"
 
 
