@@ -33,8 +33,10 @@ def plot_table2(t2: dict, path: Path) -> Path:
         names = list(rows)
         for j, (key, label) in enumerate((("gsr", "GSR"), ("sar_strict", "SAR strict"), ("hmean_strict", "H strict"))):
             values = [100 * rows[m][key] for m in names]
-            err = [[100 * (rows[m][key] - rows[m]["ci"][key][0]) for m in names],
-                   [100 * (rows[m]["ci"][key][1] - rows[m][key]) for m in names]]
+            # the bounds are rounded for the record (4 places), so one may sit a rounding inside
+            # the estimate (1/3 vs 0.3333): never a negative bar
+            err = [[max(0.0, 100 * (rows[m][key] - rows[m]["ci"][key][0])) for m in names],
+                   [max(0.0, 100 * (rows[m]["ci"][key][1] - rows[m][key])) for m in names]]
             ax.bar([i + (j - 1) * 0.27 for i in range(len(names))], values, 0.27, yerr=err, capsize=2, label=label)
         ch = t2["suites"][s]["chance"]["strict"]
         if ch is not None:
