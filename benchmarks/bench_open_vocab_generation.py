@@ -6,9 +6,13 @@ Every run is the real pipeline (run_pipeline: the method's observation and segme
 candidates, the collision filter, Q_geo, every candidate judged in MuJoCo under the current trial
 protocol). Per object: raw success (the held share of all K candidates) and top-1 (the candidate
 with the best Q_geo among those the filter kept: held or not). Suites: ``seen`` (categories the
-weights may train on; the shipped generator and Q_geo were trained on 10 of them, grasps-v1),
+weights may train on: Q_geo and the generator's first 6000 steps saw 10 of them, grasps-v1, the
+generator's last 1500 all 24, grasps-v2),
 ``unseen`` (objects/splits.py's held-out categories). Writes the ``generation`` key of
-benchmarks/results/open_vocab.json (``generation_val`` for --split val).
+benchmarks/results/open_vocab.json (``generation_val`` for --split val; ``--key`` another).
+A candidate is validated with ``--generator`` / ``--qgeo`` (weights instead of the shipped ones);
+``--also-qgeo`` re-ranks the same judged candidates by other Q_geo weights, and ``--store`` keeps
+the sessions for benchmarks/rescore_qgeo.py.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from bench_observations import judged_candidates  # noqa: E402
 from bench_open_vocab_grounding import pick_instances  # noqa: E402
 from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
+# the grasps-v1 categories (``seen_trained``): all that Q_geo and most of the generator's steps saw
 TRAINED_ON = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 
 
