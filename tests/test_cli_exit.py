@@ -38,6 +38,19 @@ def test_handlers_threads_and_unterminated_output_survive_the_fast_exit(tmp_path
     assert (tmp_path / "atexit").read_text() == "ran" and (tmp_path / "thread").read_text() == "ran"
 
 
+def test_handlers_registered_by_the_verbs_imports_run_too(tmp_path):
+    # logging registers its shutdown when cli's verbs first import it: it flushes this buffer
+    done = _program(tmp_path, """
+        import logging, logging.handlers
+        target = logging.FileHandler(OUT + "/log")
+        log = logging.getLogger("buffered")
+        log.addHandler(logging.handlers.MemoryHandler(capacity=100, target=target))
+        log.warning("kept until shutdown")
+        return 0
+    """)
+    assert done.returncode == 0 and "kept until shutdown" in (tmp_path / "log").read_text()
+
+
 @pytest.mark.parametrize("body, status", [("raise RuntimeError('boom')", 1), ("sys.exit(2)", 2),
                                           ("sys.exit(None)", 0), ("sys.exit('a message')", 1)])
 def test_the_exit_status_is_what_python_would_give(tmp_path, body, status):

@@ -10,10 +10,9 @@ inputs (paths, ids, names), so every line printed is escaped for the terminal (e
 from __future__ import annotations
 
 import argparse
-import atexit
-import os
 import sys
 
+from ovgrasp_studio.cli import fast_exit  # first: its atexit handler must precede every one the verbs' imports register
 from ovgrasp_studio.cli import (bench, datagen, demo, objects, observe, parse, record, report, rerank, run,
                                 sessions, train, view)
 from ovgrasp_studio.errors import OvgraspError
@@ -45,33 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-_exit_status = 1                       # until main() returns: an uncaught exception exits with 1
-
-
 def program() -> None:
-    """The console command: main(), then exit without the interpreter's teardown.
-
-    Tearing down torch, open3d, onnxruntime and the rest takes ~0.6 s of a cold `run` on two
-    cores (the modules' finalisers and C++ static destructors), while the work is done. The
-    exit below is the last atexit handler (registered first, so it runs last): non-daemon
-    threads are joined and every other atexit handler (rerun, logging, multiprocessing,
-    tempfile's finalisers) has run when it flushes stdout and stderr and leaves with main's
-    status. Only the entry points call this; main() in-process (tests, notebooks) is unchanged.
-    """
-    global _exit_status
-    atexit.register(_leave_now)
-    try:
-        _exit_status = main()
-    except SystemExit as stop:         # argparse: --help (0), a bad flag (2)
-        _exit_status = stop.code if isinstance(stop.code, int) else int(stop.code is not None)
-        raise
-    sys.exit(_exit_status)
-
-
-def _leave_now() -> None:
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):  # a closed pipe (`| head`): nothing more can reach it
-            pass
-    os._exit(_exit_status)
+    """The console command: main(), then exit without the interpreter's teardown (cli/fast_exit.py).
+    Only the entry points call this; main() in-process (tests, notebooks) is unchanged."""
+    status = main()                    # an exception (argparse's SystemExit too) exits as Python always does
+    fast_exit.arm(status)
+    sys.exit(status)
