@@ -37,15 +37,24 @@ from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 TRAINED_ON = ("bottle", "bowl", "box", "mug", "hammer", "scissors", "tshape", "pan", "spatula", "knife")
 
 
-def top1_under(qgeo, store: str, session_id: str, held: np.ndarray, kept: np.ndarray) -> bool:
-    """Whether argmax ``qgeo`` over the kept candidates held: the same candidates and MuJoCo
-    outcomes, ranked by other Q_geo weights (assess's call, pipeline/geometric.py)."""
+def assess_scores(qgeo, live) -> np.ndarray:
+    """Q_geo of a session's K candidates under ``qgeo``: the assess stage's own call (pipeline/geometric.py)."""
     from ovgrasp_studio.generation.qgeo import score_grasps
+
+    return score_grasps(qgeo, live.files.cloud().points, live.files.poses(), seed=live.params.seed)
+
+
+def top1_by(qgeos: dict, store: str, session_id: str, held: np.ndarray, kept: np.ndarray) -> dict[str, bool]:
+    """For each of ``qgeos`` (name -> weights), whether its argmax over the kept candidates held:
+    the same candidates and MuJoCo outcomes, re-ranked (the session is read once)."""
     from ovgrasp_studio.pipeline.live import LiveSession
 
     live = LiveSession.load(session_id, store)
-    q = score_grasps(qgeo, live.files.cloud().points, live.files.poses(), seed=live.params.seed)
-    return bool(kept.any() and held[np.flatnonzero(kept)[np.argmax(q[kept])]])
+    out = {}
+    for name, qgeo in qgeos.items():
+        q = assess_scores(qgeo, live)
+        out[name] = bool(kept.any() and held[np.flatnonzero(kept)[np.argmax(q[kept])]])
+    return out
 
 
 def measure(name: str, models, store: str, also_qgeo: dict) -> dict:
@@ -66,7 +75,7 @@ def measure(name: str, models, store: str, also_qgeo: dict) -> dict:
     row = {"object": name, "category": category, "raw_success": round(float(held.mean()), 4),
            "top1_held": bool(top1 is not None and held[top1]), "kept": int(kept.sum()), "failure_reasons": reasons}
     if also_qgeo:
-        row["top1_held_by"] = {k: top1_under(q, store, result["session"], held, kept) for k, q in also_qgeo.items()}
+        row["top1_held_by"] = top1_by(also_qgeo, store, result["session"], held, kept)
     return row
 
 

@@ -13,9 +13,11 @@ segmented twice, alternating which goes first:
             windows and the parallel decodes replaced
 
 Both segment the same cloud and views (each runs the stage whole: the one encoder pass of the
-tiled canvas, then its decodes), so the difference in part IoU is the speed-ups' and nothing else's. The target: mean part IoU on the seen categories within 0.01 of
-"before" (the held-out categories are reported, never a criterion: they choose nothing).
-Writes the ``equal_quality`` key of benchmarks/results/latency.json and sam_quality.md.
+tiled canvas, then its decodes), so the difference in part IoU is the speed-ups' and nothing
+else's. The target: mean part IoU on the seen categories within 0.01 of "before" (the held-out
+categories are reported, never a criterion: they choose nothing). Writes the ``equal_quality``
+key of benchmarks/results/latency.json and sam_quality.md (``--margin M``: ``equal_quality_margin_M``
+and sam_quality_margin_M.md).
 """
 
 from __future__ import annotations
@@ -34,21 +36,24 @@ from bench_open_vocab_grounding import ground, method_cloud, pick_instances  # n
 from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
 from ovgrasp_studio.atomic import write_text  # noqa: E402
+from ovgrasp_studio.grounding.sam.fast import WINDOW_MARGIN  # noqa: E402
 
-MODES = {"now": {"tile_windows": True, "parallel_decodes": True, "window_margin": 6},
-         "before": {"tile_windows": False, "parallel_decodes": False, "window_margin": 6}}
+def modes(margin: int) -> dict:
+    """The two decodings compared; ``margin``: the tile windows' context in "now"."""
+    return {"now": {"tile_windows": True, "parallel_decodes": True, "window_margin": margin},
+            "before": {"tile_windows": False, "parallel_decodes": False}}
 TARGET_IOU_DELTA = 0.01
 
 
-def segment(sam, views, points, mode: str, top_band: float, waist: bool) -> tuple[list, float]:
+def segment(sam, views, points, mode: dict, top_band: float, waist: bool) -> tuple[list, float]:
     """(masks per view, seconds of the SAM stage: encoder pass and decodes) under ``mode``; ``sam``
     is the mode's own backend, so neither finds the other's embedding in its cache."""
     from ovgrasp_studio.grounding.proposals import with_geometry_proposals
     from ovgrasp_studio.grounding.sam import segment_views_fast
 
     started = time.perf_counter()
-    found = segment_views_fast(sam, views, points, tile_windows=MODES[mode]["tile_windows"],
-                               window_margin=MODES[mode]["window_margin"])
+    found = segment_views_fast(sam, views, points, tile_windows=mode["tile_windows"],
+                               **({"window_margin": mode["window_margin"]} if "window_margin" in mode else {}))
     seconds = time.perf_counter() - started
     return [f.masks for f in with_geometry_proposals(found, views, points, top_band, waist)], seconds
 
@@ -66,11 +71,10 @@ def main() -> None:
     ap.add_argument("--categories", default=None, help="comma-separated (default: every library category)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2, help="SAM's threads (the pipeline's default: 2)")
-    ap.add_argument("--margin", type=int, default=MODES["now"]["window_margin"],
+    ap.add_argument("--margin", type=int, default=WINDOW_MARGIN,
                     help="tokens of context around each tile window in the 'now' mode (the default: the pipeline's)")
     ap.add_argument("--out", default=str(RESULTS / "latency.json"))
     args = ap.parse_args()
-    MODES["now"]["window_margin"] = args.margin
 
     from ovgrasp_studio.grounding.instruction import make_parser
     from ovgrasp_studio.grounding.sam.onnx_backend import OnnxSamBackend
@@ -82,23 +86,24 @@ def main() -> None:
     from ovgrasp_studio.pipeline.params import PipelineParams
 
     scorer, parser = make_scorer("offline"), make_parser("rules")
-    sams = {m: OnnxSamBackend(None, threads=args.threads, parallel_decodes=MODES[m]["parallel_decodes"]) for m in MODES}
+    compared = modes(args.margin)
+    sams = {m: OnnxSamBackend(None, threads=args.threads, parallel_decodes=c["parallel_decodes"]) for m, c in compared.items()}
     defaults = PipelineParams()
     cats = args.categories.split(",") if args.categories else list(categories())
     names = [n for c in cats for n in pick_instances(c, "val", args.per_category)]
     rows: list[dict] = []
-    seconds = {m: [] for m in MODES}
+    seconds = {m: [] for m in compared}
     started = time.perf_counter()
     for i, name in enumerate(names):
         obj = load_object(name)
         cloud = method_cloud(name, args.seed)
         views = render_views(cloud.points, cloud.colors, defaults.n_views, defaults.view_size)
         masks = {}
-        for mode in (list(MODES) if i % 2 == 0 else list(MODES)[::-1]):
-            masks[mode], s = segment(sams[mode], views, cloud.points, mode, defaults.top_band_m, defaults.waist)
+        for mode in (list(compared) if i % 2 == 0 else list(compared)[::-1]):
+            masks[mode], s = segment(sams[mode], views, cloud.points, compared[mode], defaults.top_band_m, defaults.waist)
             seconds[mode].append(s)
         emb = {m: [scorer.encode_masks(v, k) if len(k) else np.zeros((0, scorer.embed_dim), np.float32)
-                   for v, k in zip(views, masks[m])] for m in MODES}
+                   for v, k in zip(views, masks[m])] for m in compared}
         entry = VOCABULARY[obj.category]
         line = []
         for pid, part in enumerate(obj.part_names):
@@ -106,7 +111,7 @@ def main() -> None:
             truth = cloud.part_id == pid
             row = {"object": name, "category": obj.category, "part": part,
                    "suite": "unseen" if is_heldout(obj.category) else "seen"}
-            for m in MODES:
+            for m in compared:
                 row[m] = ground(scorer, parser, text, cloud, views, masks[m], emb[m], truth)["iou"]
             rows.append(row)
             line.append(f"{part} {row['now']:.2f}/{row['before']:.2f}")
@@ -122,12 +127,12 @@ def main() -> None:
                              "delta": round(now["mean_part_iou"] - before["mean_part_iou"], 4), "n": now["n"]}
     ms = {m: round(float(np.median(v)) * 1e3, 1) for m, v in seconds.items()}
     result = {"split": "val", "instances": "024-039", "per_category": args.per_category, "threads": args.threads,
-              "modes": MODES, "mean_part_iou": suites, "segment_ms_median": ms,
+              "modes": compared, "mean_part_iou": suites, "segment_ms_median": ms,
               "speedup": round(ms["before"] / ms["now"], 2), "target_iou_delta": TARGET_IOU_DELTA,
               "equal_quality": abs(suites["seen"]["delta"]) <= TARGET_IOU_DELTA,
               "rows": rows, "minutes": round((time.perf_counter() - started) / 60, 1),
               "command": command_line(), "machine": machine_info()}
-    key = "equal_quality" if args.margin == 6 else f"equal_quality_margin_{args.margin}"
+    key = "equal_quality" if args.margin == WINDOW_MARGIN else f"equal_quality_margin_{args.margin}"
     merge_json(Path(args.out), {key: result})
     write_text(Path(args.out).with_name(f"sam_quality{key.removeprefix('equal_quality')}.md"), markdown(result))
     print(markdown(result))

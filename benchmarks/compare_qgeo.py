@@ -11,11 +11,11 @@ import json
 import sys
 
 import numpy as np
+from bench_open_vocab_generation import assess_scores
 from common import RESULTS, command_line, machine_info
 
 from ovgrasp_studio.atomic import write_json
 from ovgrasp_studio.generation.checkpoint import load_qgeo
-from ovgrasp_studio.generation.qgeo import score_grasps
 from ovgrasp_studio.bench.results import ResultsFolder
 from ovgrasp_studio.pipeline.live import LiveSession
 from ovgrasp_studio.simulation.table import BELOW_TABLE
@@ -32,7 +32,7 @@ for r in folder.ok_records("main"):
     kept = np.asarray(live.files.kept(), bool)
     labels.append(s[judged])
     for k, m in models.items():
-        q = score_grasps(m, live.files.cloud().points, live.files.poses(), seed=live.params.seed)
+        q = assess_scores(m, live)
         preds[k].append(q[judged])
         qk = np.where(kept & judged, q, -np.inf)
         top1[k].append(bool(s[int(np.argmax(qk))]) if np.isfinite(qk).any() else False)

@@ -4,7 +4,7 @@
     .venv/bin/python benchmarks/rescore_qgeo.py STORE WEIGHTS [WEIGHTS ...] [--key qgeo_val]
 
 Every session's K candidates were judged in MuJoCo once; each Q_geo re-ranks the kept ones
-(bench_open_vocab_generation.top1_under: assess's own call) and its top-1 either held or not.
+(bench_open_vocab_generation.top1_by: assess's own call) and its top-1 either held or not.
 Suites as that bench's (seen / unseen by objects/splits.py). Choose on the seen rows only: the
 held-out categories never choose anything. Writes KEY of benchmarks/results/open_vocab.json.
 """
@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_observations import judged_candidates  # noqa: E402
-from bench_open_vocab_generation import top1_under  # noqa: E402
+from bench_open_vocab_generation import top1_by  # noqa: E402
 from common import RESULTS, command_line, machine_info, merge_json  # noqa: E402
 
 
@@ -44,7 +44,7 @@ def main() -> None:
         _, held, kept, _ = judged_candidates(args.store, summary.id)
         category = summary.object.split("/")[0]
         rows.append({"object": summary.object, "suite": "unseen" if is_heldout(category) else "seen",
-                     "top1_held_by": {w: top1_under(q, args.store, summary.id, held, kept) for w, q in models.items()}})
+                     "top1_held_by": top1_by(models, args.store, summary.id, held, kept)})
         print(summary.object, " ".join("held" if v else "failed" for v in rows[-1]["top1_held_by"].values()), flush=True)
     result = {"store": args.store, "weights": args.weights, "rows": rows, "command": command_line(),
               "machine": machine_info()}

@@ -93,7 +93,6 @@ def _work(task: tuple[str, str, str, DatagenConfig, int]) -> tuple[str, str, dic
         return split, name, None, traceback.format_exc(limit=8)
 
 
-
 def map_unordered(fn, tasks: list, workers: int):
     """``fn`` over ``tasks`` in ``workers`` processes, results as they finish. The workers are not
     daemonic (concurrent.futures, not multiprocessing.Pool): an instance's first trial may start a
@@ -108,6 +107,7 @@ def map_unordered(fn, tasks: list, workers: int):
             yield future.result()
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
 
 def generate_dataset(
     out_dir,

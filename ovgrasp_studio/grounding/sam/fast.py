@@ -23,11 +23,13 @@ from ovgrasp_studio.grounding.sam.seeds import best_views, segment_cloud, view_p
 from ovgrasp_studio.grounding.sam.tiling import TileLayout, cloud_crop
 from ovgrasp_studio.grounding.sam.transforms import FULL_WINDOW, sample_logits, token_window, window_frame
 
+WINDOW_MARGIN = 6       # tokens of context around a view's tile (benchmarks/results/sam_quality.md)
+
 
 def segment_views_fast(sam: SamBackend, views: list, points: np.ndarray, normals: np.ndarray | None = None, *,
                        segments: np.ndarray | None = None, n_segments: int = 12, min_pixels: int = 30,
                        views_per_segment: int | None = None,
-                       views_per_image: int | None = None, crop: bool = True, tile_windows: bool = True, window_margin: int = 6,
+                       views_per_image: int | None = None, crop: bool = True, tile_windows: bool = True, window_margin: int = WINDOW_MARGIN,
                        pred_iou_thresh: float = PRED_IOU_THRESH,
                        stability_thresh: float = STABILITY_THRESH, stability_offset: float = 1.0, box_nms_thresh: float = 0.7,
                        min_on_cloud: float = 0.5, background=(255, 255, 255), progress=None) -> list[ViewMasks]:
